@@ -1,0 +1,379 @@
+//! The `stochpore` command line, as a library so that the Python wheel can
+//! ship the same CLI as a console script. Exit codes: 0 ok, 2 bad input,
+//! 1 other failure, 130 interrupted.
+
+pub mod write;
+
+use clap::{Parser, Subcommand};
+use std::ffi::OsString;
+use std::path::PathBuf;
+use std::time::Duration;
+use stochpore_core::ensemble::monitor::run_polled;
+use stochpore_core::ensemble::{ColumnData, Tables};
+use stochpore_core::error::Error;
+use stochpore_core::scene::builtin::{BUILTIN_SCENES, builtin_toml};
+use stochpore_core::scene::material::builtin_materials;
+use stochpore_core::{Overrides, Plan, Scene};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "stochpore",
+    version,
+    about = "Stochastic pore-collapse ensembles (SI units)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a scene (a TOML file or a built-in name) and print or write its tables.
+    Run {
+        scene: String,
+        #[arg(long)]
+        paths: Option<u64>,
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads (default: all cores).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        threads: Option<u64>,
+        /// Paths per parallel work item.
+        #[arg(long)]
+        chunk: Option<u64>,
+        /// Output file: .csv, .parquet or .json.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// No progress bar and no summary.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Validate a scene and print its plan.
+    Check {
+        scene: String,
+        #[arg(long)]
+        paths: Option<u64>,
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        threads: Option<u64>,
+        /// Print the plan as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List the built-in scenes, or `scenes show NAME` to print one.
+    Scenes {
+        #[command(subcommand)]
+        action: Option<ScenesAction>,
+    },
+    /// List the built-in materials and their sources.
+    Materials,
+}
+
+#[derive(Subcommand, Debug)]
+enum ScenesAction {
+    /// Print a built-in scene's TOML.
+    Show { name: String },
+}
+
+pub const EXIT_OK: i32 = 0;
+pub const EXIT_FAILURE: i32 = 1;
+pub const EXIT_BAD_INPUT: i32 = 2;
+pub const EXIT_INTERRUPTED: i32 = 130;
+
+fn threads_or_default(t: Option<u64>) -> usize {
+    t.map(|t| t as usize)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
+/// Run the CLI on `args` (including the program name). `interrupted` is
+/// polled about every 100 ms during a run; when it says true, the run stops.
+pub fn main_with(args: Vec<OsString>, interrupted: &mut dyn FnMut() -> bool) -> i32 {
+    let cli = match Cli::try_parse_from(args) {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() {
+                EXIT_BAD_INPUT
+            } else {
+                EXIT_OK
+            };
+            let _ = e.print();
+            return code;
+        }
+    };
+    match dispatch(cli, interrupted) {
+        Ok(()) => EXIT_OK,
+        Err(Error::Cancelled) => {
+            eprintln!("stochpore: interrupted");
+            EXIT_INTERRUPTED
+        }
+        Err(e) => {
+            eprintln!("stochpore: error: {e}");
+            if e.is_bad_input() {
+                EXIT_BAD_INPUT
+            } else {
+                EXIT_FAILURE
+            }
+        }
+    }
+}
+
+fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::Result<()> {
+    match cli.command {
+        Command::Run {
+            scene,
+            paths,
+            seed,
+            threads,
+            chunk,
+            out,
+            quiet,
+        } => {
+            if let Some(p) = &out {
+                write::format_of(p)?;
+            }
+            let scene = Scene::load(&scene)?;
+            let plan = Plan::new(&scene, &Overrides { paths, seed, chunk })?;
+            let threads = threads_or_default(threads);
+            let info = serde_json::to_value(plan.info(threads)).unwrap_or_default();
+            if !quiet {
+                for w in &plan.warnings {
+                    eprintln!("stochpore: warning: {w}");
+                }
+            }
+            let started = std::time::Instant::now();
+            let tables = run_polled(plan.clone(), threads, !quiet, |h| {
+                let r = h.wait(Duration::from_millis(100));
+                if r.is_none() && interrupted() {
+                    return Err(Error::Cancelled);
+                }
+                Ok(r)
+            })?;
+            let secs = started.elapsed().as_secs_f64();
+            match out {
+                Some(p) => {
+                    let files = write::write_tables(&tables, &info, &p)?;
+                    if !quiet {
+                        for f in files {
+                            eprintln!("wrote {}", f.display());
+                        }
+                    }
+                }
+                None if !quiet => print!("{}", summary(&plan, &tables, threads, secs)),
+                None => {}
+            }
+            Ok(())
+        }
+        Command::Check {
+            scene,
+            paths,
+            threads,
+            json,
+        } => {
+            let scene = Scene::load(&scene)?;
+            let plan = Plan::new(
+                &scene,
+                &Overrides {
+                    paths,
+                    ..Default::default()
+                },
+            )?;
+            let info = plan.info(threads_or_default(threads));
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&info).unwrap_or_default()
+                );
+            } else {
+                print!("{}", describe(&plan, &info));
+            }
+            Ok(())
+        }
+        Command::Scenes { action: None } => {
+            for s in BUILTIN_SCENES {
+                println!("{:<12} {}", s.name, s.summary);
+            }
+            Ok(())
+        }
+        Command::Scenes {
+            action: Some(ScenesAction::Show { name }),
+        } => {
+            print!("{}", builtin_toml(&name)?);
+            Ok(())
+        }
+        Command::Materials => {
+            println!(
+                "{:<10} {:>8} {:>8} {:>10} {:>7} {:>9} {:>8}  source",
+                "name", "rho", "cv", "Y1", "Tm", "eta_m", "B"
+            );
+            let f = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.4}"));
+            let e = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.3e}"));
+            for m in builtin_materials() {
+                let v = &m.values;
+                println!(
+                    "{:<10} {:>8} {:>8} {:>10} {:>7} {:>9} {:>8}  {}",
+                    m.name,
+                    f(v.rho),
+                    f(v.cv),
+                    e(v.y1),
+                    f(v.tm),
+                    e(v.eta_m),
+                    f(v.b),
+                    m.source
+                );
+            }
+            println!("units: rho kg/m^3, cv J/(kg K), Y1 Pa, Tm K, eta_m Pa s, B K");
+            Ok(())
+        }
+    }
+}
+
+/// The plan as `check` prints it.
+pub fn describe(plan: &Plan, info: &stochpore_core::scene::plan::PlanInfo) -> String {
+    let mut s = String::new();
+    let st = &info.stability;
+    let m = &info.material;
+    let mut line = |k: &str, v: String| s.push_str(&format!("{k:<22} {v}\n"));
+    let variant = serde_json::to_value(info.variant).unwrap_or_default();
+    line("variant", variant.as_str().unwrap_or("?").to_string());
+    line(
+        "state",
+        format!("{} values: {}", info.state_size, info.state),
+    );
+    line(
+        "material",
+        format!(
+            "rho = {} kg/m^3, Y = {:.4e} Pa, eta = {:.4e} Pa s",
+            m.rho, m.y, m.eta
+        ),
+    );
+    line(
+        "noise",
+        match info.noise {
+            stochpore_core::noise::NoiseGain::None => "none (one deterministic path)".to_string(),
+            stochpore_core::noise::NoiseGain::Uniform { sigma } => {
+                format!("uniform, sigma0 = {sigma:e} Pa s^0.5")
+            }
+            stochpore_core::noise::NoiseGain::White { sigma } => {
+                format!("white, sigma0 = {sigma:e} Pa m^0.5 s^0.5")
+            }
+        },
+    );
+    line(
+        "solver",
+        format!("{:?} (strong order {})", info.solver, info.strong_order).to_lowercase(),
+    );
+    line("dt", format!("{:e} s (largest step)", info.dt_max));
+    line(
+        "steps",
+        format!(
+            "{} per path over {} output times",
+            info.steps, info.output_times
+        ),
+    );
+    line(
+        "paths",
+        format!(
+            "{} simulated ({} requested), seed {}, chunk {}",
+            info.paths, info.paths_requested, info.seed, info.chunk
+        ),
+    );
+    line(
+        "path-steps",
+        format!("{:.3e}", info.paths as f64 * info.steps as f64),
+    );
+    line(
+        "memory",
+        format!(
+            "about {:.1} MiB",
+            info.memory_bytes as f64 / (1024.0 * 1024.0)
+        ),
+    );
+    line(
+        "collapse threshold",
+        format!("P_c = {:.4e} Pa (static, at a0)", plan.p_threshold),
+    );
+    line("inertial time", format!("{:.3e} s", info.t_inertial));
+    line(
+        "explicit dt limit",
+        format!(
+            "{:.3e} s at a0, {:.3e} s at the collapse radius",
+            st.dt_limit_at_a0, st.dt_limit_at_collapse
+        ),
+    );
+    if st.unstable_below > 0.0 && st.unstable_below < plan.model.a0 {
+        line(
+            "note",
+            format!(
+                "dt exceeds the explicit limit for a < {:.3e} m ({:.3} a0)",
+                st.unstable_below,
+                st.unstable_below / plan.model.a0
+            ),
+        );
+    }
+    for w in &info.warnings {
+        s.push_str(&format!("warning: {w}\n"));
+    }
+    s
+}
+
+fn f64s<'a>(t: &'a stochpore_core::ensemble::Table, name: &str) -> &'a [f64] {
+    match t.column(name) {
+        Some(ColumnData::F64(v)) => v,
+        _ => &[],
+    }
+}
+
+/// A readable digest: each variable at up to six output times, and collapses.
+pub fn summary(plan: &Plan, t: &Tables, threads: usize, secs: f64) -> String {
+    let mut s = format!(
+        "{} paths x {} steps on {} threads in {:.2} s ({:.1} ns per path-step)\n",
+        plan.paths,
+        plan.grid.total_steps,
+        threads,
+        secs,
+        secs * 1e9 / (plan.paths as f64 * plan.grid.total_steps as f64).max(1.0)
+    );
+    let nt = plan.grid.times.len();
+    let nv = plan.vars.len();
+    let picks: Vec<usize> = if nt <= 6 {
+        (0..nt).collect()
+    } else {
+        (0..6).map(|i| i * (nt - 1) / 5).collect()
+    };
+    let qnames: Vec<String> = plan
+        .quantiles
+        .iter()
+        .map(|&q| stochpore_core::ensemble::quantile_column(q))
+        .collect();
+    let (mean, std) = (f64s(&t.moments, "mean"), f64s(&t.moments, "std"));
+    for (vi, var) in plan.vars.iter().enumerate() {
+        s.push_str(&format!(
+            "\n{:<12} {:>12} {:>12}",
+            var.name(),
+            "mean",
+            "std"
+        ));
+        for q in &qnames {
+            s.push_str(&format!(" {q:>12}"));
+        }
+        s.push('\n');
+        for &k in &picks {
+            let r = k * nv + vi;
+            s.push_str(&format!(
+                "t={:<10.4e} {:>12.5e} {:>12.5e}",
+                plan.grid.times[k], mean[r], std[r]
+            ));
+            for q in &qnames {
+                s.push_str(&format!(" {:>12.5e}", f64s(&t.moments, q)[r]));
+            }
+            s.push('\n');
+        }
+    }
+    let frac = f64s(&t.events, "fraction");
+    s.push_str(&format!(
+        "\ncollapsed by t_end = {:.4e} s: {:.4} (sem {:.2e})\n",
+        plan.grid.times[nt - 1],
+        frac[nt - 1],
+        f64s(&t.events, "sem")[nt - 1]
+    ));
+    s
+}

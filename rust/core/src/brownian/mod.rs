@@ -1,0 +1,70 @@
+//! Brownian increments of one path. The stream of path `i` under seed `s` is
+//! ChaCha8 keyed by `s` on stream `i`, read in step order: the increments are a
+//! function of (seed, path index, step time) alone, whatever thread or chunk
+//! simulates the path.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+pub struct PathNoise {
+    rng: ChaCha8Rng,
+}
+
+impl PathNoise {
+    pub fn new(seed: u64, path: u64) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(path);
+        PathNoise { rng }
+    }
+
+    /// A standard normal variate (the increment over a step of 1 s).
+    #[inline(always)]
+    pub fn normal(&mut self) -> f64 {
+        StandardNormal.sample(&mut self.rng)
+    }
+
+    /// An increment W(t + h) - W(t) given sqrt(h) (s^0.5).
+    #[inline(always)]
+    pub fn increment(&mut self, sqrt_h: f64) -> f64 {
+        sqrt_h * self.normal()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn streams_depend_only_on_seed_and_path() {
+        let a: Vec<f64> = (0..5)
+            .map(|_| 0.0)
+            .scan(PathNoise::new(3, 17), |n, _| Some(n.normal()))
+            .collect();
+        let b: Vec<f64> = (0..5)
+            .map(|_| 0.0)
+            .scan(PathNoise::new(3, 17), |n, _| Some(n.normal()))
+            .collect();
+        let c: Vec<f64> = (0..5)
+            .map(|_| 0.0)
+            .scan(PathNoise::new(3, 18), |n, _| Some(n.normal()))
+            .collect();
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+    }
+
+    #[test]
+    fn increments_have_unit_variance() {
+        let mut n = PathNoise::new(1, 0);
+        let m = 200_000;
+        let xs: Vec<f64> = (0..m).map(|_| n.normal()).collect();
+        let mean = xs.iter().sum::<f64>() / m as f64;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (m - 1) as f64;
+        // 5 standard errors: sd(mean) = 1/sqrt(m), sd(var) = sqrt(2/m).
+        assert!(mean.abs() < 5.0 / (m as f64).sqrt(), "mean {mean}");
+        assert!(
+            (var - 1.0).abs() < 5.0 * (2.0 / m as f64).sqrt(),
+            "var {var}"
+        );
+    }
+}

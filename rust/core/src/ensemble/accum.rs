@@ -1,0 +1,70 @@
+//! Accumulators of a chunk and of the whole run, and their merge.
+
+use crate::scene::plan::Plan;
+use crate::stats::{Moments, QuantileSketch};
+
+/// One sampled value: (path, output index, variable index, value).
+pub type Sample = (u64, u32, u16, f64);
+
+/// Results of one chunk: moments per leaf (merged later in leaf order), one
+/// sketch per cell, collapse counts per output time, sampled values.
+pub struct ChunkAcc {
+    pub leaves: Vec<Vec<Moments>>,
+    pub sketches: Vec<QuantileSketch>,
+    pub collapsed: Vec<u64>,
+    pub samples: Vec<Sample>,
+}
+
+impl ChunkAcc {
+    pub fn new(plan: &Plan) -> Self {
+        let cells = plan.grid.times.len() * plan.vars.len();
+        ChunkAcc {
+            leaves: Vec::new(),
+            sketches: vec![QuantileSketch::new(plan.quantile_accuracy); cells],
+            collapsed: vec![0; plan.grid.times.len()],
+            samples: Vec::new(),
+        }
+    }
+}
+
+/// The whole run's accumulators.
+pub struct RunAcc {
+    pub moments: Vec<Moments>,
+    pub sketches: Vec<QuantileSketch>,
+    pub collapsed: Vec<u64>,
+    pub samples: Vec<Sample>,
+    pub paths: u64,
+    /// Per-cell offset of the values held by the sketches.
+    pub reference: Vec<f64>,
+}
+
+impl RunAcc {
+    pub fn new(plan: &Plan, reference: Vec<f64>) -> Self {
+        let c = ChunkAcc::new(plan);
+        RunAcc {
+            reference,
+            moments: vec![Moments::default(); c.sketches.len()],
+            sketches: c.sketches,
+            collapsed: c.collapsed,
+            samples: Vec::new(),
+            paths: 0,
+        }
+    }
+
+    /// Absorb chunks strictly in chunk order.
+    pub fn absorb(&mut self, c: ChunkAcc, paths: u64) {
+        for leaf in &c.leaves {
+            for (g, m) in self.moments.iter_mut().zip(leaf) {
+                g.merge(m);
+            }
+        }
+        for (g, s) in self.sketches.iter_mut().zip(&c.sketches) {
+            g.merge(s);
+        }
+        for (g, n) in self.collapsed.iter_mut().zip(&c.collapsed) {
+            *g += n;
+        }
+        self.samples.extend(c.samples);
+        self.paths += paths;
+    }
+}

@@ -1,0 +1,157 @@
+//! Running a plan on a worker thread, so that the caller can poll for
+//! signals (Ctrl-C), draw progress and cancel. Python's signal check works
+//! only on the main thread, hence the worker.
+
+use super::table::Tables;
+use crate::error::{Error, Result};
+use crate::scene::plan::Plan;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+#[derive(Debug, Default)]
+pub struct Control {
+    pub cancel: AtomicBool,
+    /// Paths finished so far.
+    pub done: AtomicU64,
+}
+
+pub struct RunHandle {
+    control: Arc<Control>,
+    rx: mpsc::Receiver<Result<Tables>>,
+    worker: Option<JoinHandle<()>>,
+    total: u64,
+    started: Instant,
+}
+
+impl RunHandle {
+    pub fn spawn(plan: Plan, threads: usize) -> RunHandle {
+        let control = Arc::new(Control::default());
+        let (tx, rx) = mpsc::channel();
+        let total = plan.paths;
+        let c = Arc::clone(&control);
+        let worker = std::thread::spawn(move || {
+            let _ = tx.send(super::run(&plan, threads, &c));
+        });
+        RunHandle {
+            control,
+            rx,
+            worker: Some(worker),
+            total,
+            started: Instant::now(),
+        }
+    }
+
+    /// The result if the run ended within `timeout`.
+    pub fn wait(&mut self, timeout: Duration) -> Option<Result<Tables>> {
+        match self.rx.recv_timeout(timeout) {
+            Ok(r) => {
+                self.join();
+                Some(r)
+            }
+            Err(mpsc::RecvTimeoutError::Timeout) => None,
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                self.join();
+                Some(Err(Error::Output {
+                    path: "<run>".into(),
+                    reason: "the worker thread stopped without a result".into(),
+                }))
+            }
+        }
+    }
+
+    /// Ask the run to stop and wait for it (it checks once per segment and leaf).
+    pub fn cancel(&mut self) {
+        self.control.cancel.store(true, Ordering::Relaxed);
+        self.join();
+    }
+
+    fn join(&mut self) {
+        if let Some(w) = self.worker.take() {
+            let _ = w.join();
+        }
+    }
+
+    /// (paths done, paths in all).
+    pub fn progress(&self) -> (u64, u64) {
+        (self.control.done.load(Ordering::Relaxed), self.total)
+    }
+
+    pub fn elapsed(&self) -> Duration {
+        self.started.elapsed()
+    }
+}
+
+/// A progress bar on stderr that appears only for runs longer than a second.
+#[cfg(feature = "progress")]
+pub struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    enabled: bool,
+}
+
+#[cfg(feature = "progress")]
+impl Progress {
+    pub fn new(enabled: bool) -> Self {
+        Progress { bar: None, enabled }
+    }
+
+    pub fn update(&mut self, h: &RunHandle) {
+        if !self.enabled {
+            return;
+        }
+        let (done, total) = h.progress();
+        if self.bar.is_none() && h.elapsed() > Duration::from_secs(1) {
+            let bar = indicatif::ProgressBar::new(total);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{spinner} {bar:40} {pos}/{len} paths  {elapsed} (eta {eta})",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            self.bar = Some(bar);
+        }
+        if let Some(b) = &self.bar {
+            b.set_position(done);
+        }
+    }
+
+    pub fn finish(&mut self) {
+        if let Some(b) = self.bar.take() {
+            b.finish_and_clear();
+        }
+    }
+}
+
+/// Run to completion. `poll` is called in a loop with the handle: it waits
+/// on it (e.g. `h.wait(100 ms)`), checks for interrupts, and returns the
+/// result once there is one. An error from `poll` cancels the run.
+pub fn run_polled<E: From<Error>>(
+    plan: Plan,
+    threads: usize,
+    progress: bool,
+    mut poll: impl FnMut(&mut RunHandle) -> std::result::Result<Option<Result<Tables>>, E>,
+) -> std::result::Result<Tables, E> {
+    let mut h = RunHandle::spawn(plan, threads);
+    #[cfg(feature = "progress")]
+    let mut bar = Progress::new(progress);
+    #[cfg(not(feature = "progress"))]
+    let _ = progress;
+    loop {
+        let step = poll(&mut h);
+        #[cfg(feature = "progress")]
+        match &step {
+            Ok(None) => bar.update(&h),
+            _ => bar.finish(),
+        }
+        match step {
+            Ok(Some(r)) => return r.map_err(E::from),
+            Ok(None) => {}
+            Err(e) => {
+                h.cancel();
+                return Err(e);
+            }
+        }
+    }
+}

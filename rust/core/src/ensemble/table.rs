@@ -1,0 +1,55 @@
+//! Column tables: what a run returns. Python wraps the columns in polars
+//! frames; the CLI writes them as CSV, JSON or Parquet.
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum ColumnData {
+    F64(Vec<f64>),
+    U64(Vec<u64>),
+    Str(Vec<&'static str>),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Column {
+    pub name: String,
+    pub data: ColumnData,
+}
+
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Table {
+    pub columns: Vec<Column>,
+}
+
+impl Table {
+    pub fn push(&mut self, name: impl Into<String>, data: ColumnData) {
+        self.columns.push(Column {
+            name: name.into(),
+            data,
+        });
+    }
+
+    pub fn rows(&self) -> usize {
+        self.columns.first().map_or(0, |c| match &c.data {
+            ColumnData::F64(v) => v.len(),
+            ColumnData::U64(v) => v.len(),
+            ColumnData::Str(v) => v.len(),
+        })
+    }
+
+    pub fn column(&self, name: &str) -> Option<&ColumnData> {
+        self.columns
+            .iter()
+            .find(|c| c.name == name)
+            .map(|c| &c.data)
+    }
+}
+
+/// Everything a run produces.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Tables {
+    /// One row per (t, variable): n, mean, std, sem, skew, kurt, min, max, quantiles.
+    pub moments: Table,
+    /// One row per (t, event): count, n, fraction, sem.
+    pub events: Table,
+    /// Long form path, t, variable, value of the sampled paths.
+    pub paths: Table,
+}

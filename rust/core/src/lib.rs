@@ -1,0 +1,17 @@
+//! stochpore-core: stochastic pore-collapse ensembles.
+//!
+//! Scene (TOML) -> [`scene::plan::Plan`] -> [`ensemble::run`] -> [`ensemble::Tables`].
+//! Units are SI throughout: Pa, m, s, K, kg.
+
+pub mod brownian;
+pub mod ensemble;
+pub mod error;
+pub mod models;
+pub mod noise;
+pub mod scene;
+pub mod solvers;
+pub mod stats;
+
+pub use error::{Error, Result};
+pub use scene::Scene;
+pub use scene::plan::{Overrides, Plan};

@@ -1,0 +1,28 @@
+//! Models: drift and diffusion of a fixed-size state. Nothing outside this
+//! folder knows their equations.
+
+pub mod loading;
+pub mod pore_iso;
+
+/// The right-hand side of a second-order SDE with dry (Coulomb-like) friction,
+///   da = v dt,  dv = (accel - friction sgn v) dt + noise dW,
+/// split so that a solver can treat the set-valued friction implicitly.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Forces {
+    /// Smooth part of dv/dt (m/s^2).
+    pub accel: f64,
+    /// Magnitude of the yield deceleration, >= 0 (m/s^2).
+    pub friction: f64,
+    /// Diffusion coefficient of v (m s^-1.5).
+    pub noise: f64,
+}
+
+/// A model with a position-like coordinate a (m) and its rate v (m/s).
+pub trait SecondOrder: Sync {
+    /// Forces at radius a (m), velocity v (m/s) and applied pressure p (Pa).
+    fn forces(&self, a: f64, v: f64, p: f64) -> Forces;
+    /// The absorbing radius (m): a path that reaches it has collapsed.
+    fn collapse_radius(&self) -> f64;
+    /// An output variable of state (a, v) under applied pressure p (Pa).
+    fn observe(&self, a: f64, v: f64, p: f64, var: crate::scene::Var) -> f64;
+}

@@ -1,0 +1,185 @@
+//! Isothermal Carroll-Holt hollow sphere with inertia (MODEL.md section 1):
+//! uniform yield stress Y and viscosity eta, so the stress integral is closed
+//! form and the state is (a, v).
+//!
+//!   a'' = { 2 Y ln(b/a) sgn(-a') - 4 eta (a'/a)(1 - a^3/b^3) - P
+//!           - rho a'^2 [2 (1 - a/b) - (1 - a^4/b^4)/2] } / (rho a (1 - a/b))
+//!         + g dW/dt,  g = -gain / (rho a (1 - a/b)),   b^3 = a^3 + V.
+
+use super::{Forces, SecondOrder};
+use crate::noise::NoiseGain;
+use crate::scene::Var;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoreIso {
+    /// Solid density (kg/m^3).
+    pub rho: f64,
+    /// Yield stress (Pa).
+    pub y: f64,
+    /// Viscosity (Pa s).
+    pub eta: f64,
+    /// Solid volume per 4 pi / 3: V = b0^3 - a0^3 (m^3).
+    pub vol: f64,
+    pub a0: f64,
+    /// Collapse radius (m).
+    pub a_min: f64,
+    pub noise: NoiseGain,
+    /// 1 / (rho V), cached (m^0 / kg).
+    pub inv_rho_vol: f64,
+    /// 4 eta / rho, cached (m^2/s).
+    pub visc_rate: f64,
+}
+
+/// Geometric factors at radius a (m), from u = V/a^3 = b^3/a^3 - 1 so that
+/// nothing cancels and only one log, one exp and one division are needed.
+#[derive(Debug, Clone, Copy)]
+pub struct Shell {
+    /// 1 / a (1/m).
+    pub r: f64,
+    /// ln(b/a).
+    pub ln_ba: f64,
+    /// x = a / b.
+    pub x: f64,
+    /// 1 / (rho a (1 - a/b)) = (1 + x + x^2) b^3 / (rho a V) (m^2/kg).
+    pub inv_m: f64,
+}
+
+impl PoreIso {
+    pub fn new(
+        rho: f64,
+        y: f64,
+        eta: f64,
+        vol: f64,
+        a0: f64,
+        a_min: f64,
+        noise: NoiseGain,
+    ) -> Self {
+        PoreIso {
+            rho,
+            y,
+            eta,
+            vol,
+            a0,
+            a_min,
+            noise,
+            inv_rho_vol: 1.0 / (rho * vol),
+            visc_rate: 4.0 * eta / rho,
+        }
+    }
+
+    #[inline(always)]
+    pub fn shell(&self, a: f64) -> Shell {
+        let r = 1.0 / a;
+        let a3 = a * a * a;
+        let u = self.vol * r * r * r;
+        // ln(1 + u) = 3 ln(b/a); ln is cheaper than ln_1p and exact enough for u > 1.
+        let l = if u > 1.0 { (1.0 + u).ln() } else { u.ln_1p() };
+        let ln_ba = l * (1.0 / 3.0);
+        let x = (-ln_ba).exp();
+        Shell {
+            r,
+            ln_ba,
+            x,
+            inv_m: (1.0 + x + x * x) * r * (a3 + self.vol) * self.inv_rho_vol,
+        }
+    }
+
+    pub fn outer_radius(&self, a: f64) -> f64 {
+        (a * a * a + self.vol).cbrt()
+    }
+
+    /// Distension alpha = b^3 / V.
+    pub fn distension(&self, a: f64) -> f64 {
+        (a * a * a + self.vol) / self.vol
+    }
+
+    /// Static Carroll-Holt threshold 2 Y ln(b/a) at radius a (Pa).
+    pub fn static_threshold(&self, a: f64) -> f64 {
+        2.0 * self.y * self.shell(a).ln_ba
+    }
+
+    /// Viscous damping rate of v at radius a (1/s): an explicit scheme is
+    /// stable for dt < 2 / rate.
+    pub fn viscous_rate(&self, a: f64) -> f64 {
+        let s = self.shell(a);
+        self.visc_rate * s.r * s.r * (1.0 + s.x + s.x * s.x)
+    }
+}
+
+impl SecondOrder for PoreIso {
+    #[inline(always)]
+    fn forces(&self, a: f64, v: f64, p: f64) -> Forces {
+        let s = self.shell(a);
+        let x = s.x;
+        // Divided by rho a (1 - x): the viscous term -4 eta (v/a)(1 - x^3) gives
+        // -4 eta v (1 + x + x^2) / (rho a^2); the kinetic term
+        // rho v^2 [2 (1 - x) - (1 - x^4)/2] gives v^2 [2 - (1 + x)(1 + x^2)/2] / a.
+        let viscous = -self.visc_rate * v * s.r * s.r * (1.0 + x + x * x);
+        let kinetic = v * v * s.r * (2.0 - 0.5 * (1.0 + x) * (1.0 + x * x));
+        Forces {
+            accel: viscous - kinetic - p * s.inv_m,
+            friction: 2.0 * self.y * s.ln_ba * s.inv_m,
+            noise: -self.noise.gain(a, s.ln_ba) * s.inv_m,
+        }
+    }
+
+    fn collapse_radius(&self) -> f64 {
+        self.a_min
+    }
+
+    fn observe(&self, a: f64, v: f64, p: f64, var: Var) -> f64 {
+        match var {
+            Var::A => a,
+            Var::V => v,
+            Var::Alpha => self.distension(a),
+            Var::B => self.outer_radius(a),
+            Var::Porosity => 1.0 - self.vol / (a * a * a + self.vol),
+            Var::P => p,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pore() -> PoreIso {
+        PoreIso::new(1900.0, 1e8, 0.1, 7e-18, 1e-6, 1e-8, NoiseGain::None)
+    }
+
+    #[test]
+    fn forces_match_the_draft_formula() {
+        // MODEL.md's a'' written out directly, with b from cbrt.
+        let m = pore();
+        for (a, v, p) in [
+            (1e-8, -3e3, 1e9),
+            (1e-7, 50.0, 2e8),
+            (1e-6, -400.0, 1e9),
+            (3e-6, 20.0, -1e8),
+        ] {
+            let b = (a * a * a + m.vol).cbrt();
+            let mass = m.rho * a * (1.0 - a / b);
+            let visc = -4.0 * m.eta * (v / a) * (1.0 - (a / b).powi(3));
+            let kin = m.rho * v * v * (2.0 * (1.0 - a / b) - 0.5 * (1.0 - (a / b).powi(4)));
+            let f = m.forces(a, v, p);
+            let expect = (visc - p - kin) / mass;
+            assert!(
+                (f.accel - expect).abs() <= 1e-11 * expect.abs(),
+                "{a} {v}: {} vs {expect}",
+                f.accel
+            );
+            let fric = 2.0 * m.y * (b / a).ln() / mass;
+            assert!((f.friction - fric).abs() <= 1e-12 * fric);
+            assert!((m.outer_radius(a) - b).abs() <= 1e-15 * b);
+        }
+    }
+
+    #[test]
+    fn static_threshold_is_carroll_holt() {
+        // 2 Y ln(b/a) = (2Y/3) ln(alpha/(alpha-1))
+        let m = pore();
+        let alpha = m.distension(m.a0);
+        let expect = 2.0 * m.y / 3.0 * (alpha / (alpha - 1.0)).ln();
+        assert!((m.static_threshold(m.a0) - expect).abs() < 1e-6 * expect);
+    }
+}

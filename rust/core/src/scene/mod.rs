@@ -1,0 +1,48 @@
+//! Scenes: the TOML schema, its parsing and validation, the built-ins, and the
+//! plan that compiles a scene into the model variant and step grid it needs.
+
+pub mod builtin;
+pub mod material;
+pub mod parse;
+pub mod plan;
+pub mod schema;
+pub mod validate;
+
+pub use schema::*;
+
+use crate::error::{Error, Result};
+use std::path::Path;
+
+impl Scene {
+    /// Parse and validate TOML text.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Scene> {
+        let s = parse::from_toml(text, origin)?;
+        validate::validate(&s)?;
+        Ok(s)
+    }
+
+    /// Read a scene file, or a built-in scene when `spec` is not an existing path.
+    pub fn load(spec: &str) -> Result<Scene> {
+        let path = Path::new(spec);
+        if path.exists() {
+            let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
+            Scene::from_toml(&text, spec)
+        } else if spec.ends_with(".toml") || spec.contains('/') {
+            Err(Error::Io {
+                path: path.to_path_buf(),
+                source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such scene file"),
+            })
+        } else {
+            let s = builtin::builtin(spec)?;
+            validate::validate(&s)?;
+            Ok(s)
+        }
+    }
+
+    pub fn to_toml(&self) -> String {
+        parse::to_toml(self)
+    }
+}

@@ -1,0 +1,359 @@
+//! Scene -> Plan: the one place that decides what a scene needs. It picks the
+//! model variant (a noise-free scene is one deterministic path), resolves the
+//! material, and lays the step grid so that every output time and every
+//! loading breakpoint is a step boundary.
+
+use super::material::{IsothermalMaterial, isothermal};
+use super::schema::{Collapsed, Method, Scene, Times, Var};
+use super::validate::validate;
+use crate::ensemble::LEAF;
+use crate::error::Result;
+use crate::models::loading::{Linear, PressureHistory};
+use crate::models::pore_iso::PoreIso;
+use crate::noise::NoiseGain;
+use serde::Serialize;
+
+/// Run-time choices that override the scene's `[ensemble]`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Overrides {
+    pub paths: Option<u64>,
+    pub seed: Option<u64>,
+    pub chunk: Option<u64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Variant {
+    /// Isothermal, inertial, no noise: one path stands for the ensemble.
+    IsothermalDeterministic,
+    /// Isothermal, inertial, with noise: state (a, v), one Wiener process.
+    IsothermalStochastic,
+}
+
+/// A run of equal steps between two knots of the grid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    pub t0: f64,
+    pub steps: u64,
+    pub h: f64,
+    pub sqrt_h: f64,
+    pub load: Linear,
+    /// Output index recorded at the end of the segment.
+    pub record: Option<usize>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grid {
+    pub segments: Vec<Segment>,
+    /// Output times (s).
+    pub times: Vec<f64>,
+    /// Applied pressure at each output time (Pa), from the piece just before it.
+    pub pressure: Vec<f64>,
+    /// Whether output 0 is t = 0 (recorded before the first step).
+    pub record_initial: bool,
+    pub total_steps: u64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Stability {
+    /// Viscous damping rate of v at a0 and at the collapse radius (1/s).
+    pub rate_at_a0: f64,
+    pub rate_at_collapse: f64,
+    /// Largest stable explicit step, 2 / rate (s).
+    pub dt_limit_at_a0: f64,
+    pub dt_limit_at_collapse: f64,
+    /// Radius below which dt exceeds the explicit limit (m); 0 if never.
+    pub unstable_below: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub scene: Scene,
+    pub variant: Variant,
+    pub material: IsothermalMaterial,
+    pub model: PoreIso,
+    pub method: Method,
+    pub grid: Grid,
+    /// Paths simulated (1 for a deterministic variant).
+    pub paths: u64,
+    pub seed: u64,
+    /// Paths per parallel work item, a multiple of `LEAF`.
+    pub chunk: u64,
+    pub vars: Vec<Var>,
+    pub quantiles: Vec<f64>,
+    pub sample_paths: u64,
+    pub collapsed: Collapsed,
+    pub quantile_accuracy: f64,
+    pub stability: Stability,
+    /// Static Carroll-Holt collapse threshold at a0 (Pa).
+    pub p_threshold: f64,
+    /// Inertial time a0 sqrt(rho / |P|max) (s).
+    pub t_inertial: f64,
+    pub warnings: Vec<String>,
+}
+
+/// What `check` prints and Python's `Result.plan` holds.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlanInfo {
+    pub variant: Variant,
+    pub state_size: usize,
+    pub state: &'static str,
+    pub solver: Method,
+    pub strong_order: f64,
+    pub dt_max: f64,
+    pub steps: u64,
+    pub output_times: usize,
+    pub paths: u64,
+    pub paths_requested: u64,
+    pub seed: u64,
+    pub chunk: u64,
+    pub material: IsothermalMaterial,
+    pub noise: NoiseGain,
+    pub p_threshold: f64,
+    pub t_inertial: f64,
+    pub stability: Stability,
+    pub memory_bytes: u64,
+    pub warnings: Vec<String>,
+}
+
+fn time_list(s: &Scene) -> Vec<f64> {
+    let t_end = s.output.t_end;
+    match &s.output.times {
+        Times::Count(n) => {
+            let n = *n as usize;
+            (0..n)
+                .map(|i| {
+                    if i + 1 == n {
+                        t_end
+                    } else {
+                        t_end * i as f64 / (n - 1) as f64
+                    }
+                })
+                .collect()
+        }
+        Times::List(v) => v.clone(),
+    }
+}
+
+fn grid(s: &Scene, history: &PressureHistory) -> Grid {
+    let times = time_list(s);
+    let t_end = s.output.t_end;
+    let last_output = times[times.len() - 1];
+    // Knots: outputs and loading breakpoints; nothing past the last output.
+    let mut knots: Vec<(f64, Option<usize>)> = times
+        .iter()
+        .enumerate()
+        .map(|(i, &t)| (t, Some(i)))
+        .collect();
+    for &b in history.breakpoints() {
+        if b > 0.0 && b < last_output.min(t_end) && !times.contains(&b) {
+            knots.push((b, None));
+        }
+    }
+    knots.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let record_initial = times[0] == 0.0;
+    let dt = s.solver.dt;
+    let mut segments = Vec::new();
+    let mut t = 0.0;
+    for (tk, rec) in knots {
+        if tk <= t {
+            continue;
+        }
+        let span = tk - t;
+        // A relative slack keeps dt that divides the span exactly from adding a step.
+        let steps = ((span / dt) * (1.0 - 1e-12)).ceil().max(1.0) as u64;
+        let h = span / steps as f64;
+        segments.push(Segment {
+            t0: t,
+            steps,
+            h,
+            sqrt_h: h.sqrt(),
+            load: history.piece(0.5 * (t + tk)),
+            record: rec,
+        });
+        t = tk;
+    }
+    let mut pressure = vec![0.0; times.len()];
+    if record_initial {
+        pressure[0] = history.piece(0.0).at(0.0);
+    }
+    for seg in &segments {
+        if let Some(k) = seg.record {
+            pressure[k] = seg.load.at(seg.t0 + seg.h * seg.steps as f64);
+        }
+    }
+    let total_steps = segments.iter().map(|g| g.steps).sum();
+    Grid {
+        segments,
+        times,
+        pressure,
+        record_initial,
+        total_steps,
+    }
+}
+
+/// The radius (m) under which the viscous rate makes dt explicitly unstable,
+/// found by bisection on the monotone rate; 0 when dt is stable down to collapse.
+fn unstable_below(model: &PoreIso, dt: f64) -> f64 {
+    let unstable = |a: f64| dt * model.viscous_rate(a) > 2.0;
+    if !unstable(model.a_min) {
+        return 0.0;
+    }
+    if unstable(model.a0) {
+        return model.a0;
+    }
+    let (mut lo, mut hi) = (model.a_min, model.a0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if unstable(mid) { lo = mid } else { hi = mid }
+    }
+    hi
+}
+
+/// Typical size of one quantile sketch (B): a few thousand 8-byte buckets.
+const SKETCH_BYTES: u64 = 16 * 1024;
+const MOMENTS_BYTES: u64 = std::mem::size_of::<crate::stats::Moments>() as u64;
+
+impl Plan {
+    pub fn new(scene: &Scene, o: &Overrides) -> Result<Plan> {
+        let mut scene = scene.clone();
+        if let Some(p) = o.paths {
+            scene.ensemble.paths = p;
+        }
+        if let Some(s) = o.seed {
+            scene.ensemble.seed = s;
+        }
+        if let Some(c) = o.chunk {
+            scene.ensemble.chunk = c;
+        }
+        validate(&scene)?;
+        let material = isothermal(&scene.material, scene.physics.t0)?;
+        let g = &scene.geometry;
+        let vol = match (g.b0, g.alpha0) {
+            (Some(b0), _) => b0.powi(3) - g.a0.powi(3),
+            (None, Some(al)) => g.a0.powi(3) / (al - 1.0),
+            (None, None) => unreachable!("validate requires b0 or alpha0"),
+        };
+        let noise = NoiseGain::new(&scene.noise);
+        let model = PoreIso::new(
+            material.rho,
+            material.y,
+            material.eta,
+            vol,
+            g.a0,
+            scene.output.collapse * g.a0,
+            noise,
+        );
+        let variant = if noise.is_none() {
+            Variant::IsothermalDeterministic
+        } else {
+            Variant::IsothermalStochastic
+        };
+        let history = PressureHistory::new(&scene.loading);
+        let grid = grid(&scene, &history);
+        let rate_a0 = model.viscous_rate(g.a0);
+        let rate_c = model.viscous_rate(model.a_min);
+        let stability = Stability {
+            rate_at_a0: rate_a0,
+            rate_at_collapse: rate_c,
+            dt_limit_at_a0: 2.0 / rate_a0,
+            dt_limit_at_collapse: 2.0 / rate_c,
+            unstable_below: unstable_below(&model, scene.solver.dt),
+        };
+        let p_max = grid
+            .segments
+            .iter()
+            .flat_map(|s| {
+                [
+                    s.load.at(s.t0).abs(),
+                    s.load.at(s.t0 + s.h * s.steps as f64).abs(),
+                ]
+            })
+            .fold(0.0_f64, f64::max);
+        let t_inertial = if p_max > 0.0 {
+            g.a0 * (material.rho / p_max).sqrt()
+        } else {
+            f64::INFINITY
+        };
+        let dt = scene.solver.dt;
+        let mut warnings = Vec::new();
+        if dt > stability.dt_limit_at_a0 {
+            warnings.push(format!(
+                "solver.dt = {dt:e} s exceeds the explicit stability limit {:.3e} s at a0 (viscous rate {:.3e} 1/s): \
+                 the run will blow up or oscillate; reduce dt",
+                stability.dt_limit_at_a0, rate_a0
+            ));
+        }
+        if dt > t_inertial / 20.0 {
+            warnings.push(format!(
+                "solver.dt = {dt:e} s is coarse against the inertial time {t_inertial:.3e} s: expect O(dt) bias"
+            ));
+        }
+        let paths = if variant == Variant::IsothermalDeterministic {
+            1
+        } else {
+            scene.ensemble.paths
+        };
+        let chunk = scene.ensemble.chunk.div_ceil(LEAF) * LEAF;
+        let o = &scene.output;
+        Ok(Plan {
+            variant,
+            material,
+            model,
+            method: scene.solver.method,
+            grid,
+            paths,
+            seed: scene.ensemble.seed,
+            chunk,
+            vars: o.variables.clone(),
+            quantiles: o.quantiles.clone(),
+            sample_paths: o.sample_paths.min(paths),
+            collapsed: o.collapsed,
+            quantile_accuracy: o.quantile_accuracy,
+            stability,
+            p_threshold: model.static_threshold(g.a0),
+            t_inertial,
+            warnings,
+            scene,
+        })
+    }
+
+    /// Peak memory estimate (B) of a run on `threads` threads: the merged
+    /// tables, the chunk results in flight, and the sampled paths. It does
+    /// not grow with paths x times.
+    pub fn memory_bytes(&self, threads: usize) -> u64 {
+        let cells = (self.grid.times.len() * self.vars.len()) as u64;
+        let per_chunk = cells * (SKETCH_BYTES + MOMENTS_BYTES * (self.chunk / LEAF))
+            + 8 * self.grid.times.len() as u64;
+        let in_flight = crate::ensemble::wave_chunks(threads) as u64 * per_chunk;
+        let samples = self.sample_paths * cells * 40;
+        cells * (SKETCH_BYTES + MOMENTS_BYTES) + in_flight + samples
+    }
+
+    pub fn info(&self, threads: usize) -> PlanInfo {
+        PlanInfo {
+            variant: self.variant,
+            state_size: 2,
+            state: "a (m), v (m/s)",
+            solver: self.method,
+            strong_order: match self.method {
+                Method::Euler => <crate::solvers::Euler as crate::solvers::Scheme>::STRONG_ORDER,
+                Method::Heun => <crate::solvers::Heun as crate::solvers::Scheme>::STRONG_ORDER,
+            },
+            dt_max: self.scene.solver.dt,
+            steps: self.grid.total_steps,
+            output_times: self.grid.times.len(),
+            paths: self.paths,
+            paths_requested: self.scene.ensemble.paths,
+            seed: self.seed,
+            chunk: self.chunk,
+            material: self.material,
+            noise: self.model.noise,
+            p_threshold: self.p_threshold,
+            t_inertial: self.t_inertial,
+            stability: self.stability,
+            memory_bytes: self.memory_bytes(threads),
+            warnings: self.warnings.clone(),
+        }
+    }
+}

@@ -1,0 +1,337 @@
+//! The scene file, as typed structs. Units are SI: Pa, m, s, K, kg.
+//! Parsing checks keys and types; `validate` checks values; `plan` decides
+//! what the scene needs.
+
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    pub model: ModelKind,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub description: Option<String>,
+    pub material: Material,
+    pub geometry: Geometry,
+    pub loading: Loading,
+    #[serde(default)]
+    pub physics: Physics,
+    #[serde(default)]
+    pub noise: Noise,
+    pub solver: Solver,
+    #[serde(default)]
+    pub ensemble: Ensemble,
+    pub output: Output,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelKind {
+    Pore,
+}
+
+/// Material constants. `name` loads a built-in set; any other key overrides it.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Solid density rho_s (kg/m^3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rho: Option<f64>,
+    /// Isothermal yield stress Y (Pa).
+    #[serde(rename = "Y", default, skip_serializing_if = "Option::is_none")]
+    pub y: Option<f64>,
+    /// Isothermal viscosity eta (Pa s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eta: Option<f64>,
+    /// Cold yield stress Y1 of Y(T) = Y1 (1 - T/Tm) (Pa).
+    #[serde(rename = "Y1", default, skip_serializing_if = "Option::is_none")]
+    pub y1: Option<f64>,
+    /// Melting temperature Tm (K).
+    #[serde(rename = "Tm", default, skip_serializing_if = "Option::is_none")]
+    pub tm: Option<f64>,
+    /// Viscosity at the melting point eta_m (Pa s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eta_m: Option<f64>,
+    /// Arrhenius constant B of eta(T) = eta_m exp[B (1/T - 1/Tm)] (K).
+    #[serde(rename = "B", default, skip_serializing_if = "Option::is_none")]
+    pub b: Option<f64>,
+    /// Specific heat Cv (J/(kg K)).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cv: Option<f64>,
+}
+
+/// Initial pore radius a0 and either the outer radius b0 or the distension alpha0.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Geometry {
+    /// Initial pore radius (m).
+    pub a0: f64,
+    /// Initial outer radius (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub b0: Option<f64>,
+    /// Initial distension b0^3 / (b0^3 - a0^3) (dimensionless, > 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha0: Option<f64>,
+}
+
+/// The applied pore pressure P(t) (Pa, compression positive).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum Loading {
+    /// P for t >= 0.
+    Step {
+        #[serde(rename = "P")]
+        p: f64,
+    },
+    /// Linear rise from 0 to P over `rise` seconds, then held.
+    Ramp {
+        #[serde(rename = "P")]
+        p: f64,
+        rise: f64,
+    },
+    /// P for 0 <= t < duration, then 0.
+    Pulse {
+        #[serde(rename = "P")]
+        p: f64,
+        duration: f64,
+    },
+    /// Piecewise-linear through (times, values), held constant outside.
+    Table { times: Vec<f64>, values: Vec<f64> },
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Physics {
+    #[serde(default)]
+    pub thermal: bool,
+    #[serde(default = "yes")]
+    pub inertia: bool,
+    /// Initial (and, isothermal, constant) temperature (K).
+    #[serde(rename = "T0", default = "room_temperature")]
+    pub t0: f64,
+}
+
+impl Default for Physics {
+    fn default() -> Self {
+        Physics {
+            thermal: false,
+            inertia: true,
+            t0: room_temperature(),
+        }
+    }
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn room_temperature() -> f64 {
+    300.0
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Spatial {
+    /// One random stress across the whole shell.
+    #[default]
+    Uniform,
+    /// Independent at every radius (white in r and t).
+    White,
+}
+
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum Noise {
+    #[default]
+    None,
+    /// Constant strength sigma0: Pa s^0.5 (uniform) or Pa m^0.5 s^0.5 (white).
+    Constant {
+        sigma0: f64,
+        #[serde(default)]
+        spatial: Spatial,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    Euler,
+    Heun,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Solver {
+    pub method: Method,
+    /// Largest step (s); each interval between output times is split evenly.
+    pub dt: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ensemble {
+    #[serde(default = "default_paths")]
+    pub paths: u64,
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Paths per parallel work item (rounded up to a whole number of leaves).
+    #[serde(default = "default_chunk")]
+    pub chunk: u64,
+}
+
+impl Default for Ensemble {
+    fn default() -> Self {
+        Ensemble {
+            paths: default_paths(),
+            seed: default_seed(),
+            chunk: default_chunk(),
+        }
+    }
+}
+
+fn default_paths() -> u64 {
+    1000
+}
+fn default_seed() -> u64 {
+    1
+}
+fn default_chunk() -> u64 {
+    256
+}
+
+/// What is recorded about each path at the output times.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Var {
+    /// Pore radius (m).
+    #[serde(rename = "a")]
+    A,
+    /// Pore wall velocity da/dt (m/s).
+    #[serde(rename = "v")]
+    V,
+    /// Distension b^3/(b^3 - a^3) (dimensionless).
+    #[serde(rename = "alpha")]
+    Alpha,
+    /// Outer radius (m).
+    #[serde(rename = "b")]
+    B,
+    /// Porosity a^3/b^3 (dimensionless).
+    #[serde(rename = "porosity")]
+    Porosity,
+    /// Applied pressure (Pa).
+    #[serde(rename = "P")]
+    P,
+}
+
+impl Var {
+    pub const ALL: [Var; 6] = [Var::A, Var::V, Var::Alpha, Var::B, Var::Porosity, Var::P];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Var::A => "a",
+            Var::V => "v",
+            Var::Alpha => "alpha",
+            Var::B => "b",
+            Var::Porosity => "porosity",
+            Var::P => "P",
+        }
+    }
+}
+
+/// How a collapsed (absorbed) path enters the statistics after its collapse.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Collapsed {
+    /// It stays in the ensemble at a = collapse * a0, v = 0.
+    #[default]
+    Freeze,
+    /// It leaves the ensemble: moments are over open paths (n shrinks).
+    Drop,
+}
+
+/// Output times: a count of uniform times over [0, t_end], or an explicit list (s).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Times {
+    Count(u64),
+    List(Vec<f64>),
+}
+
+impl Serialize for Times {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Times::Count(n) => s.serialize_u64(*n),
+            Times::List(v) => v.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Times {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Times;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a count of output times (integer >= 2) or a list of times in s")
+            }
+            fn visit_u64<E: serde::de::Error>(self, n: u64) -> Result<Times, E> {
+                Ok(Times::Count(n))
+            }
+            fn visit_i64<E: serde::de::Error>(self, n: i64) -> Result<Times, E> {
+                u64::try_from(n)
+                    .map(Times::Count)
+                    .map_err(|_| E::custom(format!("a count of times must be >= 2, got {n}")))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<Times, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = seq.next_element::<f64>()? {
+                    v.push(x);
+                }
+                Ok(Times::List(v))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    /// End of the simulated window (s).
+    pub t_end: f64,
+    #[serde(default = "default_times")]
+    pub times: Times,
+    #[serde(default = "default_variables")]
+    pub variables: Vec<Var>,
+    #[serde(default = "default_quantiles")]
+    pub quantiles: Vec<f64>,
+    /// How many paths (the first ones by index) to record in full.
+    #[serde(default)]
+    pub sample_paths: u64,
+    /// Absorbing collapse at a <= collapse * a0 (dimensionless fraction).
+    #[serde(default = "default_collapse")]
+    pub collapse: f64,
+    #[serde(default)]
+    pub collapsed: Collapsed,
+    /// Relative value accuracy of the quantile sketch (dimensionless).
+    #[serde(default = "default_quantile_accuracy")]
+    pub quantile_accuracy: f64,
+}
+
+fn default_times() -> Times {
+    Times::Count(51)
+}
+fn default_variables() -> Vec<Var> {
+    vec![Var::A, Var::V, Var::Alpha]
+}
+fn default_quantiles() -> Vec<f64> {
+    vec![0.05, 0.5, 0.95]
+}
+fn default_collapse() -> f64 {
+    0.01
+}
+fn default_quantile_accuracy() -> f64 {
+    0.005
+}

@@ -1,0 +1,297 @@
+//! Value checks on a parsed scene. Each failure names the key and the value.
+
+use super::schema::{Loading, Material, Noise, Scene, Times};
+use crate::error::{Error, Result};
+
+/// Upper bounds that keep a run finite in time and memory.
+pub const MAX_STEPS: f64 = 1.0e11;
+pub const MAX_OUTPUT_TIMES: u64 = 100_000;
+pub const MAX_PATHS: u64 = 1 << 40;
+
+fn finite(key: &str, x: f64) -> Result<f64> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(Error::invalid(key, x, "must be a finite number"))
+    }
+}
+
+fn positive(key: &str, x: f64, unit: &str) -> Result<f64> {
+    finite(key, x)?;
+    if x > 0.0 {
+        Ok(x)
+    } else {
+        Err(Error::invalid(key, x, format!("must be > 0 ({unit})")))
+    }
+}
+
+fn non_negative(key: &str, x: f64, unit: &str) -> Result<f64> {
+    finite(key, x)?;
+    if x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(Error::invalid(key, x, format!("must be >= 0 ({unit})")))
+    }
+}
+
+fn material(m: &Material) -> Result<()> {
+    let checks: [(&str, Option<f64>, &str, bool); 8] = [
+        ("material.rho", m.rho, "kg/m^3", true),
+        ("material.Y", m.y, "Pa", false),
+        ("material.eta", m.eta, "Pa s", false),
+        ("material.Y1", m.y1, "Pa", false),
+        ("material.Tm", m.tm, "K", true),
+        ("material.eta_m", m.eta_m, "Pa s", true),
+        ("material.B", m.b, "K", false),
+        ("material.cv", m.cv, "J/(kg K)", true),
+    ];
+    for (key, val, unit, strict) in checks {
+        if let Some(x) = val {
+            if strict {
+                positive(key, x, unit)?;
+            } else {
+                non_negative(key, x, unit)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+fn loading(l: &Loading) -> Result<()> {
+    match l {
+        Loading::Step { p } => {
+            finite("loading.P", *p)?;
+        }
+        Loading::Ramp { p, rise } => {
+            finite("loading.P", *p)?;
+            positive("loading.rise", *rise, "s")?;
+        }
+        Loading::Pulse { p, duration } => {
+            finite("loading.P", *p)?;
+            positive("loading.duration", *duration, "s")?;
+        }
+        Loading::Table { times, values } => {
+            if times.is_empty() {
+                return Err(Error::invalid(
+                    "loading.times",
+                    "[]",
+                    "a table needs at least one point",
+                ));
+            }
+            if times.len() != values.len() {
+                return Err(Error::invalid(
+                    "loading.values",
+                    format!("{} values", values.len()),
+                    format!(
+                        "must have as many entries as loading.times ({})",
+                        times.len()
+                    ),
+                ));
+            }
+            for (i, t) in times.iter().enumerate() {
+                non_negative(&format!("loading.times[{i}]"), *t, "s")?;
+                if i > 0 && *t <= times[i - 1] {
+                    return Err(Error::invalid(
+                        format!("loading.times[{i}]"),
+                        t,
+                        format!("times must increase strictly (previous {})", times[i - 1]),
+                    ));
+                }
+            }
+            for (i, v) in values.iter().enumerate() {
+                finite(&format!("loading.values[{i}]"), *v)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Check every value of a parsed scene.
+pub fn validate(s: &Scene) -> Result<()> {
+    material(&s.material)?;
+    let g = &s.geometry;
+    positive("geometry.a0", g.a0, "m, the initial pore radius")?;
+    match (g.b0, g.alpha0) {
+        (Some(_), Some(_)) => {
+            return Err(Error::invalid(
+                "geometry.alpha0",
+                g.alpha0.unwrap_or_default(),
+                "give exactly one of geometry.b0 and geometry.alpha0, not both",
+            ));
+        }
+        (None, None) => {
+            return Err(Error::invalid(
+                "geometry.b0",
+                "missing",
+                "give geometry.b0 (m) or geometry.alpha0 (distension > 1)",
+            ));
+        }
+        (Some(b0), None) => {
+            positive("geometry.b0", b0, "m")?;
+            if b0 <= g.a0 {
+                return Err(Error::invalid(
+                    "geometry.b0",
+                    b0,
+                    format!("the outer radius must exceed geometry.a0 = {}", g.a0),
+                ));
+            }
+        }
+        (None, Some(al)) => {
+            finite("geometry.alpha0", al)?;
+            if al <= 1.0 {
+                return Err(Error::invalid(
+                    "geometry.alpha0",
+                    al,
+                    "the distension must be > 1",
+                ));
+            }
+        }
+    }
+    loading(&s.loading)?;
+    positive("physics.T0", s.physics.t0, "K")?;
+    if s.physics.thermal {
+        return Err(Error::invalid(
+            "physics.thermal",
+            true,
+            "the thermal (temperature-shell) variant is not in this release; use thermal = false",
+        ));
+    }
+    if !s.physics.inertia {
+        return Err(Error::invalid(
+            "physics.inertia",
+            false,
+            "the quasi-static (inertia-free) variant is not in this release; use inertia = true",
+        ));
+    }
+    if let Noise::Constant { sigma0, .. } = s.noise {
+        non_negative(
+            "noise.sigma0",
+            sigma0,
+            "Pa s^0.5, or Pa m^0.5 s^0.5 for white noise",
+        )?;
+    }
+    positive("solver.dt", s.solver.dt, "s")?;
+    let o = &s.output;
+    positive("output.t_end", o.t_end, "s")?;
+    let steps = o.t_end / s.solver.dt;
+    if steps > MAX_STEPS {
+        return Err(Error::invalid(
+            "solver.dt",
+            s.solver.dt,
+            format!(
+                "needs {steps:.3e} steps to reach output.t_end = {}; the limit is {MAX_STEPS:e}",
+                o.t_end
+            ),
+        ));
+    }
+    if s.ensemble.paths == 0 || s.ensemble.paths > MAX_PATHS {
+        return Err(Error::invalid(
+            "ensemble.paths",
+            s.ensemble.paths,
+            format!("must be between 1 and {MAX_PATHS}"),
+        ));
+    }
+    if s.ensemble.chunk == 0 {
+        return Err(Error::invalid("ensemble.chunk", 0, "must be >= 1 path"));
+    }
+    match &o.times {
+        Times::Count(n) => {
+            if *n < 2 || *n > MAX_OUTPUT_TIMES {
+                return Err(Error::invalid(
+                    "output.times",
+                    n,
+                    format!(
+                        "a count of times must be between 2 and {MAX_OUTPUT_TIMES} (it includes 0 and t_end)"
+                    ),
+                ));
+            }
+        }
+        Times::List(v) => {
+            if v.is_empty() || v.len() as u64 > MAX_OUTPUT_TIMES {
+                return Err(Error::invalid(
+                    "output.times",
+                    format!("{} entries", v.len()),
+                    format!("a list of times needs 1 to {MAX_OUTPUT_TIMES} entries"),
+                ));
+            }
+            for (i, t) in v.iter().enumerate() {
+                let key = format!("output.times[{i}]");
+                non_negative(&key, *t, "s")?;
+                if *t > o.t_end {
+                    return Err(Error::invalid(
+                        key,
+                        t,
+                        format!("lies after output.t_end = {}", o.t_end),
+                    ));
+                }
+                if i > 0 && *t <= v[i - 1] {
+                    return Err(Error::invalid(key, t, "times must increase strictly"));
+                }
+            }
+        }
+    }
+    if o.variables.is_empty() {
+        return Err(Error::invalid(
+            "output.variables",
+            "[]",
+            "name at least one variable",
+        ));
+    }
+    for (i, v) in o.variables.iter().enumerate() {
+        if o.variables[..i].contains(v) {
+            return Err(Error::invalid(
+                format!("output.variables[{i}]"),
+                v.name(),
+                "is listed twice",
+            ));
+        }
+    }
+    let mut names: Vec<String> = Vec::new();
+    for (i, q) in o.quantiles.iter().enumerate() {
+        let key = format!("output.quantiles[{i}]");
+        finite(&key, *q)?;
+        if *q <= 0.0 || *q >= 1.0 {
+            return Err(Error::invalid(
+                key,
+                q,
+                "a quantile must lie strictly between 0 and 1",
+            ));
+        }
+        let name = crate::ensemble::quantile_column(*q);
+        if names.contains(&name) {
+            return Err(Error::invalid(
+                key,
+                q,
+                format!("gives the column name {name} twice"),
+            ));
+        }
+        names.push(name);
+    }
+    if o.sample_paths > s.ensemble.paths {
+        return Err(Error::invalid(
+            "output.sample_paths",
+            o.sample_paths,
+            format!("cannot exceed ensemble.paths = {}", s.ensemble.paths),
+        ));
+    }
+    finite("output.collapse", o.collapse)?;
+    if o.collapse <= 0.0 || o.collapse >= 1.0 {
+        return Err(Error::invalid(
+            "output.collapse",
+            o.collapse,
+            "the collapse radius is a fraction of a0 strictly between 0 and 1",
+        ));
+    }
+    finite("output.quantile_accuracy", o.quantile_accuracy)?;
+    if o.quantile_accuracy < 1e-4 || o.quantile_accuracy > 0.1 {
+        return Err(Error::invalid(
+            "output.quantile_accuracy",
+            o.quantile_accuracy,
+            "the relative accuracy of quantiles must lie in [1e-4, 0.1]",
+        ));
+    }
+    // Resolving the material catches missing constants and unknown names.
+    let iso = super::material::isothermal(&s.material, s.physics.t0)?;
+    positive("material.rho", iso.rho, "kg/m^3")?;
+    Ok(())
+}
