@@ -1,0 +1,44 @@
+"""stochpore: Rust-accelerated ensembles of stochastic pore-collapse models.
+
+Units are SI throughout: Pa, m, s, K, kg. Quick use::
+
+    import stochpore
+    res = stochpore.run(stochpore.Scene.builtin("iso-bench"), paths=2000)
+    res.moments        # polars DataFrame, one row per (t, variable)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from . import _native
+from ._result import Result
+from ._run import run
+from ._scene import Scene
+from .errors import SceneError, SimulationError, StochporeError
+
+__version__: str = _native.__version__
+
+
+def builtin_scenes() -> list[tuple[str, str]]:
+    """The scenes shipped with the package, as (name, summary)."""
+    return list(_native.builtin_scenes())
+
+
+def materials() -> list[dict[str, Any]]:
+    """Built-in materials: rho (kg/m^3), cv (J/(kg K)), Y1 (Pa), Tm (K), eta_m (Pa s),
+    B (K), and the source of the values."""
+    return list(_native.materials())
+
+
+__all__ = [
+    "Result",
+    "Scene",
+    "SceneError",
+    "SimulationError",
+    "StochporeError",
+    "builtin_scenes",
+    "materials",
+    "run",
+    "__version__",
+]

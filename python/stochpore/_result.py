@@ -1,0 +1,125 @@
+"""Results of a run: polars tables of moments, events and sampled paths."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import polars as pl
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+# Units of the output variables, for labels.
+UNITS = {"a": "m", "v": "m/s", "alpha": "-", "b": "m", "porosity": "-", "P": "Pa"}
+
+
+def _frame(columns: dict[str, Any], schema: dict[str, Any]) -> pl.DataFrame:
+    if not columns or len(next(iter(columns.values()))) == 0:
+        return pl.DataFrame(schema=schema)
+    return pl.DataFrame(columns)
+
+
+class Result:
+    """The statistics of one ensemble run.
+
+    Attributes
+    ----------
+    moments : polars.DataFrame
+        One row per (t, variable): ``t`` (s), ``variable``, ``n`` (paths in the
+        statistic), ``mean``, ``std`` (sample, n - 1), ``sem`` (std/sqrt(n)),
+        ``skew`` (g1), ``kurt`` (excess, g2), ``min``, ``max``, and one column per
+        requested quantile named ``q`` + percent: q05, q50, q95, q02.5, q99.9.
+        Values are in the variable's SI unit. Undefined statistics are NaN.
+    events : polars.DataFrame
+        One row per (t, event): ``count`` and ``fraction`` of the ``n`` paths that
+        reached the event by t, and the binomial standard error ``sem``.
+    paths : polars.DataFrame
+        Long table ``path, t, variable, value`` of the first ``sample_paths`` paths.
+    plan : dict
+        What ran: variant, solver, steps, paths, seed, memory, stability limits.
+    """
+
+    def __init__(self, raw: dict[str, Any]) -> None:
+        self.plan: dict[str, Any] = raw["plan"]
+        self.moments: pl.DataFrame = _frame(raw["moments"], {"t": pl.Float64})
+        self.events: pl.DataFrame = _frame(
+            raw["events"],
+            {"t": pl.Float64, "event": pl.String, "count": pl.UInt64, "n": pl.UInt64,
+             "fraction": pl.Float64, "sem": pl.Float64},
+        )
+        self.paths: pl.DataFrame = _frame(
+            raw["paths"],
+            {"path": pl.UInt64, "t": pl.Float64, "variable": pl.String, "value": pl.Float64},
+        )
+
+    @property
+    def variables(self) -> list[str]:
+        return self.moments["variable"].unique(maintain_order=True).to_list()
+
+    @property
+    def quantile_columns(self) -> list[str]:
+        return [c for c in self.moments.columns if c.startswith("q")]
+
+    def write(self, path: str | os.PathLike[str]) -> list[Path]:
+        """Write the tables; the format comes from the suffix (.parquet or .csv).
+        The moments go to ``path``; events and sampled paths beside it as
+        ``STEM.events.EXT`` and ``STEM.paths.EXT``. Returns the files written."""
+        p = Path(path)
+        ext = p.suffix.lower()
+        if ext not in (".parquet", ".csv"):
+            raise ValueError(f"Result.write: unknown suffix {p.suffix!r}; use .parquet or .csv")
+        out = [(self.moments, p), (self.events, p.with_name(f"{p.stem}.events{ext}"))]
+        if self.paths.height:
+            out.append((self.paths, p.with_name(f"{p.stem}.paths{ext}")))
+        for frame, target in out:
+            if ext == ".parquet":
+                frame.write_parquet(target)
+            else:
+                frame.write_csv(target)
+        return [t for _, t in out]
+
+    def plot(
+        self,
+        variable: str = "a",
+        ax: Axes | None = None,
+        band: tuple[str, str] | None = None,
+        paths: bool = True,
+    ) -> Axes:
+        """Plot one variable against time: the mean, a +-1 std band, a quantile
+        band (default: the outermost requested quantiles) and the sampled paths."""
+        import matplotlib.pyplot as plt
+
+        if variable not in self.variables:
+            raise ValueError(f"variable {variable!r} was not recorded; have {self.variables}")
+        if ax is None:
+            _, ax = plt.subplots(figsize=(7, 4))
+        m = self.moments.filter(pl.col("variable") == variable).sort("t")
+        t = m["t"].to_numpy() * 1e9
+        mean, std = m["mean"].to_numpy(), m["std"].to_numpy()
+        ax.fill_between(t, mean - std, mean + std, alpha=0.25, color="C0", label="mean ± std")
+        qs = self.quantile_columns
+        band = band or ((qs[0], qs[-1]) if len(qs) >= 2 else None)
+        if band is not None:
+            lo, hi = band
+            ax.plot(t, m[lo].to_numpy(), "--", color="C1", lw=1)
+            ax.plot(t, m[hi].to_numpy(), "--", color="C1", lw=1, label=f"{lo}-{hi}")
+        if paths and self.paths.height:
+            sp = self.paths.filter(pl.col("variable") == variable)
+            for i, (_, g) in enumerate(sp.group_by("path", maintain_order=True)):
+                g = g.sort("t")
+                ax.plot(g["t"].to_numpy() * 1e9, g["value"].to_numpy(), color="0.4", lw=0.6,
+                        label="sample paths" if i == 0 else None)
+        ax.plot(t, mean, color="C0", lw=2, label="mean")
+        ax.set_xlabel("t (ns)")
+        ax.set_ylabel(f"{variable} ({UNITS.get(variable, '')})")
+        ax.legend(loc="best", fontsize="small")
+        return ax
+
+    def __repr__(self) -> str:
+        p = self.plan
+        return (
+            f"Result(variant={p['variant']!r}, paths={p['paths']}, steps={p['steps']}, "
+            f"times={p['output_times']}, variables={self.variables})"
+        )

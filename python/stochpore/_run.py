@@ -1,0 +1,38 @@
+"""Running scenes."""
+
+from __future__ import annotations
+
+import os
+
+from . import _native
+from ._result import Result
+from ._scene import Scene
+
+
+def run(
+    scene: Scene | str | os.PathLike[str],
+    paths: int | None = None,
+    seed: int | None = None,
+    threads: int | None = None,
+    progress: bool = True,
+    chunk: int | None = None,
+) -> Result:
+    """Simulate an ensemble and return its statistics.
+
+    Parameters
+    ----------
+    scene : Scene, or a scene file path, or a built-in scene name.
+    paths, seed : override ``[ensemble] paths`` and ``seed``.
+    threads : worker threads (default: all cores). Results do not depend on it.
+    progress : show a progress bar on stderr for runs longer than about 1 s.
+    chunk : paths per parallel work item (rounded up to a multiple of 64);
+        results do not depend on it.
+
+    The GIL is released while the paths run; Ctrl-C raises KeyboardInterrupt.
+    """
+    if not isinstance(scene, Scene):
+        spec = os.fspath(scene)
+        scene = Scene.load(spec) if os.path.exists(spec) else Scene.builtin(spec)
+    raw = _native.run(scene._native, paths=paths, seed=seed, threads=threads, chunk=chunk,
+                      progress=progress)
+    return Result(raw)
