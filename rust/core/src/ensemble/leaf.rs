@@ -94,22 +94,18 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
         }
         for j in 0..seg.steps {
             let t = seg.t0 + j as f64 * seg.h;
-            for l in 0..lanes {
-                if !g.alive[l] {
+            let paths = g.state.iter_mut().zip(g.alive.iter_mut()).zip(noise.iter_mut());
+            for (l, ((state, alive), noise)) in paths.enumerate() {
+                if !*alive {
                     continue;
                 }
-                let dw = if stochastic {
-                    noise[l].increment(seg.sqrt_h)
-                } else {
-                    0.0
-                };
-                let old = g.state[l];
-                let new = S::step(model, old, t, seg.h, dw, seg.load);
+                let dw = if stochastic { noise.increment(seg.sqrt_h) } else { 0.0 };
+                let new = S::step(model, *state, t, seg.h, dw, seg.load);
                 if new.a <= a_min {
-                    g.alive[l] = false;
-                    g.state[l] = State { a: a_min, v: 0.0 };
+                    *alive = false;
+                    *state = State { a: a_min, v: 0.0 };
                 } else if new.a.is_finite() && new.v.is_finite() {
-                    g.state[l] = new;
+                    *state = new;
                 } else {
                     return Err(Error::NonFinite {
                         path: first + l as u64,

@@ -19,7 +19,7 @@ impl NoiseGain {
     pub fn new(n: &Noise) -> Self {
         match *n {
             Noise::None => NoiseGain::None,
-            Noise::Constant { sigma0, .. } if sigma0 == 0.0 => NoiseGain::None,
+            Noise::Constant { sigma0: 0.0, .. } => NoiseGain::None,
             Noise::Constant {
                 sigma0,
                 spatial: Spatial::Uniform,
