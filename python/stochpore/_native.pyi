@@ -1,9 +1,20 @@
 """Type stubs of the compiled module (rust/python/src/lib.rs)."""
 
-from typing import Any
+from typing import Any, final
+
+__all__ = [
+    "NativeScene",
+    "run",
+    "builtin_scenes",
+    "builtin_scene_toml",
+    "materials",
+    "cli",
+    "__version__",
+]
 
 __version__: str
 
+@final
 class NativeScene:
     @staticmethod
     def from_toml(text: str, origin: str = "<string>") -> NativeScene: ...
@@ -20,7 +31,7 @@ class NativeScene:
         threads: int | None = None,
         chunk: int | None = None,
     ) -> dict[str, Any]: ...
-    def __eq__(self, other: object) -> bool: ...
+    def __eq__(self, value: object, /) -> bool: ...
 
 def run(
     scene: NativeScene,

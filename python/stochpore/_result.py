@@ -28,7 +28,8 @@ class Result:
     ----------
     moments : polars.DataFrame
         One row per (t, variable): ``t`` (s), ``variable``, ``n`` (paths in the
-        statistic), ``mean``, ``std`` (sample, n - 1), ``sem`` (std/sqrt(n)),
+        statistic), ``mean``, ``std`` (sample, n - 1; 0 for a single path), ``sem``
+        (std/sqrt(n)),
         ``skew`` (g1), ``kurt`` (excess, g2), ``min``, ``max``, and one column per
         requested quantile named ``q`` + percent: q05, q50, q95, q02.5, q99.9.
         Values are in the variable's SI unit. Undefined statistics are NaN.

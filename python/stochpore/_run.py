@@ -32,7 +32,9 @@ def run(
     """
     if not isinstance(scene, Scene):
         spec = os.fspath(scene)
-        scene = Scene.load(spec) if os.path.exists(spec) else Scene.builtin(spec)
+        # As in the CLI: an existing path, or anything that looks like one, is a file.
+        looks_like_file = os.path.exists(spec) or spec.endswith(".toml") or os.sep in spec
+        scene = Scene.load(spec) if looks_like_file else Scene.builtin(spec)
     raw = _native.run(scene._native, paths=paths, seed=seed, threads=threads, chunk=chunk,
                       progress=progress)
     return Result(raw)

@@ -52,18 +52,29 @@ class Scene:
         return self._native.to_toml()
 
     def plan(
-        self, paths: int | None = None, seed: int | None = None, threads: int | None = None
+        self,
+        paths: int | None = None,
+        seed: int | None = None,
+        threads: int | None = None,
+        chunk: int | None = None,
     ) -> dict[str, Any]:
-        """What a run of this scene would do: variant, solver, steps, memory, stability."""
-        return self._native.plan(paths=paths, seed=seed, threads=threads)
+        """What a run of this scene would do: variant, solver, steps, memory (B),
+        stability limits (s), static threshold (Pa)."""
+        return self._native.plan(paths=paths, seed=seed, threads=threads, chunk=chunk)
 
     def replace(self, **sections: dict[str, Any]) -> Scene:
         """A copy with some keys changed, e.g. ``scene.replace(noise={"sigma0": 0.0})``.
-        Each keyword is a section whose given keys are updated."""
+        Each keyword is a section whose given keys are updated; giving a new ``kind``
+        (loading, noise) replaces the section, since each kind has its own keys."""
         d = self.to_dict()
         for name, keys in sections.items():
-            if isinstance(keys, dict) and isinstance(d.get(name), dict):
-                d[name] = {**d[name], **keys}
+            old = d.get(name)
+            if (
+                isinstance(keys, dict)
+                and isinstance(old, dict)
+                and keys.get("kind", old.get("kind")) == old.get("kind")
+            ):
+                d[name] = {**old, **keys}
             else:
                 d[name] = keys
         return Scene.from_dict(d)

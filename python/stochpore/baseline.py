@@ -225,9 +225,12 @@ def simulate_numpy(
             if n == 0:
                 stats[1 + 2 * j : 3 + 2 * j, i] = np.nan
                 continue
-            mean = (x.sum() + frozen * x_dead) / n
-            ss = np.square(x - mean).sum() + frozen * (x_dead - mean) ** 2
-            stats[1 + 2 * j, i] = mean
+            # Two passes about a shift, so that equal values give variance 0 exactly.
+            ref = float(x[0]) if x.size else x_dead
+            d = x - ref
+            mean = (d.sum() + frozen * (x_dead - ref)) / n
+            ss = np.square(d - mean).sum() + frozen * (x_dead - ref - mean) ** 2
+            stats[1 + 2 * j, i] = ref + mean
             stats[2 + 2 * j, i] = ss / (n - 1) if n > 1 else 0.0
 
     if times[0] == 0.0:
@@ -237,48 +240,50 @@ def simulate_numpy(
     visc_rate = 4.0 * eta / rho
     for t0, steps, h, (c0, c1), rec in segments:
         m = a.size
-        # Work buffers for this segment's live paths (reused by every step).
-        r, x, lnba, inv_m, acc, tmp, dw = (np.empty(m) for _ in range(7))
+        # Work buffers for this segment's live paths, reused by every step.
+        r, b3, x, lnba, q, inv_m, acc, tmp, dw = (np.empty(m) for _ in range(9))
+        hit = np.empty(m, dtype=bool)
         dead = np.zeros(m, dtype=bool)
         sqrt_h = math.sqrt(h)
         fric_h = 2.0 * y * h
         for j in range(steps):
             p = c0 + c1 * (t0 + j * h)
-            # Shell: b = cbrt(a^3 + V), ln(b/a), x = a/b, 1/(rho a (1 - a/b)).
+            # Shell: b = cbrt(a^3 + V), ln(b/a), x = a/b.
             np.reciprocal(a, out=r)
-            np.power(a, 3, out=tmp)
-            tmp += vol  # b^3
-            np.cbrt(tmp, out=x)  # b
+            np.multiply(a, a, out=b3)
+            b3 *= a
+            b3 += vol
+            np.cbrt(b3, out=x)  # b
             np.multiply(x, r, out=lnba)
-            np.log(lnba, out=lnba)  # ln(b/a)
-            np.divide(a, x, out=x)  # a/b
-            # 1 / (rho a (1 - x)) = (1 + x + x^2) b^3 / (rho a V), free of cancellation.
-            np.multiply(x, x, out=inv_m)
-            inv_m += x
-            inv_m += 1.0
-            inv_m *= tmp
+            np.log(lnba, out=lnba)
+            np.divide(a, x, out=x)
+            # q = 1 + x + x^2 = (1 - x^3) / (1 - x);
+            # 1 / (rho a (1 - x)) = q b^3 / (rho a V), free of cancellation.
+            np.multiply(x, x, out=q)
+            q += x
+            q += 1.0
+            np.multiply(q, b3, out=inv_m)
             inv_m *= r
             inv_m *= inv_rho_vol
-            # Drift: viscous - kinetic - p / m.
-            # viscous = -4 eta/rho v (1 + x + x^2) / a^2
-            np.multiply(x, x, out=acc)
-            acc += x
-            acc += 1.0
-            acc *= r
+            # Viscous: -4 eta v (1 - x^3) / (rho a^2 (1 - x)) = -(4 eta / rho) v q / a^2.
+            np.multiply(q, r, out=acc)
             acc *= r
             acc *= v
             acc *= -visc_rate
-            # kinetic = v^2 (2 - (1 + x)(1 + x^2)/2) / a
+            # Kinetic: v^2 [2 - (1 + x)(1 + x^2) / 2] / a, with (1 + x)(1 + x^2) = q + x^3.
             np.multiply(x, x, out=tmp)
-            tmp += 1.0
-            tmp *= x + 1.0
-            np.subtract(2.0, 0.5 * tmp, out=tmp)
+            tmp *= x
+            tmp += q
+            tmp *= -0.5
+            tmp += 2.0
             tmp *= r
             tmp *= v
             tmp *= v
             acc -= tmp
-            acc -= p * inv_m
-            # w = v + accel h + g dW, g = -gain / m.
+            # Pressure: -P / (rho a (1 - x)).
+            np.multiply(inv_m, p, out=tmp)
+            acc -= tmp
+            # Friction-free update w = v + accel h + g dW, with g = -gain / (rho a (1 - x)).
             acc *= h
             acc += v
             if stochastic:
@@ -290,22 +295,24 @@ def simulate_numpy(
                     tmp *= r
                     np.sqrt(tmp, out=tmp)
                 else:
-                    np.copyto(tmp, lnba)
+                    np.copyto(tmp, lnba)  # gain = 2 sigma ln(b/a)
                 tmp *= 2.0 * sigma
                 tmp *= inv_m
                 tmp *= dw
                 acc -= tmp
-            # Implicit Coulomb friction: coulomb(w, c) = w - clip(w, -c, c).
+            # Implicit Coulomb friction with capacity c = 2 Y ln(b/a) h / (rho a (1 - x)):
+            # coulomb(w, c) = w - clip(w, -c, c).
             np.multiply(lnba, inv_m, out=tmp)
-            tmp *= fric_h  # c = 2 Y ln(b/a) h / m >= 0
-            np.clip(acc, -tmp, tmp, out=inv_m)
-            # a_new = a + v h (old v), then v_new.
+            tmp *= fric_h
+            np.negative(tmp, out=q)
+            np.clip(acc, q, tmp, out=q)
+            # a_new = a + v h with the old v, then v_new.
             np.multiply(v, h, out=r)
             a += r
-            np.subtract(acc, inv_m, out=v)
+            np.subtract(acc, q, out=v)
             # Absorbing collapse: freeze at (a_min, 0).
-            np.less_equal(a, a_min, out=tmp.view(bool)[:m]) if False else None
-            dead |= a <= a_min
+            np.less_equal(a, a_min, out=hit)
+            dead |= hit
             np.copyto(a, a_min, where=dead)
             np.copyto(v, 0.0, where=dead)
         if dead.any():

@@ -299,7 +299,7 @@ pub fn describe(plan: &Plan, info: &stochpore_core::scene::plan::PlanInfo) -> St
             st.dt_limit_at_a0, st.dt_limit_at_collapse
         ),
     );
-    if st.unstable_below > 0.0 && st.unstable_below < plan.model.a0 {
+    if st.unstable_below > 0.0 && st.unstable_below <= 2.0 * plan.model.a_min {
         line(
             "note",
             format!(

@@ -2,7 +2,7 @@
 //! put the moments in FILE and the events and sampled paths beside it
 //! (FILE_STEM.events.EXT, FILE_STEM.paths.EXT); JSON holds all in one object.
 
-use parquet::basic::{LogicalType, Repetition, Type as PhysicalType};
+use parquet::basic::{IntType, LogicalType, Repetition, Type as PhysicalType};
 use parquet::data_type::{ByteArray, ByteArrayType, DoubleType, Int64Type};
 use parquet::file::properties::WriterProperties;
 use parquet::file::writer::SerializedFileWriter;
@@ -133,7 +133,13 @@ pub fn write_parquet(t: &Table, path: &Path) -> Result<()> {
         .map(|c| {
             let (physical, logical) = match c.data {
                 ColumnData::F64(_) => (PhysicalType::DOUBLE, None),
-                ColumnData::U64(_) => (PhysicalType::INT64, None),
+                ColumnData::U64(_) => (
+                    PhysicalType::INT64,
+                    Some(LogicalType::Integer(IntType {
+                        bit_width: 64,
+                        is_signed: false,
+                    })),
+                ),
                 ColumnData::Str(_) => (PhysicalType::BYTE_ARRAY, Some(LogicalType::String)),
             };
             Type::primitive_type_builder(&c.name, physical)

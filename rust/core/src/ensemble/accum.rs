@@ -1,7 +1,7 @@
 //! Accumulators of a chunk and of the whole run, and their merge.
 
 use crate::scene::plan::Plan;
-use crate::stats::{Moments, QuantileSketch};
+use crate::stats::{CellQuantiles, CellSpec, Moments};
 
 /// One sampled value: (path, output index, variable index, value).
 pub type Sample = (u64, u32, u16, f64);
@@ -10,7 +10,7 @@ pub type Sample = (u64, u32, u16, f64);
 /// sketch per cell, collapse counts per output time, sampled values.
 pub struct ChunkAcc {
     pub leaves: Vec<Vec<Moments>>,
-    pub sketches: Vec<QuantileSketch>,
+    pub sketches: Vec<CellQuantiles>,
     pub collapsed: Vec<u64>,
     pub samples: Vec<Sample>,
 }
@@ -20,7 +20,7 @@ impl ChunkAcc {
         let cells = plan.grid.times.len() * plan.vars.len();
         ChunkAcc {
             leaves: Vec::new(),
-            sketches: vec![QuantileSketch::new(plan.quantile_accuracy); cells],
+            sketches: vec![CellQuantiles::new(plan.quantile_accuracy); cells],
             collapsed: vec![0; plan.grid.times.len()],
             samples: Vec::new(),
         }
@@ -30,19 +30,19 @@ impl ChunkAcc {
 /// The whole run's accumulators.
 pub struct RunAcc {
     pub moments: Vec<Moments>,
-    pub sketches: Vec<QuantileSketch>,
+    pub sketches: Vec<CellQuantiles>,
     pub collapsed: Vec<u64>,
     pub samples: Vec<Sample>,
     pub paths: u64,
-    /// Per-cell offset of the values held by the sketches.
-    pub reference: Vec<f64>,
+    /// Per-cell reference and atoms of the quantile accumulators.
+    pub specs: Vec<CellSpec>,
 }
 
 impl RunAcc {
-    pub fn new(plan: &Plan, reference: Vec<f64>) -> Self {
+    pub fn new(plan: &Plan, specs: Vec<CellSpec>) -> Self {
         let c = ChunkAcc::new(plan);
         RunAcc {
-            reference,
+            specs,
             moments: vec![Moments::default(); c.sketches.len()],
             sketches: c.sketches,
             collapsed: c.collapsed,

@@ -11,7 +11,7 @@ use crate::models::SecondOrder;
 use crate::scene::Collapsed;
 use crate::scene::plan::Plan;
 use crate::solvers::{Scheme, State};
-use crate::stats::Moments;
+use crate::stats::{CellSpec, Moments};
 use std::sync::atomic::Ordering;
 
 const LANES: usize = 8;
@@ -30,7 +30,7 @@ pub fn simulate_chunk<S: Scheme, M: SecondOrder>(
     first: u64,
     count: u64,
     control: &Control,
-    reference: &[f64],
+    specs: &[CellSpec],
 ) -> Result<ChunkAcc> {
     let mut acc = ChunkAcc::new(plan);
     let mut leaf_start = first;
@@ -51,7 +51,7 @@ pub fn simulate_chunk<S: Scheme, M: SecondOrder>(
                 &mut moments,
                 &mut acc,
                 control,
-                reference,
+                specs,
             )?;
             p += lanes as u64;
         }
@@ -71,7 +71,7 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
     moments: &mut [Moments],
     acc: &mut ChunkAcc,
     control: &Control,
-    reference: &[f64],
+    specs: &[CellSpec],
 ) -> Result<()> {
     let a0 = plan.model.a0;
     let a_min = model.collapse_radius();
@@ -86,7 +86,7 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
         alive: [true; LANES],
     };
     if plan.grid.record_initial {
-        record(plan, model, &g, 0, moments, acc, reference);
+        record(plan, model, &g, 0, moments, acc, specs)?;
     }
     for seg in &plan.grid.segments {
         if control.cancel.load(Ordering::Relaxed) {
@@ -94,12 +94,20 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
         }
         for j in 0..seg.steps {
             let t = seg.t0 + j as f64 * seg.h;
-            let paths = g.state.iter_mut().zip(g.alive.iter_mut()).zip(noise.iter_mut());
+            let paths = g
+                .state
+                .iter_mut()
+                .zip(g.alive.iter_mut())
+                .zip(noise.iter_mut());
             for (l, ((state, alive), noise)) in paths.enumerate() {
                 if !*alive {
                     continue;
                 }
-                let dw = if stochastic { noise.increment(seg.sqrt_h) } else { 0.0 };
+                let dw = if stochastic {
+                    noise.increment(seg.sqrt_h)
+                } else {
+                    0.0
+                };
                 let new = S::step(model, *state, t, seg.h, dw, seg.load);
                 if new.a <= a_min {
                     *alive = false;
@@ -117,14 +125,14 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
             }
         }
         if let Some(k) = seg.record {
-            record(plan, model, &g, k, moments, acc, reference);
+            record(plan, model, &g, k, moments, acc, specs)?;
         }
     }
     Ok(())
 }
 
-/// Sketches hold x - reference[cell], so that their relative accuracy applies
-/// to the spread about the reference rather than to |x| (see `stats::quantiles`).
+/// Add the group's values at output k. A value that overflowed (a pore under
+/// tension expands without bound in finite time) is an error, not a statistic.
 fn record<M: SecondOrder>(
     plan: &Plan,
     model: &M,
@@ -132,8 +140,8 @@ fn record<M: SecondOrder>(
     k: usize,
     moments: &mut [Moments],
     acc: &mut ChunkAcc,
-    reference: &[f64],
-) {
+    specs: &[CellSpec],
+) -> Result<()> {
     let nv = plan.vars.len();
     let p = plan.grid.pressure[k];
     for l in 0..g.lanes {
@@ -147,13 +155,25 @@ fn record<M: SecondOrder>(
         let State { a, v } = g.state[l];
         for (vi, &var) in plan.vars.iter().enumerate() {
             let x = model.observe(a, v, p, var);
+            if !x.is_finite() {
+                return Err(Error::NonFinite {
+                    path,
+                    t: plan.grid.times[k],
+                    what: format!(
+                        "{} = {x} at a = {a:e} m, v = {v:e} m/s: the pore grew without bound",
+                        var.name()
+                    ),
+                    limit: plan.stability.dt_limit_at_a0,
+                });
+            }
             let cell = k * nv + vi;
             moments[cell].push(x);
-            acc.sketches[cell].push(x - reference[cell]);
+            acc.sketches[cell].push(x, &specs[cell]);
             if path < plan.sample_paths {
                 let s: Sample = (path, k as u32, vi as u16, x);
                 acc.samples.push(s);
             }
         }
     }
+    Ok(())
 }

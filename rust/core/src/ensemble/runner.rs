@@ -7,9 +7,10 @@ use super::table::{ColumnData, Table, Tables};
 use super::{LEAF, quantile_column, wave_chunks};
 use crate::error::{Error, Result};
 use crate::models::SecondOrder;
-use crate::scene::Method;
 use crate::scene::plan::Plan;
+use crate::scene::{Collapsed, Method};
 use crate::solvers::{Euler, Heun, Scheme};
+use crate::stats::CellSpec;
 use rayon::prelude::*;
 
 /// Run `plan` on `threads` threads (0: all cores). Blocks; `control` can
@@ -38,23 +39,11 @@ fn run_with<S: Scheme, M: SecondOrder>(
 ) -> Result<Tables> {
     let n_chunks = plan.paths.div_ceil(plan.chunk);
     let wave = wave_chunks(rayon::current_num_threads()) as u64;
-    // Quantile reference per cell: the mean over the first leaf of paths,
-    // which depends on nothing but the plan.
-    let cells = plan.grid.times.len() * plan.vars.len();
-    let first = simulate_chunk::<S, M>(
-        plan,
-        model,
-        0,
-        LEAF.min(plan.paths),
-        control,
-        &vec![0.0; cells],
-    )?;
-    let reference: Vec<f64> = first.leaves[0]
-        .iter()
-        .map(|m| if m.n > 0 { m.mean } else { 0.0 })
-        .collect();
+    // The quantile accumulators' reference and atoms come from the first leaf
+    // of paths, which depends on nothing but the plan.
+    let acc = RunAcc::new(plan, cell_specs::<S, M>(plan, model, control)?);
     control.done.store(0, std::sync::atomic::Ordering::Relaxed);
-    let mut acc = RunAcc::new(plan, reference);
+    let mut acc = acc;
     let mut start = 0;
     while start < n_chunks {
         let end = (start + wave).min(n_chunks);
@@ -63,7 +52,7 @@ fn run_with<S: Scheme, M: SecondOrder>(
             .map(|c| {
                 let first = c * plan.chunk;
                 let count = plan.chunk.min(plan.paths - first);
-                simulate_chunk::<S, M>(plan, model, first, count, control, &acc.reference)
+                simulate_chunk::<S, M>(plan, model, first, count, control, &acc.specs)
                     .map(|r| (r, count))
             })
             .collect();
@@ -74,6 +63,50 @@ fn run_with<S: Scheme, M: SecondOrder>(
         start = end;
     }
     Ok(tables(plan, acc))
+}
+
+/// Per-cell quantile specs from a first pass over the first leaf: the median
+/// as reference, repeated values and the collapsed state as atoms.
+fn cell_specs<S: Scheme, M: SecondOrder>(
+    plan: &Plan,
+    model: &M,
+    control: &Control,
+) -> Result<Vec<CellSpec>> {
+    let n = LEAF.min(plan.paths);
+    let cells = plan.grid.times.len() * plan.vars.len();
+    let mut probe = plan.clone();
+    probe.sample_paths = n;
+    let blank = vec![
+        CellSpec {
+            reference: 0.0,
+            atoms: [0.0; crate::stats::quantiles::MAX_ATOMS],
+            n_atoms: 0,
+        };
+        cells
+    ];
+    let first = simulate_chunk::<S, M>(&probe, model, 0, n, control, &blank)?;
+    let mut values: Vec<Vec<f64>> = vec![Vec::new(); cells];
+    let nv = plan.vars.len();
+    for &(_, k, vi, x) in &first.samples {
+        values[k as usize * nv + vi as usize].push(x);
+    }
+    Ok((0..cells)
+        .map(|cell| {
+            let (k, vi) = (cell / nv, cell % nv);
+            let collapsed = model.observe(
+                model.collapse_radius(),
+                0.0,
+                plan.grid.pressure[k],
+                plan.vars[vi],
+            );
+            let known = if plan.collapsed == Collapsed::Freeze {
+                vec![collapsed]
+            } else {
+                vec![]
+            };
+            CellSpec::from_sample(&values[cell], &known)
+        })
+        .collect())
 }
 
 fn tables(plan: &Plan, mut acc: RunAcc) -> Tables {
@@ -99,9 +132,12 @@ fn tables(plan: &Plan, mut acc: RunAcc) -> Tables {
             }
             for (qi, &q) in plan.quantiles.iter().enumerate() {
                 // The exact quantile lies in [min, max]: clamping only reduces the error.
-                qs[qi].push(
-                    (acc.reference[cell] + acc.sketches[cell].quantile(q)).clamp(s.min, s.max),
-                );
+                let x = acc.sketches[cell].quantile(q, &acc.specs[cell]);
+                qs[qi].push(if s.n == 0 {
+                    f64::NAN
+                } else {
+                    x.clamp(s.min, s.max)
+                });
             }
         }
     }

@@ -5,6 +5,7 @@ pub mod builtin;
 pub mod material;
 pub mod parse;
 pub mod plan;
+pub mod resolve;
 pub mod schema;
 pub mod validate;
 

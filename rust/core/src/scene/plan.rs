@@ -234,7 +234,7 @@ impl Plan {
             (None, Some(al)) => g.a0.powi(3) / (al - 1.0),
             (None, None) => unreachable!("validate requires b0 or alpha0"),
         };
-        let noise = NoiseGain::new(&scene.noise);
+        let noise = NoiseGain::new(&super::resolve::noise(&scene.noise)?);
         let model = PoreIso::new(
             material.rho,
             material.y,
@@ -249,7 +249,7 @@ impl Plan {
         } else {
             Variant::IsothermalStochastic
         };
-        let history = PressureHistory::new(&scene.loading);
+        let history = PressureHistory::new(&super::resolve::loading(&scene.loading)?);
         let grid = grid(&scene, &history);
         let rate_a0 = model.viscous_rate(g.a0);
         let rate_c = model.viscous_rate(model.a_min);
@@ -277,11 +277,28 @@ impl Plan {
         };
         let dt = scene.solver.dt;
         let mut warnings = Vec::new();
+        // An explicit step beyond the viscous limit amplifies v every step: the
+        // numbers would be noise (or a spurious collapse), so refuse the scene.
         if dt > stability.dt_limit_at_a0 {
+            return Err(crate::error::Error::invalid(
+                "solver.dt",
+                format!("{dt:e}"),
+                format!(
+                    "exceeds the explicit stability limit {:.3e} s at a0 (viscous rate {:.3e} 1/s, \
+                     4 eta / (rho a0^2) times a geometric factor); the explicit solvers would blow up. \
+                     Use dt <= {:.3e} s",
+                    stability.dt_limit_at_a0, rate_a0, stability.dt_limit_at_a0
+                ),
+            ));
+        }
+        if stability.unstable_below > 2.0 * model.a_min {
             warnings.push(format!(
-                "solver.dt = {dt:e} s exceeds the explicit stability limit {:.3e} s at a0 (viscous rate {:.3e} 1/s): \
-                 the run will blow up or oscillate; reduce dt",
-                stability.dt_limit_at_a0, rate_a0
+                "solver.dt = {dt:e} s exceeds the explicit stability limit for radii below {:.3e} m \
+                 ({:.3} a0): paths that shrink that far are integrated unstably; reduce dt to \
+                 {:.3e} s to cover collapse",
+                stability.unstable_below,
+                stability.unstable_below / g.a0,
+                stability.dt_limit_at_collapse
             ));
         }
         if dt > t_inertial / 20.0 {

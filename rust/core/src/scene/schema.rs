@@ -12,11 +12,11 @@ pub struct Scene {
     pub description: Option<String>,
     pub material: Material,
     pub geometry: Geometry,
-    pub loading: Loading,
+    pub loading: LoadingSpec,
     #[serde(default)]
     pub physics: Physics,
     #[serde(default)]
-    pub noise: Noise,
+    pub noise: NoiseSpec,
     pub solver: Solver,
     #[serde(default)]
     pub ensemble: Ensemble,
@@ -75,29 +75,74 @@ pub struct Geometry {
     pub alpha0: Option<f64>,
 }
 
-/// The applied pore pressure P(t) (Pa, compression positive).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LoadingKind {
+    Step,
+    Ramp,
+    Pulse,
+    Table,
+}
+
+/// `[loading]` as written: a kind and its keys. One flat table (rather than a
+/// tagged enum) so that a bad key or value is reported with its full path.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+#[serde(deny_unknown_fields)]
+pub struct LoadingSpec {
+    pub kind: LoadingKind,
+    /// Pressure (Pa).
+    #[serde(rename = "P", default, skip_serializing_if = "Option::is_none")]
+    pub p: Option<f64>,
+    /// Ramp rise time (s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rise: Option<f64>,
+    /// Pulse duration (s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration: Option<f64>,
+    /// Table times (s) and values (Pa).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub times: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub values: Option<Vec<f64>>,
+}
+
+/// The applied pore pressure P(t) (Pa, compression positive), resolved.
+#[derive(Debug, Clone, PartialEq)]
 pub enum Loading {
     /// P for t >= 0.
-    Step {
-        #[serde(rename = "P")]
-        p: f64,
-    },
+    Step { p: f64 },
     /// Linear rise from 0 to P over `rise` seconds, then held.
-    Ramp {
-        #[serde(rename = "P")]
-        p: f64,
-        rise: f64,
-    },
+    Ramp { p: f64, rise: f64 },
     /// P for 0 <= t < duration, then 0.
-    Pulse {
-        #[serde(rename = "P")]
-        p: f64,
-        duration: f64,
-    },
+    Pulse { p: f64, duration: f64 },
     /// Piecewise-linear through (times, values), held constant outside.
     Table { times: Vec<f64>, values: Vec<f64> },
+}
+
+impl From<Loading> for LoadingSpec {
+    fn from(l: Loading) -> Self {
+        let mut s = LoadingSpec {
+            kind: LoadingKind::Step,
+            p: None,
+            rise: None,
+            duration: None,
+            times: None,
+            values: None,
+        };
+        match l {
+            Loading::Step { p } => s.p = Some(p),
+            Loading::Ramp { p, rise } => {
+                (s.kind, s.p, s.rise) = (LoadingKind::Ramp, Some(p), Some(rise))
+            }
+            Loading::Pulse { p, duration } => {
+                (s.kind, s.p, s.duration) = (LoadingKind::Pulse, Some(p), Some(duration))
+            }
+            Loading::Table { times, values } => {
+                (s.kind, s.times, s.values) = (LoadingKind::Table, Some(times), Some(values))
+            }
+        }
+        s
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -140,17 +185,48 @@ pub enum Spatial {
     White,
 }
 
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
-pub enum Noise {
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NoiseKind {
     #[default]
+    None,
+    Constant,
+}
+
+/// `[noise]` as written (flat, like `[loading]`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseSpec {
+    pub kind: NoiseKind,
+    /// Pa s^0.5 (uniform) or Pa m^0.5 s^0.5 (white).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma0: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spatial: Option<Spatial>,
+}
+
+/// The noise model, resolved.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Noise {
     None,
     /// Constant strength sigma0: Pa s^0.5 (uniform) or Pa m^0.5 s^0.5 (white).
     Constant {
         sigma0: f64,
-        #[serde(default)]
         spatial: Spatial,
     },
+}
+
+impl From<Noise> for NoiseSpec {
+    fn from(n: Noise) -> Self {
+        match n {
+            Noise::None => NoiseSpec::default(),
+            Noise::Constant { sigma0, spatial } => NoiseSpec {
+                kind: NoiseKind::Constant,
+                sigma0: Some(sigma0),
+                spatial: Some(spatial),
+            },
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -8,11 +8,23 @@ pub const MAX_STEPS: f64 = 1.0e11;
 pub const MAX_OUTPUT_TIMES: u64 = 100_000;
 pub const MAX_PATHS: u64 = 1 << 40;
 
+/// A number as a message shows it: plain in [1e-3, 1e6), otherwise in
+/// exponent form (`1e-12`, not `0.000000000001`), so that it reads like the
+/// scene file. Shortest round-trip digits either way.
+pub fn num(x: f64) -> String {
+    let m = x.abs();
+    if !x.is_finite() || m == 0.0 || (1e-3..1e6).contains(&m) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
 fn finite(key: &str, x: f64) -> Result<f64> {
     if x.is_finite() {
         Ok(x)
     } else {
-        Err(Error::invalid(key, x, "must be a finite number"))
+        Err(Error::invalid(key, num(x), "must be a finite number"))
     }
 }
 
@@ -21,7 +33,7 @@ fn positive(key: &str, x: f64, unit: &str) -> Result<f64> {
     if x > 0.0 {
         Ok(x)
     } else {
-        Err(Error::invalid(key, x, format!("must be > 0 ({unit})")))
+        Err(Error::invalid(key, num(x), format!("must be > 0 ({unit})")))
     }
 }
 
@@ -30,7 +42,11 @@ fn non_negative(key: &str, x: f64, unit: &str) -> Result<f64> {
     if x >= 0.0 {
         Ok(x)
     } else {
-        Err(Error::invalid(key, x, format!("must be >= 0 ({unit})")))
+        Err(Error::invalid(
+            key,
+            num(x),
+            format!("must be >= 0 ({unit})"),
+        ))
     }
 }
 
@@ -93,8 +109,11 @@ fn loading(l: &Loading) -> Result<()> {
                 if i > 0 && *t <= times[i - 1] {
                     return Err(Error::invalid(
                         format!("loading.times[{i}]"),
-                        t,
-                        format!("times must increase strictly (previous {})", times[i - 1]),
+                        num(*t),
+                        format!(
+                            "times must increase strictly (previous {})",
+                            num(times[i - 1])
+                        ),
                     ));
                 }
             }
@@ -102,6 +121,41 @@ fn loading(l: &Loading) -> Result<()> {
                 finite(&format!("loading.values[{i}]"), *v)?;
             }
         }
+    }
+    Ok(())
+}
+
+/// The model works with a0^3, b^3 = a^3 + V and V = b0^3 - a0^3: each must be
+/// a normal, finite double, or the run divides by zero (b = a) or by inf.
+fn geometry_representable(g: &super::schema::Geometry) -> Result<()> {
+    let normal = |x: f64| x.is_finite() && x >= f64::MIN_POSITIVE;
+    let a3 = g.a0.powi(3);
+    if !normal(a3) {
+        return Err(Error::invalid(
+            "geometry.a0",
+            num(g.a0),
+            format!(
+                "a0^3 = {} m^3 is not a normal double; the radius is out of range (SI units: m)",
+                num(a3)
+            ),
+        ));
+    }
+    let (key, value, vol) = match (g.b0, g.alpha0) {
+        (Some(b0), _) => ("geometry.b0", b0, b0.powi(3) - a3),
+        (None, Some(al)) => ("geometry.alpha0", al, a3 / (al - 1.0)),
+        (None, None) => return Ok(()),
+    };
+    if !normal(vol) || !(a3 + vol).is_finite() {
+        return Err(Error::invalid(
+            key,
+            num(value),
+            format!(
+                "the shell volume b0^3 - a0^3 = {} m^3 (with geometry.a0 = {}) is not a normal, \
+                 finite double",
+                num(vol),
+                num(g.a0)
+            ),
+        ));
     }
     Ok(())
 }
@@ -115,7 +169,7 @@ pub fn validate(s: &Scene) -> Result<()> {
         (Some(_), Some(_)) => {
             return Err(Error::invalid(
                 "geometry.alpha0",
-                g.alpha0.unwrap_or_default(),
+                num(g.alpha0.unwrap_or_default()),
                 "give exactly one of geometry.b0 and geometry.alpha0, not both",
             ));
         }
@@ -131,8 +185,8 @@ pub fn validate(s: &Scene) -> Result<()> {
             if b0 <= g.a0 {
                 return Err(Error::invalid(
                     "geometry.b0",
-                    b0,
-                    format!("the outer radius must exceed geometry.a0 = {}", g.a0),
+                    num(b0),
+                    format!("the outer radius must exceed geometry.a0 = {}", num(g.a0)),
                 ));
             }
         }
@@ -141,13 +195,14 @@ pub fn validate(s: &Scene) -> Result<()> {
             if al <= 1.0 {
                 return Err(Error::invalid(
                     "geometry.alpha0",
-                    al,
+                    num(al),
                     "the distension must be > 1",
                 ));
             }
         }
     }
-    loading(&s.loading)?;
+    geometry_representable(g)?;
+    loading(&super::resolve::loading(&s.loading)?)?;
     positive("physics.T0", s.physics.t0, "K")?;
     if s.physics.thermal {
         return Err(Error::invalid(
@@ -163,7 +218,7 @@ pub fn validate(s: &Scene) -> Result<()> {
             "the quasi-static (inertia-free) variant is not in this release; use inertia = true",
         ));
     }
-    if let Noise::Constant { sigma0, .. } = s.noise {
+    if let Noise::Constant { sigma0, .. } = super::resolve::noise(&s.noise)? {
         non_negative(
             "noise.sigma0",
             sigma0,
@@ -177,10 +232,10 @@ pub fn validate(s: &Scene) -> Result<()> {
     if steps > MAX_STEPS {
         return Err(Error::invalid(
             "solver.dt",
-            s.solver.dt,
+            num(s.solver.dt),
             format!(
                 "needs {steps:.3e} steps to reach output.t_end = {}; the limit is {MAX_STEPS:e}",
-                o.t_end
+                num(o.t_end)
             ),
         ));
     }
@@ -220,12 +275,16 @@ pub fn validate(s: &Scene) -> Result<()> {
                 if *t > o.t_end {
                     return Err(Error::invalid(
                         key,
-                        t,
-                        format!("lies after output.t_end = {}", o.t_end),
+                        num(*t),
+                        format!("lies after output.t_end = {}", num(o.t_end)),
                     ));
                 }
                 if i > 0 && *t <= v[i - 1] {
-                    return Err(Error::invalid(key, t, "times must increase strictly"));
+                    return Err(Error::invalid(
+                        key,
+                        num(*t),
+                        format!("times must increase strictly (previous {})", num(v[i - 1])),
+                    ));
                 }
             }
         }
@@ -253,7 +312,7 @@ pub fn validate(s: &Scene) -> Result<()> {
         if *q <= 0.0 || *q >= 1.0 {
             return Err(Error::invalid(
                 key,
-                q,
+                num(*q),
                 "a quantile must lie strictly between 0 and 1",
             ));
         }
@@ -261,7 +320,7 @@ pub fn validate(s: &Scene) -> Result<()> {
         if names.contains(&name) {
             return Err(Error::invalid(
                 key,
-                q,
+                num(*q),
                 format!("gives the column name {name} twice"),
             ));
         }
@@ -278,7 +337,7 @@ pub fn validate(s: &Scene) -> Result<()> {
     if o.collapse <= 0.0 || o.collapse >= 1.0 {
         return Err(Error::invalid(
             "output.collapse",
-            o.collapse,
+            num(o.collapse),
             "the collapse radius is a fraction of a0 strictly between 0 and 1",
         ));
     }
@@ -286,12 +345,31 @@ pub fn validate(s: &Scene) -> Result<()> {
     if o.quantile_accuracy < 1e-4 || o.quantile_accuracy > 0.1 {
         return Err(Error::invalid(
             "output.quantile_accuracy",
-            o.quantile_accuracy,
+            num(o.quantile_accuracy),
             "the relative accuracy of quantiles must lie in [1e-4, 0.1]",
         ));
     }
     // Resolving the material catches missing constants and unknown names.
     let iso = super::material::isothermal(&s.material, s.physics.t0)?;
     positive("material.rho", iso.rho, "kg/m^3")?;
+    // Y and eta given directly were checked above; derived ones can overflow
+    // (eta_m exp[B (1/T0 - 1/Tm)] at a small T0).
+    for (key, x, law) in [
+        ("material.Y", iso.y, "Y1 (1 - T0/Tm)"),
+        ("material.eta", iso.eta, "eta_m exp[B (1/T0 - 1/Tm)]"),
+    ] {
+        if !x.is_finite() {
+            return Err(Error::invalid(
+                key,
+                num(x),
+                format!(
+                    "the value derived at physics.T0 = {} K from {law} is not finite; \
+                     give {} directly or raise physics.T0",
+                    num(s.physics.t0),
+                    &key["material.".len()..]
+                ),
+            ));
+        }
+    }
     Ok(())
 }

@@ -4,4 +4,4 @@ pub mod moments;
 pub mod quantiles;
 
 pub use moments::Moments;
-pub use quantiles::QuantileSketch;
+pub use quantiles::{CellQuantiles, CellSpec, QuantileSketch};

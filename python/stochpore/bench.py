@@ -1,0 +1,200 @@
+"""Benchmark: stochpore against the numpy baseline on the same scene.
+
+Run it as ``python -m stochpore.bench`` or as a script path::
+
+    python -m stochpore.bench --paths 100000 --threads 1 2 --repeat 3
+
+Both implementations integrate the same model with the same scheme on the same step
+grid (see :mod:`stochpore.baseline`), in one process, one after the other. Each is
+timed ``--repeat`` times and the best time is reported. Cost is counted in path-steps
+(paths x steps); ``speed-up`` is the numpy time per path-step over the implementation's.
+stochpore also computes skewness, kurtosis, min/max and quantile sketches of the
+scene's variables, which the baseline does not: the comparison favours numpy slightly.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+import stochpore
+
+
+def _load_baseline() -> Any:
+    """The baseline module beside this file (also when run as a plain script)."""
+    if __package__:
+        from . import baseline
+
+        return baseline
+    import importlib.util
+
+    name = "_stochpore_bench_baseline"
+    if name in sys.modules:
+        return sys.modules[name]
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "baseline.py")
+    spec = importlib.util.spec_from_file_location(name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def _cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def machine_info() -> dict[str, Any]:
+    info: dict[str, Any] = {
+        "cpu": _cpu_model(),
+        "cpu_count": os.cpu_count(),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "numpy": np.__version__,
+        "stochpore": stochpore.__version__,
+    }
+    if hasattr(os, "sched_getaffinity"):
+        info["cpus_available"] = len(os.sched_getaffinity(0))
+    if hasattr(os, "getloadavg"):
+        info["load_average"] = [round(x, 2) for x in os.getloadavg()]
+    return info
+
+
+def _best(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m stochpore.bench",
+        description="Time stochpore against a vectorised numpy Euler-Maruyama baseline.",
+    )
+    p.add_argument("--scene", default="iso-bench", help="built-in name or TOML path")
+    p.add_argument("--paths", type=int, default=100_000, help="stochpore paths")
+    p.add_argument(
+        "--numpy-paths",
+        type=int,
+        default=None,
+        help="numpy paths (default: --paths; the cost per path-step is flat above ~1e4)",
+    )
+    length = p.add_mutually_exclusive_group()
+    length.add_argument(
+        "--steps", type=int, default=None, help="run to t_end = steps * dt (default: the scene's)"
+    )
+    length.add_argument("--t-end", type=float, default=None, help="shorten t_end (s)")
+    p.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="stochpore threads")
+    p.add_argument("--repeat", type=int, default=3, help="timings per case; the best is kept")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--json", metavar="FILE", default=None, help="write the figures as JSON")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    if args.paths < 1 or args.repeat < 1 or any(k < 1 for k in args.threads):
+        print("bench: --paths, --repeat and --threads must be positive", file=sys.stderr)
+        return 2
+    baseline = _load_baseline()
+
+    scene = (
+        stochpore.Scene.load(args.scene)
+        if os.path.exists(args.scene)
+        else stochpore.Scene.builtin(args.scene)
+    )
+    if args.steps is not None:
+        scene = scene.replace(output={"t_end": args.steps * scene.to_dict()["solver"]["dt"]})
+    elif args.t_end is not None:
+        scene = scene.replace(output={"t_end": args.t_end})
+    scene_dict = scene.to_dict()
+    np_paths = args.numpy_paths if args.numpy_paths is not None else args.paths
+
+    info = machine_info()
+    print("machine: " + ", ".join(f"{k} {v}" for k, v in info.items()))
+    solver = scene_dict["solver"]
+    print(
+        f"scene: {args.scene}, {solver['method']}, dt {solver['dt']:g} s, "
+        f"t_end {scene_dict['output']['t_end']:g} s, best of {args.repeat}"
+    )
+
+    # Warm-up (page faults, thread pool start), not timed.
+    stochpore.run(scene, paths=64, seed=args.seed, threads=1, progress=False)
+
+    rows: list[dict[str, Any]] = []
+    steps = None
+    for k in args.threads:
+        sec, res = _best(
+            lambda k=k: stochpore.run(
+                scene, paths=args.paths, seed=args.seed, threads=k, progress=False
+            ),
+            args.repeat,
+        )
+        steps = int(res.plan["steps"])
+        paths = int(res.plan["paths"])
+        rows.append({"implementation": "stochpore", "threads": k, "paths": paths,
+                     "steps": steps, "seconds": sec})
+    sec, bres = _best(
+        lambda: baseline.simulate_numpy(scene_dict, paths=np_paths, seed=args.seed), args.repeat
+    )
+    if steps is not None and bres.steps != steps:
+        print(f"bench: step grids differ (stochpore {steps}, numpy {bres.steps})",
+              file=sys.stderr)
+        return 1
+    rows.append({"implementation": "numpy", "threads": 1, "paths": int(bres.paths),
+                 "steps": int(bres.steps), "seconds": sec})
+
+    for r in rows:
+        r["path_steps"] = r["paths"] * r["steps"]
+        r["ns_per_path_step"] = r["seconds"] / r["path_steps"] * 1e9
+    ref = rows[-1]["ns_per_path_step"]
+    for r in rows:
+        r["speedup_vs_numpy"] = ref / r["ns_per_path_step"]
+
+    head = ("implementation", "threads", "paths", "path-steps", "seconds", "ns/path-step",
+            "speed-up vs numpy")
+    print()
+    print(f"{head[0]:<15}{head[1]:>8}{head[2]:>10}{head[3]:>13}{head[4]:>10}"
+          f"{head[5]:>14}{head[6]:>19}")
+    for r in rows:
+        print(f"{r['implementation']:<15}{r['threads']:>8}{r['paths']:>10}"
+              f"{r['path_steps']:>13.3e}{r['seconds']:>10.3f}{r['ns_per_path_step']:>14.2f}"
+              f"{r['speedup_vs_numpy']:>18.2f}x")
+
+    sp = [r for r in rows if r["implementation"] == "stochpore"]
+    pick = next((r for r in sp if r["threads"] == 2), max(sp, key=lambda r: r["threads"]))
+    ratio = pick["speedup_vs_numpy"]
+    print()
+    print(f"ratio, stochpore on {pick['threads']} thread(s) to numpy: {ratio:.2f}x "
+          f"({'faster' if ratio >= 1 else 'slower'} per path-step)")
+
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump({"machine": info, "scene": args.scene, "scene_dict": scene_dict,
+                       "repeat": args.repeat, "rows": rows,
+                       "ratio_vs_numpy": {"threads": pick["threads"], "speedup": ratio}},
+                      f, indent=2)
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
