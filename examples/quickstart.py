@@ -8,7 +8,6 @@ import matplotlib
 matplotlib.use("Agg")
 
 import polars as pl  # noqa: E402
-
 import stochpore  # noqa: E402
 
 scene = stochpore.Scene.builtin("iso-bench").replace(output={"sample_paths": 5})
