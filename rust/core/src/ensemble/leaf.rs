@@ -1,12 +1,12 @@
 //! The hot loop: one chunk of paths, simulated in groups of `LANES` paths in
-//! lock step (independent dependency chains keep the core busy), reduced per
-//! leaf in path order.
+//! lock step, `WIDTH` at a time in SIMD lanes, reduced per leaf in path order.
 
 use super::LEAF;
 use super::accum::{ChunkAcc, Sample};
 use super::monitor::Control;
 use crate::brownian::PathNoise;
 use crate::error::{Error, Result};
+use crate::lanes::{Lanes, WIDTH};
 use crate::models::SecondOrder;
 use crate::scene::Collapsed;
 use crate::scene::plan::Plan;
@@ -16,11 +16,31 @@ use std::sync::atomic::Ordering;
 
 const LANES: usize = 8;
 
+const VECTORS: usize = LANES / WIDTH;
+
+/// Up to `LANES` consecutive paths stepped together, `WIDTH` per SIMD vector.
+/// Lanes past `lanes` (a short last group) start closed.
 struct Group {
     first: u64,
     lanes: usize,
-    state: [State; LANES],
+    a: [Lanes; VECTORS],
+    v: [Lanes; VECTORS],
     alive: [bool; LANES],
+}
+
+impl Group {
+    fn state(&self, l: usize) -> (f64, f64) {
+        let (q, i) = (l / WIDTH, l % WIDTH);
+        (self.a[q].to_array()[i], self.v[q].to_array()[i])
+    }
+}
+
+/// All-ones in the lanes of vector q whose path is open, zeros elsewhere.
+fn lane_mask(alive: &[bool; LANES], q: usize) -> Lanes {
+    let on = f64::from_bits(u64::MAX);
+    Lanes::new(std::array::from_fn(|i| {
+        if alive[q * WIDTH + i] { on } else { 0.0 }
+    }))
 }
 
 /// Simulate paths [first, first + count) of the plan into a chunk accumulator.
@@ -82,9 +102,13 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
     let mut g = Group {
         first,
         lanes,
-        state: [State { a: a0, v: 0.0 }; LANES],
-        alive: [true; LANES],
+        a: [Lanes::splat(a0); VECTORS],
+        v: [Lanes::splat(0.0); VECTORS],
+        alive: std::array::from_fn(|l| l < lanes),
     };
+    // All-ones lanes where the path is open, per vector.
+    let mut open: [Lanes; VECTORS] = std::array::from_fn(|q| lane_mask(&g.alive, q));
+    let amin = Lanes::splat(a_min);
     if plan.grid.record_initial {
         record(plan, model, &g, 0, moments, acc, specs)?;
     }
@@ -94,34 +118,54 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
         }
         for j in 0..seg.steps {
             let t = seg.t0 + j as f64 * seg.h;
-            let paths = g
-                .state
-                .iter_mut()
-                .zip(g.alive.iter_mut())
-                .zip(noise.iter_mut());
-            for (l, ((state, alive), noise)) in paths.enumerate() {
-                if !*alive {
+            for (q, open_q) in open.iter_mut().enumerate() {
+                if open_q.none() {
                     continue;
                 }
-                let dw = if stochastic {
-                    noise.increment(seg.sqrt_h)
-                } else {
-                    0.0
-                };
-                let new = S::step(model, *state, t, seg.h, dw, seg.load);
-                if new.a <= a_min {
-                    *alive = false;
-                    *state = State { a: a_min, v: 0.0 };
-                } else if new.a.is_finite() && new.v.is_finite() {
-                    *state = new;
-                } else {
-                    return Err(Error::NonFinite {
-                        path: first + l as u64,
-                        t: t + seg.h,
-                        what: format!("a = {}, v = {}", new.a, new.v),
-                        limit: plan.stability.dt_limit_at_a0,
-                    });
+                let mut z = [0.0; WIDTH];
+                if stochastic {
+                    for (i, zi) in z.iter_mut().enumerate() {
+                        let l = q * WIDTH + i;
+                        if g.alive[l] {
+                            *zi = noise[l].increment(seg.sqrt_h);
+                        }
+                    }
                 }
+                let state = State {
+                    a: g.a[q],
+                    v: g.v[q],
+                };
+                let new = S::step(model, state, t, seg.h, Lanes::new(z), seg.load);
+                let exceptional = new.a.simd_le(amin) | !new.a.is_finite() | !new.v.is_finite();
+                if (exceptional & *open_q).none() {
+                    g.a[q] = open_q.select(new.a, g.a[q]);
+                    g.v[q] = open_q.select(new.v, g.v[q]);
+                    continue;
+                }
+                // A collapse or a blow-up in this vector: settle it lane by lane.
+                let (na, nv) = (new.a.to_array(), new.v.to_array());
+                let (mut a, mut v) = (g.a[q].to_array(), g.v[q].to_array());
+                for i in 0..WIDTH {
+                    let l = q * WIDTH + i;
+                    if !g.alive[l] {
+                        continue;
+                    }
+                    if na[i] <= a_min {
+                        g.alive[l] = false;
+                        (a[i], v[i]) = (a_min, 0.0);
+                    } else if na[i].is_finite() && nv[i].is_finite() {
+                        (a[i], v[i]) = (na[i], nv[i]);
+                    } else {
+                        return Err(Error::NonFinite {
+                            path: first + l as u64,
+                            t: t + seg.h,
+                            what: format!("a = {}, v = {}", na[i], nv[i]),
+                            limit: plan.stability.dt_limit_at_a0,
+                        });
+                    }
+                }
+                (g.a[q], g.v[q]) = (Lanes::new(a), Lanes::new(v));
+                *open_q = lane_mask(&g.alive, q);
             }
         }
         if let Some(k) = seg.record {
@@ -152,7 +196,7 @@ fn record<M: SecondOrder>(
                 continue;
             }
         }
-        let State { a, v } = g.state[l];
+        let (a, v) = g.state(l);
         for (vi, &var) in plan.vars.iter().enumerate() {
             let x = model.observe(a, v, p, var);
             if !x.is_finite() {

@@ -4,23 +4,26 @@
 pub mod loading;
 pub mod pore_iso;
 
+use crate::lanes::Real;
+
 /// The right-hand side of a second-order SDE with dry (Coulomb-like) friction,
 ///   da = v dt,  dv = (accel - friction sgn v) dt + noise dW,
 /// split so that a solver can treat the set-valued friction implicitly.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Forces {
+pub struct Forces<R = f64> {
     /// Smooth part of dv/dt (m/s^2).
-    pub accel: f64,
+    pub accel: R,
     /// Magnitude of the yield deceleration, >= 0 (m/s^2).
-    pub friction: f64,
+    pub friction: R,
     /// Diffusion coefficient of v (m s^-1.5).
-    pub noise: f64,
+    pub noise: R,
 }
 
 /// A model with a position-like coordinate a (m) and its rate v (m/s).
 pub trait SecondOrder: Sync {
-    /// Forces at radius a (m), velocity v (m/s) and applied pressure p (Pa).
-    fn forces(&self, a: f64, v: f64, p: f64) -> Forces;
+    /// Forces at radius a (m), velocity v (m/s) and applied pressure p (Pa),
+    /// for one path (`f64`) or a group of paths in SIMD lanes.
+    fn forces<R: Real>(&self, a: R, v: R, p: R) -> Forces<R>;
     /// The absorbing radius (m): a path that reaches it has collapsed.
     fn collapse_radius(&self) -> f64;
     /// An output variable of state (a, v) under applied pressure p (Pa).

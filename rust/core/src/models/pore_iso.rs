@@ -7,6 +7,7 @@
 //!         + g dW/dt,  g = -gain / (rho a (1 - a/b)),   b^3 = a^3 + V.
 
 use super::{Forces, SecondOrder};
+use crate::lanes::Real;
 use crate::noise::NoiseGain;
 use crate::scene::Var;
 
@@ -31,17 +32,18 @@ pub struct PoreIso {
 }
 
 /// Geometric factors at radius a (m), from u = V/a^3 = b^3/a^3 - 1 so that
-/// nothing cancels and only one log, one exp and one division are needed.
+/// nothing cancels: one division, one log, and x = (1 + u)^(-1/3) by
+/// multiplications.
 #[derive(Debug, Clone, Copy)]
-pub struct Shell {
+pub struct Shell<R = f64> {
     /// 1 / a (1/m).
-    pub r: f64,
+    pub r: R,
     /// ln(b/a).
-    pub ln_ba: f64,
+    pub ln_ba: R,
     /// x = a / b.
-    pub x: f64,
+    pub x: R,
     /// 1 / (rho a (1 - a/b)) = (1 + x + x^2) b^3 / (rho a V) (m^2/kg).
-    pub inv_m: f64,
+    pub inv_m: R,
 }
 
 impl PoreIso {
@@ -68,19 +70,19 @@ impl PoreIso {
     }
 
     #[inline(always)]
-    pub fn shell(&self, a: f64) -> Shell {
-        let r = 1.0 / a;
+    pub fn shell<R: Real>(&self, a: R) -> Shell<R> {
+        let one = R::splat(1.0);
+        let r = one / a;
         let a3 = a * a * a;
-        let u = self.vol * r * r * r;
-        // ln(1 + u) = 3 ln(b/a); ln is cheaper than ln_1p and exact enough for u > 1.
-        let l = if u > 1.0 { (1.0 + u).ln() } else { u.ln_1p() };
-        let ln_ba = l * (1.0 / 3.0);
-        let x = (-ln_ba).exp();
+        let u = R::splat(self.vol) * r * r * r;
+        // ln(1 + u) = 3 ln(b/a), and x^3 = a^3/b^3 = 1/(1 + u).
+        let ln_ba = u.ln_one_plus() * R::splat(1.0 / 3.0);
+        let x = (one + u).inv_cbrt();
         Shell {
             r,
             ln_ba,
             x,
-            inv_m: (1.0 + x + x * x) * r * (a3 + self.vol) * self.inv_rho_vol,
+            inv_m: (one + x + x * x) * r * (a3 + R::splat(self.vol)) * R::splat(self.inv_rho_vol),
         }
     }
 
@@ -108,18 +110,18 @@ impl PoreIso {
 
 impl SecondOrder for PoreIso {
     #[inline(always)]
-    fn forces(&self, a: f64, v: f64, p: f64) -> Forces {
+    fn forces<R: Real>(&self, a: R, v: R, p: R) -> Forces<R> {
         let s = self.shell(a);
-        let x = s.x;
+        let (x, one) = (s.x, R::splat(1.0));
         // Divided by rho a (1 - x): the viscous term -4 eta (v/a)(1 - x^3) gives
         // -4 eta v (1 + x + x^2) / (rho a^2); the kinetic term
         // rho v^2 [2 (1 - x) - (1 - x^4)/2] gives v^2 [2 - (1 + x)(1 + x^2)/2] / a.
-        let viscous = -self.visc_rate * v * s.r * s.r * (1.0 + x + x * x);
-        let kinetic = v * v * s.r * (2.0 - 0.5 * (1.0 + x) * (1.0 + x * x));
+        let viscous = -(R::splat(self.visc_rate) * v * s.r * s.r * (one + x + x * x));
+        let kinetic = v * v * s.r * (R::splat(2.0) - R::splat(0.5) * (one + x) * (one + x * x));
         Forces {
             accel: viscous - kinetic - p * s.inv_m,
-            friction: 2.0 * self.y * s.ln_ba * s.inv_m,
-            noise: -self.noise.gain(a, s.ln_ba) * s.inv_m,
+            friction: R::splat(2.0 * self.y) * s.ln_ba * s.inv_m,
+            noise: -(self.noise.gain(a, s.ln_ba) * s.inv_m),
         }
     }
 

@@ -2,6 +2,7 @@
 //! `gain * dW` to the integrated stress 2 int s dr/r (Pa); dW is a standard
 //! Wiener increment (s^0.5). Noise does no heating.
 
+use crate::lanes::Real;
 use crate::scene::{Noise, Spatial};
 
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -37,12 +38,12 @@ impl NoiseGain {
 
     /// Gain (Pa s^0.5) at pore radius a (m), given ln(b/a).
     #[inline(always)]
-    pub fn gain(&self, a: f64, ln_ba: f64) -> f64 {
+    pub fn gain<R: Real>(&self, a: R, ln_ba: R) -> R {
         match *self {
-            NoiseGain::None => 0.0,
-            NoiseGain::Uniform { sigma } => 2.0 * ln_ba * sigma,
+            NoiseGain::None => R::splat(0.0),
+            NoiseGain::Uniform { sigma } => R::splat(2.0 * sigma) * ln_ba,
             // 1/a - 1/b = (1 - a/b)/a, with 1 - a/b = -expm1(-ln(b/a)).
-            NoiseGain::White { sigma } => 2.0 * sigma * (-(-ln_ba).exp_m1() / a).sqrt(),
+            NoiseGain::White { sigma } => R::splat(2.0 * sigma) * (-((-ln_ba).exp_m1() / a)).sqrt(),
         }
     }
 }

@@ -1,7 +1,8 @@
 //! Euler-Maruyama: strong order 1 for additive noise (g independent of v),
 //! weak order 1, deterministic order 1.
 
-use super::{Scheme, State, coulomb};
+use super::{Scheme, State};
+use crate::lanes::Real;
 use crate::models::{SecondOrder, loading::Linear};
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -15,11 +16,19 @@ impl Scheme for Euler {
     const STAGES: usize = 1;
 
     #[inline(always)]
-    fn step<M: SecondOrder>(model: &M, s: State, t: f64, h: f64, dw: f64, load: Linear) -> State {
-        let f = model.forces(s.a, s.v, load.at(t));
+    fn step<M: SecondOrder, R: Real>(
+        model: &M,
+        s: State<R>,
+        t: f64,
+        h: f64,
+        dw: R,
+        load: Linear,
+    ) -> State<R> {
+        let hr = R::splat(h);
+        let f = model.forces(s.a, s.v, R::splat(load.at(t)));
         State {
-            a: s.a + s.v * h,
-            v: coulomb(s.v + f.accel * h + f.noise * dw, f.friction * h),
+            a: s.a + s.v * hr,
+            v: (s.v + f.accel * hr + f.noise * dw).coulomb(f.friction * hr),
         }
     }
 }

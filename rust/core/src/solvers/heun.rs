@@ -3,7 +3,8 @@
 //! additive noise, weak order 1 as declared (we claim no more than we test),
 //! deterministic order 2.
 
-use super::{Scheme, State, coulomb};
+use super::{Scheme, State};
+use crate::lanes::Real;
 use crate::models::{SecondOrder, loading::Linear};
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -17,24 +18,33 @@ impl Scheme for Heun {
     const STAGES: usize = 2;
 
     #[inline(always)]
-    fn step<M: SecondOrder>(model: &M, s: State, t: f64, h: f64, dw: f64, load: Linear) -> State {
-        let f0 = model.forces(s.a, s.v, load.at(t));
+    fn step<M: SecondOrder, R: Real>(
+        model: &M,
+        s: State<R>,
+        t: f64,
+        h: f64,
+        dw: R,
+        load: Linear,
+    ) -> State<R> {
+        let (hr, half) = (R::splat(h), R::splat(0.5));
+        let f0 = model.forces(s.a, s.v, R::splat(load.at(t)));
         let pred = State {
-            a: s.a + s.v * h,
-            v: coulomb(s.v + f0.accel * h + f0.noise * dw, f0.friction * h),
+            a: s.a + s.v * hr,
+            v: (s.v + f0.accel * hr + f0.noise * dw).coulomb(f0.friction * hr),
+        };
+        let f1 = model.forces(pred.a, pred.v, R::splat(load.at(t + h)));
+        let corr = State {
+            a: s.a + half * (s.v + pred.v) * hr,
+            v: (s.v + half * (f0.accel + f1.accel) * hr + half * (f0.noise + f1.noise) * dw)
+                .coulomb(half * (f0.friction + f1.friction) * hr),
         };
         // A predictor at or below the absorbing radius is outside the model's
-        // domain (1/a terms); the step ends the path there instead.
-        if pred.a <= model.collapse_radius() {
-            return pred;
-        }
-        let f1 = model.forces(pred.a, pred.v, load.at(t + h));
+        // domain (1/a terms; its forces may be NaN): the step ends the path
+        // there instead, lane by lane.
+        let amin = R::splat(model.collapse_radius());
         State {
-            a: s.a + 0.5 * (s.v + pred.v) * h,
-            v: coulomb(
-                s.v + 0.5 * (f0.accel + f1.accel) * h + 0.5 * (f0.noise + f1.noise) * dw,
-                0.5 * (f0.friction + f1.friction) * h,
-            ),
+            a: pred.a.select_le(amin, pred.a, corr.a),
+            v: pred.a.select_le(amin, pred.v, corr.v),
         }
     }
 }

@@ -9,13 +9,15 @@ mod heun;
 pub use euler::Euler;
 pub use heun::Heun;
 
+use crate::lanes::Real;
 use crate::models::{SecondOrder, loading::Linear};
 
-/// One path's state: pore radius a (m) and velocity v (m/s).
+/// State of one path (`f64`) or of a lane group: pore radius a (m) and
+/// velocity v (m/s).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct State {
-    pub a: f64,
-    pub v: f64,
+pub struct State<R = f64> {
+    pub a: R,
+    pub v: R,
 }
 
 pub trait Scheme: Copy + Send + Sync + 'static {
@@ -29,20 +31,16 @@ pub trait Scheme: Copy + Send + Sync + 'static {
     const STAGES: usize;
 
     /// Advance from time t over h (s) with Brownian increment dw (s^0.5);
-    /// the pressure on the step is `load`.
-    fn step<M: SecondOrder>(model: &M, s: State, t: f64, h: f64, dw: f64, load: Linear) -> State;
-}
-
-/// The velocity after a step whose friction-free update is `w` (m/s), given a
-/// friction impulse capacity `cap` >= 0 (m/s): friction opposes the resulting
-/// motion and cannot reverse it.
-#[inline(always)]
-pub fn coulomb(w: f64, cap: f64) -> f64 {
-    if w > cap {
-        w - cap
-    } else if w < -cap {
-        w + cap
-    } else {
-        0.0
-    }
+    /// the pressure on the step is `load`. The velocity update goes through
+    /// `Real::coulomb`: given the friction-free update w (m/s) and the friction
+    /// impulse capacity (m/s), friction opposes the resulting motion and cannot
+    /// reverse it.
+    fn step<M: SecondOrder, R: Real>(
+        model: &M,
+        s: State<R>,
+        t: f64,
+        h: f64,
+        dw: R,
+        load: Linear,
+    ) -> State<R>;
 }

@@ -1,0 +1,211 @@
+//! The number type models and solvers are written over: `f64` for one path,
+//! `f64x4` (crate `wide`) for four paths in SIMD lanes. Both use the same
+//! branch-free log and exp (wide's polynomial kernels, no FMA in a baseline
+//! x86-64 build), so a path gets the same bits alone or in a lane group, on
+//! any machine running the same build: no dependence on the platform libm.
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+use wide::f64x4;
+
+pub type Lanes = f64x4;
+pub const WIDTH: usize = 4;
+
+pub trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    fn splat(x: f64) -> Self;
+    fn ln(self) -> Self;
+    fn ln_1p(self) -> Self;
+    fn exp(self) -> Self;
+    fn exp_m1(self) -> Self;
+    fn sqrt(self) -> Self;
+    /// ln(1 + u) for u >= 0: the plain log where 1 + u is exact enough (u > 1).
+    fn ln_one_plus(self) -> Self;
+    /// Coulomb projection: w - c if w > c, w + c if w < -c, else 0 (c >= 0).
+    fn coulomb(self, cap: Self) -> Self;
+    /// Lane-wise `if self <= limit { a } else { b }`.
+    fn select_le(self, limit: Self, a: Self, b: Self) -> Self;
+    /// A guess of x^(-1/3) within 3.5 % for positive normal x: a bias minus
+    /// the bits divided by 3 (Moroz et al.'s constant for the inverse cube root).
+    fn inv_cbrt_guess(self) -> Self;
+
+    /// x^(-1/3) for positive normal x by multiplications only (no division,
+    /// no exp or log): two fourth-order steps on d = 1 - x z^3 take the
+    /// guess's 3.5 % error to ~1e-15, a Newton step polishes to rounding.
+    #[inline(always)]
+    fn inv_cbrt(self) -> Self {
+        let one = Self::splat(1.0);
+        let (c1, c2, c3) = (
+            Self::splat(1.0 / 3.0),
+            Self::splat(2.0 / 9.0),
+            Self::splat(14.0 / 81.0),
+        );
+        let mut z = self.inv_cbrt_guess();
+        for _ in 0..2 {
+            let d = one - self * z * z * z;
+            z = z * (one + d * (c1 + d * (c2 + d * c3)));
+        }
+        let d = one - self * z * z * z;
+        z + z * d * c1
+    }
+}
+
+const INV_CBRT_BIAS: u64 = 0x553E_F0FF_289D_D796;
+
+impl Real for f64x4 {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        f64x4::splat(x)
+    }
+    #[inline(always)]
+    fn ln(self) -> Self {
+        f64x4::ln(self)
+    }
+    #[inline(always)]
+    fn ln_1p(self) -> Self {
+        f64x4::ln_1p(self)
+    }
+    #[inline(always)]
+    fn exp(self) -> Self {
+        f64x4::exp(self)
+    }
+    #[inline(always)]
+    fn exp_m1(self) -> Self {
+        f64x4::exp_m1(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64x4::sqrt(self)
+    }
+    #[inline(always)]
+    fn ln_one_plus(self) -> Self {
+        let one = f64x4::splat(1.0);
+        let small = self.simd_lt(one);
+        if small.any() {
+            small.select(self.ln_1p(), (one + self).ln())
+        } else {
+            (one + self).ln()
+        }
+    }
+    #[inline(always)]
+    fn coulomb(self, cap: Self) -> Self {
+        let up = self.simd_gt(cap);
+        let down = self.simd_lt(-cap);
+        up.select(self - cap, down.select(self + cap, f64x4::ZERO))
+    }
+    #[inline(always)]
+    fn select_le(self, limit: Self, a: Self, b: Self) -> Self {
+        self.simd_gt(limit).select(b, a)
+    }
+    #[inline(always)]
+    fn inv_cbrt_guess(self) -> Self {
+        f64x4::new(self.to_array().map(|y| y.inv_cbrt_guess()))
+    }
+}
+
+/// One path: the lane kernels on a splatted value, so that a scalar
+/// evaluation is bitwise the same as that path inside a lane group.
+impl Real for f64 {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn ln(self) -> Self {
+        f64x4::splat(self).ln().to_array()[0]
+    }
+    #[inline(always)]
+    fn ln_1p(self) -> Self {
+        f64x4::splat(self).ln_1p().to_array()[0]
+    }
+    #[inline(always)]
+    fn exp(self) -> Self {
+        f64x4::splat(self).exp().to_array()[0]
+    }
+    #[inline(always)]
+    fn exp_m1(self) -> Self {
+        f64x4::splat(self).exp_m1().to_array()[0]
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn ln_one_plus(self) -> Self {
+        f64x4::splat(self).ln_one_plus().to_array()[0]
+    }
+    #[inline(always)]
+    fn coulomb(self, cap: Self) -> Self {
+        if self > cap {
+            self - cap
+        } else if self < -cap {
+            self + cap
+        } else {
+            0.0
+        }
+    }
+    #[inline(always)]
+    fn select_le(self, limit: Self, a: Self, b: Self) -> Self {
+        if self > limit { b } else { a }
+    }
+    #[inline(always)]
+    fn inv_cbrt_guess(self) -> Self {
+        f64::from_bits(INV_CBRT_BIAS - self.to_bits() / 3)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Distance in units in the last place.
+    fn ulps(a: f64, b: f64) -> u64 {
+        (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs()
+    }
+
+    #[test]
+    fn kernels_are_accurate_against_libm() {
+        let mut worst = [0u64; 4];
+        for i in 0..20_000 {
+            let x = 1e-3 + i as f64 * 7.3e-3;
+            worst[0] = worst[0].max(ulps(Real::ln(x), x.ln()));
+            worst[1] = worst[1].max(ulps(Real::ln_one_plus(x), x.ln_1p()));
+            let y = -12.0 + i as f64 * 6e-4;
+            worst[2] = worst[2].max(ulps(Real::exp(y), y.exp()));
+            let z = -5.0 + i as f64 * 2.5e-4;
+            worst[3] = worst[3].max(ulps(Real::exp_m1(z), z.exp_m1()));
+        }
+        assert!(
+            worst.iter().all(|&w| w <= 4),
+            "worst ulps (ln, ln1p, exp, expm1): {worst:?}"
+        );
+    }
+
+    #[test]
+    fn inverse_cube_root_is_accurate() {
+        let mut worst = 0u64;
+        for i in 0..100_000 {
+            let y = 10f64.powf(-15.0 + 30.0 * i as f64 / 1e5) * (1.0 + 0.37 * (i as f64).sin());
+            worst = worst.max(ulps(y.inv_cbrt(), 1.0 / y.cbrt()));
+        }
+        assert!(worst <= 3, "inverse cbrt worst {worst} ulps");
+    }
+
+    #[test]
+    fn scalar_and_lanes_agree_bitwise() {
+        let xs = [1e-9, 0.3, 7.0, 123.456];
+        let v = f64x4::new(xs).ln().to_array();
+        for (x, l) in xs.iter().zip(v) {
+            assert_eq!(Real::ln(*x).to_bits(), l.to_bits());
+        }
+        let c = f64x4::new([-3.0, -0.5, 0.5, 3.0])
+            .coulomb(f64x4::splat(1.0))
+            .to_array();
+        assert_eq!(c, [-2.0, 0.0, 0.0, 2.0]);
+    }
+}
