@@ -87,7 +87,7 @@ impl PoreIso {
     }
 
     pub fn outer_radius(&self, a: f64) -> f64 {
-        (a * a * a + self.vol).cbrt()
+        a / self.shell(a).x
     }
 
     /// Distension alpha = b^3 / V.

@@ -153,7 +153,10 @@ pub fn isothermal(m: &Material, t0: f64) -> Result<IsothermalMaterial> {
     };
     let eta = match (m.eta, m.eta_m, m.b, m.tm) {
         (Some(e), _, _, _) => e,
-        (None, Some(em), Some(b), Some(tm)) => em * (b * (1.0 / t0 - 1.0 / tm)).exp(),
+        // The crate's own exp kernel, not the platform's: the same bits on any machine.
+        (None, Some(em), Some(b), Some(tm)) => {
+            em * crate::lanes::Real::exp(b * (1.0 / t0 - 1.0 / tm))
+        }
         _ => {
             return Err(Error::invalid(
                 "material.eta",

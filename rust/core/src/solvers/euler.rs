@@ -1,7 +1,7 @@
 //! Euler-Maruyama: strong order 1 for additive noise (g independent of v),
 //! weak order 1, deterministic order 1.
 
-use super::{Scheme, State};
+use super::{Scheme, State, explicit_stage};
 use crate::lanes::Real;
 use crate::models::{SecondOrder, loading::Linear};
 
@@ -24,11 +24,7 @@ impl Scheme for Euler {
         dw: R,
         load: Linear,
     ) -> State<R> {
-        let hr = R::splat(h);
         let f = model.forces(s.a, s.v, R::splat(load.at(t)));
-        State {
-            a: s.a + s.v * hr,
-            v: (s.v + f.accel * hr + f.noise * dw).coulomb(f.friction * hr),
-        }
+        explicit_stage(s, &f, R::splat(h), dw)
     }
 }

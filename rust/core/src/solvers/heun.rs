@@ -3,7 +3,7 @@
 //! additive noise, weak order 1 as declared (we claim no more than we test),
 //! deterministic order 2.
 
-use super::{Scheme, State};
+use super::{Scheme, State, explicit_stage};
 use crate::lanes::Real;
 use crate::models::{SecondOrder, loading::Linear};
 
@@ -28,10 +28,7 @@ impl Scheme for Heun {
     ) -> State<R> {
         let (hr, half) = (R::splat(h), R::splat(0.5));
         let f0 = model.forces(s.a, s.v, R::splat(load.at(t)));
-        let pred = State {
-            a: s.a + s.v * hr,
-            v: (s.v + f0.accel * hr + f0.noise * dw).coulomb(f0.friction * hr),
-        };
+        let pred = explicit_stage(s, &f0, hr, dw);
         let f1 = model.forces(pred.a, pred.v, R::splat(load.at(t + h)));
         let corr = State {
             a: s.a + half * (s.v + pred.v) * hr,

@@ -10,7 +10,7 @@ pub use euler::Euler;
 pub use heun::Heun;
 
 use crate::lanes::Real;
-use crate::models::{SecondOrder, loading::Linear};
+use crate::models::{Forces, SecondOrder, loading::Linear};
 
 /// State of one path (`f64`) or of a lane group: pore radius a (m) and
 /// velocity v (m/s).
@@ -43,4 +43,14 @@ pub trait Scheme: Copy + Send + Sync + 'static {
         dw: R,
         load: Linear,
     ) -> State<R>;
+}
+
+/// One explicit stage: a moves with the old v, v takes the friction-free
+/// update and then the implicit Coulomb projection with capacity friction * h.
+#[inline(always)]
+pub(crate) fn explicit_stage<R: Real>(s: State<R>, f: &Forces<R>, h: R, dw: R) -> State<R> {
+    State {
+        a: s.a + s.v * h,
+        v: (s.v + f.accel * h + f.noise * dw).coulomb(f.friction * h),
+    }
 }

@@ -105,7 +105,8 @@ impl Moments {
         let std = if self.n == 1 { 0.0 } else { var.sqrt() };
         let (skew, kurt) = if self.n > 1 && self.m2 > 0.0 {
             (
-                n.sqrt() * self.m3 / self.m2.powf(1.5),
+                // m2^1.5 as m2 sqrt(m2): IEEE sqrt is exact everywhere, pow is not.
+                n.sqrt() * self.m3 / (self.m2 * self.m2.sqrt()),
                 n * self.m4 / (self.m2 * self.m2) - 3.0,
             )
         } else {
