@@ -299,7 +299,14 @@ pub fn describe(plan: &Plan, info: &stochpore_core::scene::plan::PlanInfo) -> St
             st.dt_limit_at_a0, st.dt_limit_at_collapse
         ),
     );
-    if st.unstable_below > 0.0 && st.unstable_below <= 2.0 * plan.model.a_min {
+    // The implicit method takes the viscous term at the new velocity, so the
+    // limit above is for reference only.
+    if plan.method == stochpore_core::scene::Method::Implicit {
+        line(
+            "note",
+            "the viscous term is implicit: the explicit dt limit does not apply".to_string(),
+        );
+    } else if st.unstable_below > 0.0 && st.unstable_below <= 2.0 * plan.model.a_min {
         line(
             "note",
             format!(

@@ -9,7 +9,7 @@ use crate::error::{Error, Result};
 use crate::models::SecondOrder;
 use crate::scene::plan::Plan;
 use crate::scene::{Collapsed, Method};
-use crate::solvers::{Euler, Heun, Scheme};
+use crate::solvers::{Euler, Heun, Implicit, Scheme};
 use crate::stats::CellSpec;
 use rayon::prelude::*;
 
@@ -29,6 +29,7 @@ pub fn run(plan: &Plan, threads: usize, control: &Control) -> Result<Tables> {
     pool.install(|| match plan.method {
         Method::Euler => run_with::<Euler, _>(plan, &plan.model, control),
         Method::Heun => run_with::<Heun, _>(plan, &plan.model, control),
+        Method::Implicit => run_with::<Implicit, _>(plan, &plan.model, control),
     })
 }
 

@@ -6,17 +6,29 @@ pub mod pore_iso;
 
 use crate::lanes::Real;
 
-/// The right-hand side of a second-order SDE with dry (Coulomb-like) friction,
-///   da = v dt,  dv = (accel - friction sgn v) dt + noise dW,
-/// split so that a solver can treat the set-valued friction implicitly.
+/// The right-hand side of a second-order SDE with dry (Coulomb-like) friction
+/// and linear damping,
+///   da = v dt,  dv = (accel - damping v - friction sgn v) dt + noise dW,
+/// split so that a solver can treat the set-valued friction implicitly, and
+/// the damping too where it is stiff.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Forces<R = f64> {
-    /// Smooth part of dv/dt (m/s^2).
+    /// Smooth part of dv/dt without the linear damping (m/s^2).
     pub accel: R,
+    /// Rate of the linear damping of v, >= 0 (1/s): the viscous term.
+    pub damping: R,
     /// Magnitude of the yield deceleration, >= 0 (m/s^2).
     pub friction: R,
     /// Diffusion coefficient of v (m s^-1.5).
     pub noise: R,
+}
+
+impl<R: Real> Forces<R> {
+    /// The whole smooth part of dv/dt at velocity v (m/s^2): accel - damping v.
+    #[inline(always)]
+    pub fn drift(&self, v: R) -> R {
+        self.accel - self.damping * v
+    }
 }
 
 /// A model with a position-like coordinate a (m) and its rate v (m/s).

@@ -114,12 +114,13 @@ impl SecondOrder for PoreIso {
         let s = self.shell(a);
         let (x, one) = (s.x, R::splat(1.0));
         // Divided by rho a (1 - x): the viscous term -4 eta (v/a)(1 - x^3) gives
-        // -4 eta v (1 + x + x^2) / (rho a^2); the kinetic term
+        // -lambda v with lambda = 4 eta (1 + x + x^2) / (rho a^2), returned apart
+        // as the damping (stiff for cold, viscous solids); the kinetic term
         // rho v^2 [2 (1 - x) - (1 - x^4)/2] gives v^2 [2 - (1 + x)(1 + x^2)/2] / a.
-        let viscous = -(R::splat(self.visc_rate) * v * s.r * s.r * (one + x + x * x));
         let kinetic = v * v * s.r * (R::splat(2.0) - R::splat(0.5) * (one + x) * (one + x * x));
         Forces {
-            accel: viscous - kinetic - p * s.inv_m,
+            accel: -kinetic - p * s.inv_m,
+            damping: R::splat(self.visc_rate) * s.r * s.r * (one + x + x * x),
             friction: R::splat(2.0 * self.y) * s.ln_ba * s.inv_m,
             noise: -(self.noise.gain(a, s.ln_ba) * s.inv_m),
         }
@@ -166,10 +167,13 @@ mod tests {
             let f = m.forces(a, v, p);
             let expect = (visc - p - kin) / mass;
             assert!(
-                (f.accel - expect).abs() <= 1e-11 * expect.abs(),
+                (f.drift(v) - expect).abs() <= 1e-11 * expect.abs(),
                 "{a} {v}: {} vs {expect}",
-                f.accel
+                f.drift(v)
             );
+            let rate = -visc / (mass * v);
+            assert!((f.damping - rate).abs() <= 1e-12 * rate);
+            assert!((m.viscous_rate(a) - rate).abs() <= 1e-12 * rate);
             let fric = 2.0 * m.y * (b / a).ln() / mass;
             assert!((f.friction - fric).abs() <= 1e-12 * fric);
             assert!((m.outer_radius(a) - b).abs() <= 1e-15 * b);

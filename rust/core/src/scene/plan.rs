@@ -279,19 +279,21 @@ impl Plan {
         let mut warnings = Vec::new();
         // An explicit step beyond the viscous limit amplifies v every step: the
         // numbers would be noise (or a spurious collapse), so refuse the scene.
-        if dt > stability.dt_limit_at_a0 {
+        // The implicit method damps at the new v, stable at any dt.
+        let explicit = scene.solver.method != Method::Implicit;
+        if explicit && dt > stability.dt_limit_at_a0 {
             return Err(crate::error::Error::invalid(
                 "solver.dt",
                 format!("{dt:e}"),
                 format!(
                     "exceeds the explicit stability limit {:.3e} s at a0 (viscous rate {:.3e} 1/s, \
                      4 eta / (rho a0^2) times a geometric factor); the explicit solvers would blow up. \
-                     Use dt <= {:.3e} s",
+                     Use dt <= {:.3e} s, or method = \"implicit\"",
                     stability.dt_limit_at_a0, rate_a0, stability.dt_limit_at_a0
                 ),
             ));
         }
-        if stability.unstable_below > 2.0 * model.a_min {
+        if explicit && stability.unstable_below > 2.0 * model.a_min {
             warnings.push(format!(
                 "solver.dt = {dt:e} s exceeds the explicit stability limit for radii below {:.3e} m \
                  ({:.3} a0): paths that shrink that far are integrated unstably; reduce dt to \
@@ -356,6 +358,9 @@ impl Plan {
             strong_order: match self.method {
                 Method::Euler => <crate::solvers::Euler as crate::solvers::Scheme>::STRONG_ORDER,
                 Method::Heun => <crate::solvers::Heun as crate::solvers::Scheme>::STRONG_ORDER,
+                Method::Implicit => {
+                    <crate::solvers::Implicit as crate::solvers::Scheme>::STRONG_ORDER
+                }
             },
             dt_max: self.scene.solver.dt,
             steps: self.grid.total_steps,

@@ -232,13 +232,19 @@ impl From<Noise> for NoiseSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
+    /// Euler-Maruyama; explicit, dt below the viscous limit 2 / lambda.
     Euler,
+    /// Stochastic Heun; explicit, deterministic order 2.
     Heun,
+    /// Euler with the viscous damping implicit: any dt is stable (stiff,
+    /// cold-viscous creep); order 1.
+    Implicit,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Solver {
+    /// "euler" | "heun" | "implicit".
     pub method: Method,
     /// Largest step (s); each interval between output times is split evenly.
     pub dt: f64,

@@ -32,7 +32,9 @@ impl Scheme for Heun {
         let f1 = model.forces(pred.a, pred.v, R::splat(load.at(t + h)));
         let corr = State {
             a: s.a + half * (s.v + pred.v) * hr,
-            v: (s.v + half * (f0.accel + f1.accel) * hr + half * (f0.noise + f1.noise) * dw)
+            v: (s.v
+                + half * (f0.drift(s.v) + f1.drift(pred.v)) * hr
+                + half * (f0.noise + f1.noise) * dw)
                 .coulomb(half * (f0.friction + f1.friction) * hr),
         };
         // A predictor at or below the absorbing radius is outside the model's

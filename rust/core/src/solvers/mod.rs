@@ -5,9 +5,11 @@
 
 mod euler;
 mod heun;
+mod implicit;
 
 pub use euler::Euler;
 pub use heun::Heun;
+pub use implicit::Implicit;
 
 use crate::lanes::Real;
 use crate::models::{Forces, SecondOrder, loading::Linear};
@@ -46,11 +48,12 @@ pub trait Scheme: Copy + Send + Sync + 'static {
 }
 
 /// One explicit stage: a moves with the old v, v takes the friction-free
-/// update and then the implicit Coulomb projection with capacity friction * h.
+/// update (the damping at the old v too) and then the implicit Coulomb
+/// projection with capacity friction * h.
 #[inline(always)]
 pub(crate) fn explicit_stage<R: Real>(s: State<R>, f: &Forces<R>, h: R, dw: R) -> State<R> {
     State {
         a: s.a + s.v * h,
-        v: (s.v + f.accel * h + f.noise * dw).coulomb(f.friction * h),
+        v: (s.v + f.drift(s.v) * h + f.noise * dw).coulomb(f.friction * h),
     }
 }
