@@ -32,7 +32,7 @@ pub enum Error {
     /// The integration left the domain of the model (non-finite state): the
     /// step is too large for the problem's stiffness.
     #[error(
-        "path {path} became non-finite at t = {t:e} s ({what}); reduce solver.dt (stability limit {limit:e} s)"
+        "path {path} became non-finite at t = {t:e} s ({what}); reduce solver.dt (the explicit viscous stability limit is {limit:e} s)"
     )]
     NonFinite {
         path: u64,
