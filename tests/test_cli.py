@@ -232,7 +232,7 @@ def test_run_json_matches_python(cli: list[str], tmp_path: Path,
     out = tmp_path / "iso.json"
     sh(cli, "run", "iso-bench", "--paths", PATHS, "--threads", 2, "--out", out)
     doc = json.loads(out.read_text())
-    assert set(doc) == {"plan", "moments", "events", "paths"}
+    assert set(doc) == {"plan", "moments", "events", "paths", "histograms"}
     assert doc["plan"] == Scene.builtin("iso-bench").plan(paths=PATHS, threads=2)
     assert_frame_equal(read_json_table(doc["moments"], py_result.moments), py_result.moments,
                        rel_tol=1e-12, abs_tol=0.0)

@@ -38,6 +38,11 @@ class Result:
         reached the event by t, and the binomial standard error ``sem``.
     paths : polars.DataFrame
         Long table ``path, t, variable, value`` of the first ``sample_paths`` paths.
+    histograms : polars.DataFrame
+        With ``[output] histogram_bins > 0``: per (t, variable) one row per bin with
+        ``bin_lo, bin_hi`` (the variable's unit), ``count``, ``density`` (count/(n
+        width), 1/unit) and its binomial ``sem``; plus a row below the range
+        (bin_lo = -inf) and one above (bin_hi = inf) whose density is NaN.
     plan : dict
         What ran: variant, solver, steps, paths, seed, memory, stability limits.
     """
@@ -54,6 +59,12 @@ class Result:
             raw["paths"],
             {"path": pl.UInt64, "t": pl.Float64, "variable": pl.String, "value": pl.Float64},
         )
+        self.histograms: pl.DataFrame = _frame(
+            raw["histograms"],
+            {"t": pl.Float64, "variable": pl.String, "bin_lo": pl.Float64,
+             "bin_hi": pl.Float64, "count": pl.UInt64, "density": pl.Float64,
+             "sem": pl.Float64},
+        )
 
     @property
     def variables(self) -> list[str]:
@@ -66,7 +77,8 @@ class Result:
     def write(self, path: str | os.PathLike[str]) -> list[Path]:
         """Write the tables; the format comes from the suffix (.parquet or .csv).
         The moments go to ``path``; events and sampled paths beside it as
-        ``STEM.events.EXT`` and ``STEM.paths.EXT``. Returns the files written."""
+        ``STEM.events.EXT``, ``STEM.paths.EXT`` and ``STEM.histograms.EXT``. Returns the
+        files written."""
         p = Path(path)
         ext = p.suffix.lower()
         if ext not in (".parquet", ".csv"):
@@ -74,6 +86,8 @@ class Result:
         out = [(self.moments, p), (self.events, p.with_name(f"{p.stem}.events{ext}"))]
         if self.paths.height:
             out.append((self.paths, p.with_name(f"{p.stem}.paths{ext}")))
+        if self.histograms.height:
+            out.append((self.histograms, p.with_name(f"{p.stem}.histograms{ext}")))
         for frame, target in out:
             if ext == ".parquet":
                 frame.write_parquet(target)

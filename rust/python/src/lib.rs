@@ -144,7 +144,7 @@ impl From<Error> for RunError {
     }
 }
 
-/// Run a scene; returns {"plan": dict, "moments": columns, "events": columns, "paths": columns}.
+/// Run a scene; returns {"plan": dict, and "moments", "events", "paths", "histograms": columns}.
 #[pyfunction]
 #[pyo3(signature = (scene, paths = None, seed = None, threads = None, chunk = None, progress = true))]
 fn run<'py>(
@@ -176,6 +176,7 @@ fn run<'py>(
     out.set_item("moments", table_dict(py, tables.moments)?)?;
     out.set_item("events", table_dict(py, tables.events)?)?;
     out.set_item("paths", table_dict(py, tables.paths)?)?;
+    out.set_item("histograms", table_dict(py, tables.histograms)?)?;
     Ok(out)
 }
 

@@ -2,7 +2,7 @@
 //! lock step, `WIDTH` at a time in SIMD lanes, reduced per leaf in path order.
 
 use super::LEAF;
-use super::accum::{ChunkAcc, Sample};
+use super::accum::{CellSetup, ChunkAcc, Sample};
 use super::monitor::Control;
 use crate::brownian::PathNoise;
 use crate::error::{Error, Result};
@@ -50,9 +50,10 @@ pub fn simulate_chunk<S: Scheme, M: SecondOrder>(
     first: u64,
     count: u64,
     control: &Control,
-    specs: &[CellSpec],
+    setup: &CellSetup,
 ) -> Result<ChunkAcc> {
-    let mut acc = ChunkAcc::new(plan);
+    let specs = &setup.specs[..];
+    let mut acc = ChunkAcc::new(plan, setup);
     let mut leaf_start = first;
     while leaf_start < first + count {
         if control.cancel.load(Ordering::Relaxed) {
@@ -213,6 +214,9 @@ fn record<M: SecondOrder>(
             let cell = k * nv + vi;
             moments[cell].push(x);
             acc.sketches[cell].push(x, &specs[cell]);
+            if let Some(h) = acc.hists.get_mut(cell) {
+                h.push(x);
+            }
             if path < plan.sample_paths {
                 let s: Sample = (path, k as u32, vi as u16, x);
                 acc.samples.push(s);

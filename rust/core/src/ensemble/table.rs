@@ -52,4 +52,6 @@ pub struct Tables {
     pub events: Table,
     /// Long form path, t, variable, value of the sampled paths.
     pub paths: Table,
+    /// t, variable, bin_lo, bin_hi, count, density, sem (when asked for).
+    pub histograms: Table,
 }

@@ -3,6 +3,7 @@
 //! what the scene needs.
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use std::collections::BTreeMap;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -283,7 +284,7 @@ fn default_chunk() -> u64 {
 }
 
 /// What is recorded about each path at the output times.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum Var {
     /// Pore radius (m).
     #[serde(rename = "a")]
@@ -400,6 +401,14 @@ pub struct Output {
     /// Relative value accuracy of the quantile sketch (dimensionless).
     #[serde(default = "default_quantile_accuracy")]
     pub quantile_accuracy: f64,
+    /// Bins of the per-(t, variable) histograms; 0 records none.
+    #[serde(default)]
+    pub histogram_bins: u32,
+    /// Fixed histogram ranges [lo, hi] per variable (its unit). A variable
+    /// without one gets, per output time, the range of the first 64 paths
+    /// widened by a quarter on each side (a pilot).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub histogram_range: BTreeMap<Var, [f64; 2]>,
 }
 
 fn default_times() -> Times {

@@ -7,6 +7,7 @@ use crate::error::{Error, Result};
 pub const MAX_STEPS: f64 = 1.0e11;
 pub const MAX_OUTPUT_TIMES: u64 = 100_000;
 pub const MAX_PATHS: u64 = 1 << 40;
+pub const MAX_HISTOGRAM_BINS: u32 = 10_000;
 
 /// A number as a message shows it: plain in [1e-3, 1e6), otherwise in
 /// exponent form (`1e-12`, not `0.000000000001`), so that it reads like the
@@ -348,6 +349,39 @@ pub fn validate(s: &Scene) -> Result<()> {
             num(o.quantile_accuracy),
             "the relative accuracy of quantiles must lie in [1e-4, 0.1]",
         ));
+    }
+    if o.histogram_bins > MAX_HISTOGRAM_BINS {
+        return Err(Error::invalid(
+            "output.histogram_bins",
+            o.histogram_bins,
+            format!("at most {MAX_HISTOGRAM_BINS} bins (0 records no histograms)"),
+        ));
+    }
+    for (var, [lo, hi]) in &o.histogram_range {
+        let key = format!("output.histogram_range.{}", var.name());
+        finite(&key, *lo)?;
+        finite(&key, *hi)?;
+        if lo >= hi {
+            return Err(Error::invalid(
+                key,
+                format!("[{lo}, {hi}]"),
+                "needs lo < hi",
+            ));
+        }
+        if !o.variables.contains(var) {
+            return Err(Error::invalid(
+                key,
+                format!("[{lo}, {hi}]"),
+                "is for a variable not in output.variables",
+            ));
+        }
+        if o.histogram_bins == 0 {
+            return Err(Error::invalid(
+                key,
+                format!("[{lo}, {hi}]"),
+                "set output.histogram_bins > 0 to record histograms",
+            ));
+        }
     }
     // Resolving the material catches missing constants and unknown names.
     let iso = super::material::isothermal(&s.material, s.physics.t0)?;

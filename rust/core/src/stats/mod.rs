@@ -1,7 +1,9 @@
 //! Mergeable one-pass statistics.
 
+pub mod histogram;
 pub mod moments;
 pub mod quantiles;
 
+pub use histogram::Histogram;
 pub use moments::Moments;
 pub use quantiles::{CellQuantiles, CellSpec, QuantileSketch};
