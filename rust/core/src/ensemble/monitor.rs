@@ -103,7 +103,7 @@ impl Progress {
         }
         let (done, total) = h.progress();
         if self.bar.is_none() && h.elapsed() > Duration::from_secs(1) {
-            let bar = indicatif::ProgressBar::new(total);
+            let bar = indicatif::ProgressBar::new(total).with_elapsed(h.elapsed());
             bar.set_style(
                 indicatif::ProgressStyle::with_template(
                     "{spinner} {bar:40} {pos}/{len} paths  {elapsed} (eta {eta})",
