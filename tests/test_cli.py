@@ -174,11 +174,14 @@ def test_check_refuses_a_dt_above_the_stability_limit(cli: list[str], tmp_path: 
     coarse = scene.replace(solver={"dt": 1e-11})  # valid keys, impossible step
     p = tmp_path / "hmx-coarse.toml"
     p.write_text(coarse.to_toml(), encoding="utf-8")
+    # `check` shows the plan with the warning; `run` refuses before any step.
+    assert any("stability limit" in w for w in coarse.plan()["warnings"])
+    out = sh(cli, "check", p).stdout
+    assert any(ln.startswith("warning:") and "stability limit" in ln for ln in out.splitlines())
+    err = sh(cli, "run", p, code=2).stderr
+    assert "solver.dt = 1e-11" in err and "stability limit" in err
     with pytest.raises(stochpore.SceneError, match="solver.dt"):
-        coarse.plan()
-    for verb in ("check", "run"):
-        err = sh(cli, verb, p, code=2).stderr
-        assert "solver.dt = 1e-11" in err and "stability limit" in err
+        stochpore.run(coarse, paths=64, progress=False)
     # At its own dt the built-in scene is stable at a0, and the plan warns about
     # the radii below which dt exceeds the limit.
     out = sh(cli, "check", "hmx-step").stdout

@@ -45,8 +45,10 @@ def test_plan_accepts_implicit_far_above_the_explicit_limit():
     assert plan["solver"] == "implicit"
     assert plan["strong_order"] == 1.0
     assert DT_IMPLICIT > 40.0 * limit, limit
+    heun = HMX.replace(solver={"method": "heun", "dt": DT_IMPLICIT})
+    assert any("stability limit" in w for w in heun.plan()["warnings"])
     with pytest.raises(SceneError, match="solver.dt"):
-        HMX.replace(solver={"method": "heun", "dt": DT_IMPLICIT}).plan()
+        stochpore.run(heun, paths=64, progress=False)
 
 
 def test_implicit_runs_with_finite_moments(runs):

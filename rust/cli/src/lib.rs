@@ -132,6 +132,7 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
             }
             let scene = Scene::load(&scene)?;
             let plan = Plan::new(&scene, &Overrides { paths, seed, chunk })?;
+            plan.check_runnable()?;
             let threads = threads_or_default(threads);
             let info = serde_json::to_value(plan.info(threads)).unwrap_or_default();
             if !quiet {

@@ -331,10 +331,18 @@ fn plan_accepts_implicit_above_the_explicit_limit_only() {
             serde_json::json!("implicit")
         );
         for method in [Method::Euler, Method::Heun] {
-            match Plan::new(
+            let explicit = Plan::new(
                 &with_solver(builtin("hmx-step"), method, dt),
                 &Overrides::default(),
-            ) {
+            )
+            .unwrap_or_else(|e| panic!("{method:?} at dt = {dt:e}: the plan itself failed: {e}"));
+            assert!(
+                explicit
+                    .warnings
+                    .iter()
+                    .any(|w| w.contains("stability limit"))
+            );
+            match explicit.check_runnable() {
                 Err(Error::Invalid { key, reason, .. }) => {
                     assert_eq!(key, "solver.dt");
                     assert!(reason.contains("stability limit"), "{reason}");

@@ -622,16 +622,21 @@ fn hmx_step_above_the_stability_limit_is_refused() {
     for dt in [1.0e-11, 3.0e-13, 1.01 * limit] {
         let mut s = scene.clone();
         s.solver.dt = dt;
-        match Plan::new(&s, &Overrides::default()) {
+        // The plan is made (so `check` can show it, with a warning) but a run
+        // is refused before any step is taken.
+        let pl = Plan::new(&s, &Overrides::default()).unwrap_or_else(|e| panic!("plan: {e}"));
+        assert!(pl.warnings.iter().any(|w| w.contains("stability limit")));
+        match ensemble::run(&pl, 1, &Control::default()) {
             Err(Error::Invalid { key, reason, .. }) => {
                 assert_eq!(key, "solver.dt");
                 assert!(reason.contains("stability limit"), "{reason}");
             }
             Err(e) => panic!("dt = {dt:e}: unexpected error {e}"),
-            Ok(_) => panic!("dt = {dt:e} above the limit {limit:e} was accepted"),
+            Ok(_) => panic!("dt = {dt:e} above the limit {limit:e} was run"),
         }
     }
     let mut s = scene.clone();
     s.solver.dt = 0.99 * limit;
-    assert!(Plan::new(&s, &Overrides::default()).is_ok());
+    let pl = Plan::new(&s, &Overrides::default()).unwrap_or_else(|e| panic!("plan: {e}"));
+    assert!(pl.check_runnable().is_ok());
 }

@@ -159,6 +159,7 @@ fn run<'py>(
     let threads = threads_arg(py, threads)?;
     let plan =
         Plan::new(&scene.inner, &overrides(paths, seed, chunk)).map_err(|e| to_pyerr(py, e))?;
+    plan.check_runnable().map_err(|e| to_pyerr(py, e))?;
     let info = pythonize::pythonize(py, &plan.info(threads))?;
     let tables = run_polled(plan, threads, progress, |h| {
         let r = py.detach(|| h.wait(Duration::from_millis(100)));

@@ -16,6 +16,7 @@ use rayon::prelude::*;
 /// Run `plan` on `threads` threads (0: all cores). Blocks; `control` can
 /// cancel it from another thread and reports progress in paths.
 pub fn run(plan: &Plan, threads: usize, control: &Control) -> Result<Tables> {
+    plan.check_runnable()?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

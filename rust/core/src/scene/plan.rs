@@ -90,6 +90,8 @@ pub struct Plan {
     /// Inertial time a0 sqrt(rho / |P|max) (s).
     pub t_inertial: f64,
     pub warnings: Vec<String>,
+    /// Why this plan cannot run (a dt the chosen solver cannot take), if so.
+    pub refusal: Option<String>,
 }
 
 /// What `check` prints and Python's `Result.plan` holds.
@@ -281,19 +283,21 @@ impl Plan {
         // numbers would be noise (or a spurious collapse), so refuse the scene.
         // The implicit method damps at the new v, stable at any dt.
         let explicit = scene.solver.method != Method::Implicit;
-        if explicit && dt > stability.dt_limit_at_a0 {
-            return Err(crate::error::Error::invalid(
-                "solver.dt",
-                format!("{dt:e}"),
-                format!(
-                    "exceeds the explicit stability limit {:.3e} s at a0 (viscous rate {:.3e} 1/s, \
-                     4 eta / (rho a0^2) times a geometric factor); the explicit solvers would blow up. \
-                     Use dt <= {:.3e} s, or method = \"implicit\"",
-                    stability.dt_limit_at_a0, rate_a0, stability.dt_limit_at_a0
-                ),
-            ));
+        // An explicit step beyond the viscous limit amplifies v every step: the
+        // numbers would be noise or spurious collapses. `check` shows the plan
+        // with this warning; `run` refuses it (see `refusal`).
+        let refusal = (explicit && dt > stability.dt_limit_at_a0).then(|| {
+            format!(
+                "exceeds the explicit stability limit {:.3e} s at a0 (viscous rate {:.3e} 1/s, \
+                 4 eta / (rho a0^2) times a geometric factor); the explicit solvers would blow up. \
+                 Use dt <= {:.3e} s, or method = \"implicit\"",
+                stability.dt_limit_at_a0, rate_a0, stability.dt_limit_at_a0
+            )
+        });
+        if let Some(r) = &refusal {
+            warnings.push(format!("solver.dt = {dt:e} {r}; `run` refuses this scene"));
         }
-        if explicit && stability.unstable_below > 2.0 * model.a_min {
+        if explicit && refusal.is_none() && stability.unstable_below > 2.0 * model.a_min {
             warnings.push(format!(
                 "solver.dt = {dt:e} s exceeds the explicit stability limit for radii below {:.3e} m \
                  ({:.3} a0): paths that shrink that far are integrated unstably; reduce dt to \
@@ -333,8 +337,21 @@ impl Plan {
             p_threshold: model.static_threshold(g.a0),
             t_inertial,
             warnings,
+            refusal,
             scene,
         })
+    }
+
+    /// The error a run of this plan must stop with, if any.
+    pub fn check_runnable(&self) -> Result<()> {
+        match &self.refusal {
+            None => Ok(()),
+            Some(r) => Err(crate::error::Error::invalid(
+                "solver.dt",
+                format!("{:e}", self.scene.solver.dt),
+                r.clone(),
+            )),
+        }
     }
 
     /// Peak memory estimate (B) of a run on `threads` threads: the merged
