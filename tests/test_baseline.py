@@ -177,7 +177,7 @@ def test_record_false_gives_only_the_last_time():
 
 
 def test_heun_scene_is_refused():
-    with pytest.raises(NotImplementedError):
+    with pytest.raises(ValueError, match="solver.method"):
         baseline.simulate_numpy(stochpore.Scene.builtin("hmx-step").to_dict(), paths=8)
 
 

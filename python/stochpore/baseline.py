@@ -179,8 +179,10 @@ def simulate_numpy(
     scene = scene_dict.to_dict() if hasattr(scene_dict, "to_dict") else scene_dict
     if scene.get("model", "pore") != "pore":
         raise ValueError(f"unsupported model {scene.get('model')!r}")
-    if scene["solver"].get("method", "euler") != "euler":
-        raise NotImplementedError("the numpy baseline implements Euler-Maruyama only")
+    method = scene["solver"].get("method", "euler")
+    if method != "euler":
+        # The baseline is, by design, the Euler-Maruyama loop a user writes by hand.
+        raise ValueError(f"solver.method = {method!r}: the numpy baseline is Euler-Maruyama only")
     phys = scene.get("physics", {})
     rho, y, eta = _material(scene["material"], float(phys.get("T0", 300.0)))
     geo = scene["geometry"]
