@@ -8,7 +8,6 @@ from __future__ import annotations
 import importlib.resources
 import importlib.util
 import math
-import signal
 import subprocess
 import sys
 import textwrap
@@ -21,6 +20,7 @@ import numpy as np
 import polars as pl
 import pytest
 import stochpore
+from _helpers import interrupt
 from polars.testing import assert_frame_equal
 from stochpore import Scene, SceneError
 
@@ -460,19 +460,9 @@ def test_keyboard_interrupt_stops_a_run(tmp_path) -> None:
     """))
     proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    try:
-        assert proc.stdout is not None
-        assert proc.stdout.readline().strip() == "start"
-        time.sleep(1.5)
-        assert proc.poll() is None, "the run ended before the interrupt"
-        sent = time.monotonic()
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=15)
-        latency = time.monotonic() - sent
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+    assert proc.stdout is not None
+    assert proc.stdout.readline().strip() == "start"
+    out, err, latency = interrupt(proc)
     assert "finished" not in out
     assert "KeyboardInterrupt" in err
     assert proc.returncode != 0

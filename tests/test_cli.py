@@ -7,17 +7,16 @@ from __future__ import annotations
 
 import json
 import shutil
-import signal
 import subprocess
 import sys
 import sysconfig
-import time
 from pathlib import Path
 from typing import Any
 
 import polars as pl
 import pytest
 import stochpore
+from _helpers import interrupt
 from polars.testing import assert_frame_equal
 from stochpore import Scene
 
@@ -296,17 +295,7 @@ def test_run_interrupt(cli: list[str]) -> None:
         [*cli, "run", "iso-bench", "--paths", str(10**7), "--threads", "1", "--quiet"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL,
     )
-    try:
-        time.sleep(1.5)
-        assert proc.poll() is None, "the run ended before the interrupt"
-        sent = time.monotonic()
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=15)
-        latency = time.monotonic() - sent
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+    _, err, latency = interrupt(proc)
     assert proc.returncode == 130, err
     assert "interrupted" in err
     assert latency < 3.0

@@ -269,15 +269,7 @@ fn static_threshold_holds_exactly() {
     let model = plan(&noisy, Some(64), None, None).model;
     let start = State { a: A0, v: 0.0 };
     for p in [0.99 * pc, -0.99 * pc, 0.0] {
-        let end = integrate::<Implicit, _>(
-            &model,
-            start,
-            1e-12,
-            20_000,
-            constant_load(p),
-            |_| 0.0,
-            |_, _, _| {},
-        );
+        let end = noise_free_end::<Implicit, _>(&model, start, 1e-12, 20_000, p);
         assert_eq!(
             (end.a.to_bits(), end.v.to_bits()),
             (start.a.to_bits(), start.v.to_bits()),

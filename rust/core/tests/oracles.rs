@@ -360,27 +360,11 @@ fn below_threshold_without_noise_nothing_moves() {
         for (name, end) in [
             (
                 "euler",
-                integrate::<Euler, _>(
-                    &model,
-                    start,
-                    1e-12,
-                    20_000,
-                    constant_load(p),
-                    |_| 0.0,
-                    |_, _, _| {},
-                ),
+                noise_free_end::<Euler, _>(&model, start, 1e-12, 20_000, p),
             ),
             (
                 "heun",
-                integrate::<Heun, _>(
-                    &model,
-                    start,
-                    1e-12,
-                    20_000,
-                    constant_load(p),
-                    |_| 0.0,
-                    |_, _, _| {},
-                ),
+                noise_free_end::<Heun, _>(&model, start, 1e-12, 20_000, p),
             ),
         ] {
             assert_eq!(

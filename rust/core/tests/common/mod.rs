@@ -111,6 +111,25 @@ pub fn integrate<S: Scheme, M: stochpore_core::models::SecondOrder>(
     s
 }
 
+/// The state after `steps` noise-free steps under constant pressure p (Pa).
+pub fn noise_free_end<S: Scheme, M: stochpore_core::models::SecondOrder>(
+    model: &M,
+    start: State,
+    h: f64,
+    steps: u64,
+    p: f64,
+) -> State {
+    integrate::<S, M>(
+        model,
+        start,
+        h,
+        steps,
+        constant_load(p),
+        |_| 0.0,
+        |_, _, _| {},
+    )
+}
+
 pub fn constant_load(p: f64) -> Linear {
     Linear { c0: p, c1: 0.0 }
 }
