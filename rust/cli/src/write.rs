@@ -176,7 +176,7 @@ pub fn write_parquet(t: &Table, path: &Path) -> Result<()> {
                 cw.typed::<Int64Type>().write_batch(&v, None, None)
             }
             ColumnData::Str(v) => {
-                let v: Vec<ByteArray> = v.iter().map(|s| ByteArray::from(*s)).collect();
+                let v: Vec<ByteArray> = v.iter().map(|s| ByteArray::from(s.as_str())).collect();
                 cw.typed::<ByteArrayType>().write_batch(&v, None, None)
             }
         };

@@ -74,15 +74,7 @@ fn assert_finite(t: &Tables, what: &str) {
             );
         }
     }
-    for c in &t.events.columns {
-        if let ColumnData::F64(xs) = &c.data {
-            assert!(
-                xs.iter().all(|x| x.is_finite()),
-                "{what}: events.{}",
-                c.name
-            );
-        }
-    }
+    assert_events_finite(t, what);
 }
 
 // ---------------------------------------------------------------- (a)

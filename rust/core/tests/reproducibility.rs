@@ -184,8 +184,8 @@ fn a_path_depends_only_on_seed_and_index() {
         assert_eq!(rows.len(), lone.len(), "path {index}: row count");
         for (&i, &(t, var, x)) in rows.iter().zip(&lone) {
             assert_eq!(
-                (ts[i].to_bits(), vars[i]),
-                (t.to_bits(), var),
+                (ts[i].to_bits(), vars[i].clone()),
+                (t.to_bits(), var.to_string()),
                 "path {index}"
             );
             assert_eq!(

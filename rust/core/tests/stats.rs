@@ -39,8 +39,8 @@ fn noise_only(accuracy: f64) -> Scene {
 }
 
 /// Sampled values per (t bits, variable), in path order.
-fn samples(t: &Tables) -> HashMap<(u64, &'static str), Vec<(u64, f64)>> {
-    let mut m: HashMap<(u64, &'static str), Vec<(u64, f64)>> = HashMap::new();
+fn samples(t: &Tables) -> HashMap<(u64, String), Vec<(u64, f64)>> {
+    let mut m: HashMap<(u64, String), Vec<(u64, f64)>> = HashMap::new();
     let (ids, ts, vars, vals) = (
         u64s(&t.paths, "path"),
         f64s(&t.paths, "t"),
@@ -48,7 +48,7 @@ fn samples(t: &Tables) -> HashMap<(u64, &'static str), Vec<(u64, f64)>> {
         f64s(&t.paths, "value"),
     );
     for i in 0..ids.len() {
-        m.entry((ts[i].to_bits(), vars[i]))
+        m.entry((ts[i].to_bits(), vars[i].clone()))
             .or_default()
             .push((ids[i], vals[i]));
     }
@@ -122,7 +122,7 @@ fn check_against_samples(t: &Tables, accuracy: f64, quantiles: &[f64]) -> usize 
     let mut nontrivial = 0;
     for i in 0..m.rows() {
         let what = format!("t = {:e}, {}", ts[i], vars[i]);
-        let cell = &by_cell[&(ts[i].to_bits(), vars[i])];
+        let cell = &by_cell[&(ts[i].to_bits(), vars[i].clone())];
         let xs: Vec<f64> = cell.iter().map(|s| s.1).collect();
         let r = two_pass(&xs);
         assert_eq!(ns[i] as usize, r.n, "{what}: n");

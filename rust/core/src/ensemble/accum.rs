@@ -1,6 +1,6 @@
 //! Accumulators of a chunk and of the whole run, and their merge.
 
-use crate::scene::plan::Plan;
+use super::sampler::Layout;
 use crate::stats::{CellQuantiles, CellSpec, Histogram, Moments};
 
 /// One sampled value: (path, output index, variable index, value).
@@ -15,23 +15,26 @@ pub struct CellSetup {
 }
 
 /// Results of one chunk: moments per leaf (merged later in leaf order), one
-/// sketch per cell, collapse counts per output time, sampled values.
+/// sketch per cell, event hits per (event, output interval), sampled values.
 pub struct ChunkAcc {
+    /// Per leaf, `Layout::cells()` moments: values, then hitting times.
     pub leaves: Vec<Vec<Moments>>,
     pub sketches: Vec<CellQuantiles>,
     /// One per cell when the scene asks for histograms, else empty.
     pub hists: Vec<Histogram>,
-    pub collapsed: Vec<u64>,
+    /// First hits of event e in output interval k, at e * times + k.
+    pub hits: Vec<u64>,
+    pub hit_sketches: Vec<CellQuantiles>,
     pub samples: Vec<Sample>,
 }
 
 impl ChunkAcc {
-    pub fn new(plan: &Plan, setup: &CellSetup) -> Self {
-        let cells = plan.grid.times.len() * plan.vars.len();
-        let bins = plan.scene.output.histogram_bins as usize;
+    pub fn new(layout: &Layout, setup: &CellSetup) -> Self {
+        let slots = layout.events.len() * layout.times.len();
+        let bins = layout.histogram_bins as usize;
         ChunkAcc {
             leaves: Vec::new(),
-            sketches: vec![CellQuantiles::new(plan.quantile_accuracy); cells],
+            sketches: vec![CellQuantiles::new(layout.quantile_accuracy); layout.value_cells()],
             hists: if bins == 0 {
                 Vec::new()
             } else {
@@ -41,7 +44,8 @@ impl ChunkAcc {
                     .map(|&(lo, hi)| Histogram::new(lo, hi, bins))
                     .collect()
             },
-            collapsed: vec![0; plan.grid.times.len()],
+            hits: vec![0; slots],
+            hit_sketches: vec![CellQuantiles::new(layout.quantile_accuracy); slots],
             samples: Vec::new(),
         }
     }
@@ -52,21 +56,23 @@ pub struct RunAcc {
     pub moments: Vec<Moments>,
     pub sketches: Vec<CellQuantiles>,
     pub hists: Vec<Histogram>,
-    pub collapsed: Vec<u64>,
+    pub hits: Vec<u64>,
+    pub hit_sketches: Vec<CellQuantiles>,
     pub samples: Vec<Sample>,
     pub paths: u64,
     pub setup: CellSetup,
 }
 
 impl RunAcc {
-    pub fn new(plan: &Plan, setup: CellSetup) -> Self {
-        let c = ChunkAcc::new(plan, &setup);
+    pub fn new(layout: &Layout, setup: CellSetup) -> Self {
+        let c = ChunkAcc::new(layout, &setup);
         RunAcc {
             setup,
-            moments: vec![Moments::default(); c.sketches.len()],
+            moments: vec![Moments::default(); layout.cells()],
             sketches: c.sketches,
             hists: c.hists,
-            collapsed: c.collapsed,
+            hits: c.hits,
+            hit_sketches: c.hit_sketches,
             samples: Vec::new(),
             paths: 0,
         }
@@ -85,8 +91,11 @@ impl RunAcc {
         for (g, h) in self.hists.iter_mut().zip(&c.hists) {
             g.merge(h);
         }
-        for (g, n) in self.collapsed.iter_mut().zip(&c.collapsed) {
+        for (g, n) in self.hits.iter_mut().zip(&c.hits) {
             *g += n;
+        }
+        for (g, s) in self.hit_sketches.iter_mut().zip(&c.hit_sketches) {
+            g.merge(s);
         }
         self.samples.extend(c.samples);
         self.paths += paths;

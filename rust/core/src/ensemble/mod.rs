@@ -7,13 +7,15 @@
 //! who computes a leaf, so tables are bitwise identical across them.
 
 mod accum;
-mod leaf;
+mod iso_lanes;
 pub mod monitor;
 mod runner;
+pub mod sampler;
 pub mod table;
 
 pub use monitor::{Control, RunHandle};
-pub use runner::run;
+pub use runner::{run, run_sampler};
+pub use sampler::{Layout, Recorder, Sampler};
 pub use table::{Column, ColumnData, Table, Tables};
 
 /// Paths per leaf of the reduction tree.

@@ -28,12 +28,20 @@ pub struct RunHandle {
 
 impl RunHandle {
     pub fn spawn(plan: Plan, threads: usize) -> RunHandle {
+        let total = plan.paths;
+        Self::spawn_job(total, move |c| super::run(&plan, threads, c))
+    }
+
+    /// Run `job` on a worker thread; `total` is its size in paths, for progress.
+    pub fn spawn_job(
+        total: u64,
+        job: impl FnOnce(&Control) -> Result<Tables> + Send + 'static,
+    ) -> RunHandle {
         let control = Arc::new(Control::default());
         let (tx, rx) = mpsc::channel();
-        let total = plan.paths;
         let c = Arc::clone(&control);
         let worker = std::thread::spawn(move || {
-            let _ = tx.send(super::run(&plan, threads, &c));
+            let _ = tx.send(job(&c));
         });
         RunHandle {
             control,
@@ -131,9 +139,25 @@ pub fn run_polled<E: From<Error>>(
     plan: Plan,
     threads: usize,
     progress: bool,
+    poll: impl FnMut(&mut RunHandle) -> std::result::Result<Option<Result<Tables>>, E>,
+) -> std::result::Result<Tables, E> {
+    let total = plan.paths;
+    run_job_polled(
+        total,
+        move |c| super::run(&plan, threads, c),
+        progress,
+        poll,
+    )
+}
+
+/// `run_polled` for any job of `total` paths.
+pub fn run_job_polled<E: From<Error>>(
+    total: u64,
+    job: impl FnOnce(&Control) -> Result<Tables> + Send + 'static,
+    progress: bool,
     mut poll: impl FnMut(&mut RunHandle) -> std::result::Result<Option<Result<Tables>>, E>,
 ) -> std::result::Result<Tables, E> {
-    let mut h = RunHandle::spawn(plan, threads);
+    let mut h = RunHandle::spawn_job(total, job);
     #[cfg(feature = "progress")]
     let mut bar = Progress::new(progress);
     #[cfg(not(feature = "progress"))]

@@ -1,22 +1,34 @@
-//! Run a plan: chunks on a rayon pool of the requested size, merged in order.
+//! Run a sampler: chunks on a rayon pool of the requested size, merged in
+//! order, then the tables.
 
-use super::accum::{CellSetup, RunAcc};
-use super::leaf::simulate_chunk;
+use super::accum::{CellSetup, ChunkAcc, RunAcc};
+use super::iso_lanes::IsoLanes;
 use super::monitor::Control;
+use super::sampler::{Layout, Recorder, Sampler};
 use super::table::{ColumnData, Table, Tables};
 use super::{LEAF, quantile_column, wave_chunks};
 use crate::error::{Error, Result};
-use crate::models::SecondOrder;
+use crate::scene::Method;
 use crate::scene::plan::Plan;
-use crate::scene::{Collapsed, Method};
-use crate::solvers::{Euler, Heun, Implicit, Scheme};
-use crate::stats::CellSpec;
+use crate::solvers::{Euler, Heun, Implicit};
+use crate::stats::{CellSpec, Moments};
 use rayon::prelude::*;
+use std::sync::atomic::Ordering;
 
-/// Run `plan` on `threads` threads (0: all cores). Blocks; `control` can
-/// cancel it from another thread and reports progress in paths.
+/// Run a pore `plan` on `threads` threads (0: all cores). Blocks; `control`
+/// can cancel it from another thread and reports progress in paths.
 pub fn run(plan: &Plan, threads: usize, control: &Control) -> Result<Tables> {
     plan.check_runnable()?;
+    let layout = plan.layout();
+    match plan.method {
+        Method::Euler => run_sampler(&IsoLanes::<Euler>::new(plan, layout), threads, control),
+        Method::Heun => run_sampler(&IsoLanes::<Heun>::new(plan, layout), threads, control),
+        Method::Implicit => run_sampler(&IsoLanes::<Implicit>::new(plan, layout), threads, control),
+    }
+}
+
+/// Run any sampler on a pool of `threads` threads (0: all cores).
+pub fn run_sampler<S: Sampler>(s: &S, threads: usize, control: &Control) -> Result<Tables> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -27,35 +39,52 @@ pub fn run(plan: &Plan, threads: usize, control: &Control) -> Result<Tables> {
                 format!("cannot start the thread pool: {e}"),
             )
         })?;
-    pool.install(|| match plan.method {
-        Method::Euler => run_with::<Euler, _>(plan, &plan.model, control),
-        Method::Heun => run_with::<Heun, _>(plan, &plan.model, control),
-        Method::Implicit => run_with::<Implicit, _>(plan, &plan.model, control),
-    })
+    pool.install(|| run_in_pool(s, control))
 }
 
-fn run_with<S: Scheme, M: SecondOrder>(
-    plan: &Plan,
-    model: &M,
+/// Simulate paths [first, first + count) leaf by leaf into one chunk.
+pub fn simulate_chunk<S: Sampler>(
+    s: &S,
+    first: u64,
+    count: u64,
     control: &Control,
-) -> Result<Tables> {
-    let n_chunks = plan.paths.div_ceil(plan.chunk);
+    setup: &CellSetup,
+) -> Result<ChunkAcc> {
+    let layout = s.layout();
+    let mut acc = ChunkAcc::new(layout, setup);
+    let mut leaf_start = first;
+    while leaf_start < first + count {
+        if control.cancel.load(Ordering::Relaxed) {
+            return Err(Error::Cancelled);
+        }
+        let leaf_len = LEAF.min(first + count - leaf_start);
+        let mut rec = Recorder::new(layout, setup, control, &mut acc);
+        s.simulate(leaf_start, leaf_len, &mut rec)?;
+        let moments = std::mem::take(&mut rec.moments);
+        acc.leaves.push(moments);
+        control.done.fetch_add(leaf_len, Ordering::Relaxed);
+        leaf_start += leaf_len;
+    }
+    Ok(acc)
+}
+
+fn run_in_pool<S: Sampler>(s: &S, control: &Control) -> Result<Tables> {
+    let layout = s.layout();
+    let n_chunks = layout.paths.div_ceil(layout.chunk);
     let wave = wave_chunks(rayon::current_num_threads()) as u64;
     // The quantile references and atoms and the pilot histogram ranges come
     // from the first leaf of paths, which depends on nothing but the plan.
-    let acc = RunAcc::new(plan, cell_setup::<S, M>(plan, model, control)?);
-    control.done.store(0, std::sync::atomic::Ordering::Relaxed);
-    let mut acc = acc;
+    let mut acc = RunAcc::new(layout, cell_setup(s, control)?);
+    control.done.store(0, Ordering::Relaxed);
     let mut start = 0;
     while start < n_chunks {
         let end = (start + wave).min(n_chunks);
         let results: Vec<Result<_>> = (start..end)
             .into_par_iter()
             .map(|c| {
-                let first = c * plan.chunk;
-                let count = plan.chunk.min(plan.paths - first);
-                simulate_chunk::<S, M>(plan, model, first, count, control, &acc.setup)
-                    .map(|r| (r, count))
+                let first = c * layout.chunk;
+                let count = layout.chunk.min(layout.paths - first);
+                simulate_chunk(s, first, count, control, &acc.setup).map(|r| (r, count))
             })
             .collect();
         for r in results {
@@ -64,64 +93,57 @@ fn run_with<S: Scheme, M: SecondOrder>(
         }
         start = end;
     }
-    Ok(tables(plan, acc))
+    Ok(tables(layout, acc))
 }
 
 /// Per-cell setup from a pilot pass over the first leaf: for quantiles the
-/// median as reference, repeated values and the collapsed state as atoms; for
-/// histograms the scene's range, or the pilot's widened by a quarter a side.
-fn cell_setup<S: Scheme, M: SecondOrder>(
-    plan: &Plan,
-    model: &M,
-    control: &Control,
-) -> Result<CellSetup> {
-    let n = LEAF.min(plan.paths);
-    let cells = plan.grid.times.len() * plan.vars.len();
-    let mut probe = plan.clone();
-    probe.sample_paths = n;
+/// median as reference, repeated values and the sampler's known atoms as
+/// atoms; for histograms the scene's range, or the pilot's widened by a
+/// quarter a side.
+fn cell_setup<S: Sampler>(s: &S, control: &Control) -> Result<CellSetup> {
+    let layout = s.layout();
+    let n = LEAF.min(layout.paths);
+    let cells = layout.value_cells();
     let blank = CellSetup {
-        specs: vec![
-            CellSpec {
-                reference: 0.0,
-                atoms: [0.0; crate::stats::quantiles::MAX_ATOMS],
-                n_atoms: 0,
-            };
-            cells
-        ],
+        specs: vec![CellSpec::ZERO; cells],
         ranges: vec![(0.0, 1.0); cells],
     };
-    let first = simulate_chunk::<S, M>(&probe, model, 0, n, control, &blank)?;
+    let pilot = Pilot(
+        s,
+        Layout {
+            sample_paths: n,
+            ..layout.clone()
+        },
+    );
+    let first = simulate_chunk(&pilot, 0, n, control, &blank)?;
     let mut values: Vec<Vec<f64>> = vec![Vec::new(); cells];
-    let nv = plan.vars.len();
+    let nv = layout.vars.len();
     for &(_, k, vi, x) in &first.samples {
         values[k as usize * nv + vi as usize].push(x);
     }
     let specs = (0..cells)
-        .map(|cell| {
-            let (k, vi) = (cell / nv, cell % nv);
-            let collapsed = model.observe(
-                model.collapse_radius(),
-                0.0,
-                plan.grid.pressure[k],
-                plan.vars[vi],
-            );
-            let known = if plan.collapsed == Collapsed::Freeze {
-                vec![collapsed]
-            } else {
-                vec![]
-            };
-            CellSpec::from_sample(&values[cell], &known)
-        })
+        .map(|cell| CellSpec::from_sample(&values[cell], &s.atoms(cell / nv, cell % nv)))
         .collect();
     let ranges = (0..cells)
-        .map(
-            |cell| match plan.scene.output.histogram_range.get(&plan.vars[cell % nv]) {
-                Some(&[lo, hi]) => (lo, hi),
-                None => pilot_range(&values[cell]),
-            },
-        )
+        .map(|cell| match layout.histogram_range[cell % nv] {
+            Some(r) => r,
+            None => pilot_range(&values[cell]),
+        })
         .collect();
     Ok(CellSetup { specs, ranges })
+}
+
+/// A sampler seen through a layout that keeps every pilot path.
+struct Pilot<'s, S>(&'s S, Layout);
+
+impl<S: Sampler> Sampler for Pilot<'_, S> {
+    fn layout(&self) -> &Layout {
+        &self.1
+    }
+
+    fn simulate(&self, first: u64, count: u64, rec: &mut Recorder<'_>) -> Result<()> {
+        self.0.simulate(first, count, rec)
+    }
 }
 
 /// The pilot's [min, max] widened by a quarter of its span on each side. A
@@ -143,77 +165,29 @@ fn pilot_range(values: &[f64]) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-fn tables(plan: &Plan, mut acc: RunAcc) -> Tables {
-    let times = &plan.grid.times;
-    let nv = plan.vars.len();
+fn tables(layout: &Layout, mut acc: RunAcc) -> Tables {
+    let times = &layout.times;
+    let nv = layout.vars.len();
     let mut t = Vec::new();
     let mut variable = Vec::new();
-    let mut cols: [Vec<f64>; 8] = Default::default();
-    let mut n = Vec::new();
-    let mut qs: Vec<Vec<f64>> = vec![Vec::new(); plan.quantiles.len()];
+    let mut cols = SummaryColumns::new(layout.quantiles.len());
     for (k, &tk) in times.iter().enumerate() {
-        for (vi, var) in plan.vars.iter().enumerate() {
+        for (vi, var) in layout.vars.iter().enumerate() {
             let cell = k * nv + vi;
-            let s = acc.moments[cell].summary();
             t.push(tk);
-            variable.push(var.name());
-            n.push(s.n);
-            for (c, x) in cols
-                .iter_mut()
-                .zip([s.mean, s.std, s.sem, s.skew, s.kurt, s.min, s.max])
-            {
-                c.push(x);
-            }
-            for (qi, &q) in plan.quantiles.iter().enumerate() {
-                // The exact quantile lies in [min, max]: clamping only reduces the error.
-                let x = acc.sketches[cell].quantile(q, &acc.setup.specs[cell]);
-                qs[qi].push(if s.n == 0 {
-                    f64::NAN
-                } else {
-                    x.clamp(s.min, s.max)
-                });
-            }
+            variable.push(var.clone());
+            cols.push(&acc.moments[cell], &layout.quantiles, |q| {
+                acc.sketches[cell].quantile(q, &acc.setup.specs[cell])
+            });
         }
     }
     let mut moments = Table::default();
     moments.push("t", ColumnData::F64(t));
     moments.push("variable", ColumnData::Str(variable));
-    moments.push("n", ColumnData::U64(n));
-    let [mean, std, sem, skew, kurt, min, max, _] = cols;
-    for (name, c) in [
-        ("mean", mean),
-        ("std", std),
-        ("sem", sem),
-        ("skew", skew),
-        ("kurt", kurt),
-        ("min", min),
-        ("max", max),
-    ] {
-        moments.push(name, ColumnData::F64(c));
-    }
-    for (q, c) in plan.quantiles.iter().zip(qs) {
-        moments.push(quantile_column(*q), ColumnData::F64(c));
-    }
+    cols.write(&mut moments, "", &layout.quantiles, true);
 
-    let total = acc.paths;
-    let mut events = Table::default();
-    let fraction: Vec<f64> = acc
-        .collapsed
-        .iter()
-        .map(|&c| c as f64 / total as f64)
-        .collect();
-    let sem: Vec<f64> = fraction
-        .iter()
-        .map(|&p| (p * (1.0 - p) / total as f64).sqrt())
-        .collect();
-    events.push("t", ColumnData::F64(times.clone()));
-    events.push("event", ColumnData::Str(vec!["collapse"; times.len()]));
-    events.push("count", ColumnData::U64(acc.collapsed.clone()));
-    events.push("n", ColumnData::U64(vec![total; times.len()]));
-    events.push("fraction", ColumnData::F64(fraction));
-    events.push("sem", ColumnData::F64(sem));
-
-    let histograms = histogram_table(plan, &acc);
+    let events = event_table(layout, &acc);
+    let histograms = histogram_table(layout, &acc);
     acc.samples.sort_by_key(|&(p, k, vi, _)| (p, k, vi));
     let mut paths = Table::default();
     paths.push(
@@ -229,7 +203,7 @@ fn tables(plan: &Plan, mut acc: RunAcc) -> Tables {
         ColumnData::Str(
             acc.samples
                 .iter()
-                .map(|s| plan.vars[s.2 as usize].name())
+                .map(|s| layout.vars[s.2 as usize].clone())
                 .collect(),
         ),
     );
@@ -245,15 +219,112 @@ fn tables(plan: &Plan, mut acc: RunAcc) -> Tables {
     }
 }
 
+/// Summary columns (n, mean, std, sem, skew, kurt, min, max, quantiles) built
+/// row by row.
+struct SummaryColumns {
+    n: Vec<u64>,
+    cols: [Vec<f64>; 7],
+    qs: Vec<Vec<f64>>,
+}
+
+impl SummaryColumns {
+    fn new(quantiles: usize) -> Self {
+        SummaryColumns {
+            n: Vec::new(),
+            cols: Default::default(),
+            qs: vec![Vec::new(); quantiles],
+        }
+    }
+
+    fn push(&mut self, m: &Moments, quantiles: &[f64], quantile: impl Fn(f64) -> f64) {
+        let s = m.summary();
+        self.n.push(s.n);
+        for (c, x) in self
+            .cols
+            .iter_mut()
+            .zip([s.mean, s.std, s.sem, s.skew, s.kurt, s.min, s.max])
+        {
+            c.push(x);
+        }
+        for (qi, &q) in quantiles.iter().enumerate() {
+            // The exact quantile lies in [min, max]: clamping only reduces the error.
+            self.qs[qi].push(if s.n == 0 {
+                f64::NAN
+            } else {
+                quantile(q).clamp(s.min, s.max)
+            });
+        }
+    }
+
+    /// Columns named prefix + (n, mean, ...); `all` adds skew, kurt, min, max.
+    fn write(self, table: &mut Table, prefix: &str, quantiles: &[f64], all: bool) {
+        table.push(format!("{prefix}n"), ColumnData::U64(self.n));
+        let names = ["mean", "std", "sem", "skew", "kurt", "min", "max"];
+        for (name, c) in names.iter().zip(self.cols) {
+            if all || matches!(*name, "mean" | "std" | "sem") {
+                table.push(format!("{prefix}{name}"), ColumnData::F64(c));
+            }
+        }
+        for (q, c) in quantiles.iter().zip(self.qs) {
+            table.push(
+                format!("{prefix}{}", quantile_column(*q)),
+                ColumnData::F64(c),
+            );
+        }
+    }
+}
+
+/// Rows per (event, t): paths that reached the event by t, of all paths;
+/// the fraction and its binomial sem; and the hitting time among those
+/// paths: mean, std, sem and quantiles (NaN while no path reached it).
+fn event_table(layout: &Layout, acc: &RunAcc) -> Table {
+    let times = &layout.times;
+    let nk = times.len();
+    let total = acc.paths;
+    let (mut t, mut event, mut count, mut fraction, mut sem) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut hit = SummaryColumns::new(layout.quantiles.len());
+    for (e, name) in layout.events.iter().enumerate() {
+        let mut reached = 0u64;
+        let mut m = Moments::default();
+        let mut sk = crate::stats::CellQuantiles::new(layout.quantile_accuracy);
+        for (k, &tk) in times.iter().enumerate() {
+            let slot = e * nk + k;
+            reached += acc.hits[slot];
+            m.merge(&acc.moments[layout.value_cells() + slot]);
+            sk.merge(&acc.hit_sketches[slot]);
+            let p = reached as f64 / total as f64;
+            t.push(tk);
+            event.push(name.clone());
+            count.push(reached);
+            fraction.push(p);
+            sem.push((p * (1.0 - p) / total as f64).sqrt());
+            hit.push(&m, &layout.quantiles, |q| sk.quantile(q, &CellSpec::ZERO));
+        }
+    }
+    let mut table = Table::default();
+    table.push("t", ColumnData::F64(t));
+    table.push("event", ColumnData::Str(event));
+    table.push("count", ColumnData::U64(count));
+    table.push("n", ColumnData::U64(vec![total; layout.events.len() * nk]));
+    table.push("fraction", ColumnData::F64(fraction));
+    table.push("sem", ColumnData::F64(sem));
+    let mut cols = Table::default();
+    hit.write(&mut cols, "t_hit_", &layout.quantiles, false);
+    // The hit count duplicates `count`.
+    table.columns.extend(cols.columns.into_iter().skip(1));
+    table
+}
+
 /// Rows per (t, variable): the count below the range, each bin, the count
 /// above. density = count / (n width) (1/unit), its sem from the binomial
 /// sqrt(p (1 - p) / n) / width; NaN outside the range, where width is infinite.
-fn histogram_table(plan: &Plan, acc: &RunAcc) -> Table {
+fn histogram_table(layout: &Layout, acc: &RunAcc) -> Table {
     let mut table = Table::default();
     if acc.hists.is_empty() {
         return table;
     }
-    let nv = plan.vars.len();
+    let nv = layout.vars.len();
     let (mut t, mut var, mut lo, mut hi) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let (mut count, mut density, mut sem) = (Vec::new(), Vec::new(), Vec::new());
     for (cell, h) in acc.hists.iter().enumerate() {
@@ -268,8 +339,8 @@ fn histogram_table(plan: &Plan, acc: &RunAcc) -> Table {
             let c = h.counts[slot];
             let p = if n > 0.0 { c as f64 / n } else { f64::NAN };
             let w = r - l;
-            t.push(plan.grid.times[cell / nv]);
-            var.push(plan.vars[cell % nv].name());
+            t.push(layout.times[cell / nv]);
+            var.push(layout.vars[cell % nv].clone());
             lo.push(l);
             hi.push(r);
             count.push(c);

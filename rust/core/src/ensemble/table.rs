@@ -5,7 +5,7 @@
 pub enum ColumnData {
     F64(Vec<f64>),
     U64(Vec<u64>),
-    Str(Vec<&'static str>),
+    Str(Vec<String>),
 }
 
 #[derive(Debug, Clone, PartialEq)]

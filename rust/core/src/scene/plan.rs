@@ -342,6 +342,28 @@ impl Plan {
         })
     }
 
+    /// The output layout of a run of this plan.
+    pub fn layout(&self) -> crate::ensemble::Layout {
+        let o = &self.scene.output;
+        crate::ensemble::Layout {
+            times: self.grid.times.clone(),
+            vars: self.vars.iter().map(|v| v.name().to_string()).collect(),
+            events: vec!["collapse".to_string()],
+            quantiles: self.quantiles.clone(),
+            quantile_accuracy: self.quantile_accuracy,
+            sample_paths: self.sample_paths,
+            histogram_bins: o.histogram_bins,
+            histogram_range: self
+                .vars
+                .iter()
+                .map(|v| o.histogram_range.get(v).map(|&[lo, hi]| (lo, hi)))
+                .collect(),
+            paths: self.paths,
+            chunk: self.chunk,
+            seed: self.seed,
+        }
+    }
+
     /// The error a run of this plan must stop with, if any.
     pub fn check_runnable(&self) -> Result<()> {
         match &self.refusal {

@@ -67,6 +67,13 @@ pub struct CellSpec {
 }
 
 impl CellSpec {
+    /// No offset and no atoms: relative accuracy on the values themselves.
+    pub const ZERO: CellSpec = CellSpec {
+        reference: 0.0,
+        atoms: [0.0; MAX_ATOMS],
+        n_atoms: 0,
+    };
+
     /// From a sample of the cell's values: the median as reference, and as
     /// atoms the values the sample repeats exactly (most frequent first) after
     /// the `known` ones (e.g. the state of a collapsed path).

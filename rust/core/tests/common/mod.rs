@@ -34,7 +34,7 @@ pub fn u64s<'a>(t: &'a Table, name: &str) -> &'a [u64] {
     }
 }
 
-pub fn strs<'a>(t: &'a Table, name: &str) -> &'a [&'static str] {
+pub fn strs<'a>(t: &'a Table, name: &str) -> &'a [String] {
     match t.column(name) {
         Some(ColumnData::Str(v)) => v,
         other => panic!("column {name}: expected str, got {other:?}"),
@@ -147,3 +147,21 @@ pub fn simpson(f: impl Fn(f64) -> f64, lo: f64, hi: f64, n: usize) -> f64 {
 }
 
 pub const ALL_VARS: [Var; 6] = Var::ALL;
+
+/// Every f64 of the events table is finite, except hitting-time statistics
+/// while fewer than two paths have reached the event (undefined: NaN).
+pub fn assert_events_finite(t: &Tables, what: &str) {
+    let count = u64s(&t.events, "count");
+    for c in &t.events.columns {
+        if let ColumnData::F64(xs) = &c.data {
+            for (i, x) in xs.iter().enumerate() {
+                let undefined = c.name.starts_with("t_hit_") && count[i] < 2;
+                assert!(
+                    x.is_finite() || (undefined && x.is_nan()),
+                    "{what}: events.{} row {i} = {x}",
+                    c.name
+                );
+            }
+        }
+    }
+}

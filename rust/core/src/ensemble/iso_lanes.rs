@@ -1,9 +1,7 @@
-//! The hot loop: one chunk of paths, simulated in groups of `LANES` paths in
-//! lock step, `WIDTH` at a time in SIMD lanes, reduced per leaf in path order.
+//! The isothermal pore's hot loop: a leaf of paths simulated in groups of
+//! `LANES` paths in lock step, `WIDTH` at a time in SIMD lanes.
 
-use super::LEAF;
-use super::accum::{CellSetup, ChunkAcc, Sample};
-use super::monitor::Control;
+use super::sampler::{Layout, Recorder, Sampler};
 use crate::brownian::PathNoise;
 use crate::error::{Error, Result};
 use crate::lanes::{Lanes, WIDTH};
@@ -11,8 +9,7 @@ use crate::models::SecondOrder;
 use crate::scene::Collapsed;
 use crate::scene::plan::Plan;
 use crate::solvers::{Scheme, State};
-use crate::stats::{CellSpec, Moments};
-use std::sync::atomic::Ordering;
+use std::marker::PhantomData;
 
 const LANES: usize = 8;
 
@@ -43,56 +40,63 @@ fn lane_mask(alive: &[bool; LANES], q: usize) -> Lanes {
     }))
 }
 
-/// Simulate paths [first, first + count) of the plan into a chunk accumulator.
-pub fn simulate_chunk<S: Scheme, M: SecondOrder>(
-    plan: &Plan,
-    model: &M,
-    first: u64,
-    count: u64,
-    control: &Control,
-    setup: &CellSetup,
-) -> Result<ChunkAcc> {
-    let specs = &setup.specs[..];
-    let mut acc = ChunkAcc::new(plan, setup);
-    let mut leaf_start = first;
-    while leaf_start < first + count {
-        if control.cancel.load(Ordering::Relaxed) {
-            return Err(Error::Cancelled);
-        }
-        let leaf_len = LEAF.min(first + count - leaf_start);
-        let mut moments = vec![Moments::default(); acc.sketches.len()];
-        let mut p = leaf_start;
-        while p < leaf_start + leaf_len {
-            let lanes = (LANES as u64).min(leaf_start + leaf_len - p) as usize;
-            simulate_group::<S, M>(
-                plan,
-                model,
-                p,
-                lanes,
-                &mut moments,
-                &mut acc,
-                control,
-                specs,
-            )?;
-            p += lanes as u64;
-        }
-        acc.leaves.push(moments);
-        control.done.fetch_add(leaf_len, Ordering::Relaxed);
-        leaf_start += leaf_len;
-    }
-    Ok(acc)
+/// The SIMD sampler of an isothermal plan with scheme `S`.
+pub struct IsoLanes<'p, S> {
+    plan: &'p Plan,
+    layout: Layout,
+    scheme: PhantomData<S>,
 }
 
-#[allow(clippy::too_many_arguments)]
+impl<'p, S: Scheme> IsoLanes<'p, S> {
+    pub fn new(plan: &'p Plan, layout: Layout) -> Self {
+        IsoLanes {
+            plan,
+            layout,
+            scheme: PhantomData,
+        }
+    }
+}
+
+/// Event index of collapse in the layout.
+pub const COLLAPSE: usize = 0;
+
+impl<S: Scheme> Sampler for IsoLanes<'_, S> {
+    fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    /// A frozen collapsed pore sits at (a_min, 0) exactly.
+    fn atoms(&self, k: usize, var: usize) -> Vec<f64> {
+        let m = &self.plan.model;
+        if self.plan.collapsed == Collapsed::Freeze {
+            vec![m.observe(
+                m.collapse_radius(),
+                0.0,
+                self.plan.grid.pressure[k],
+                self.plan.vars[var],
+            )]
+        } else {
+            Vec::new()
+        }
+    }
+
+    fn simulate(&self, first: u64, count: u64, rec: &mut Recorder<'_>) -> Result<()> {
+        let mut p = first;
+        while p < first + count {
+            let lanes = (LANES as u64).min(first + count - p) as usize;
+            simulate_group::<S, _>(self.plan, &self.plan.model, p, lanes, rec)?;
+            p += lanes as u64;
+        }
+        Ok(())
+    }
+}
+
 fn simulate_group<S: Scheme, M: SecondOrder>(
     plan: &Plan,
     model: &M,
     first: u64,
     lanes: usize,
-    moments: &mut [Moments],
-    acc: &mut ChunkAcc,
-    control: &Control,
-    specs: &[CellSpec],
+    rec: &mut Recorder<'_>,
 ) -> Result<()> {
     let a0 = plan.model.a0;
     let a_min = model.collapse_radius();
@@ -111,12 +115,10 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
     let mut open: [Lanes; VECTORS] = std::array::from_fn(|q| lane_mask(&g.alive, q));
     let amin = Lanes::splat(a_min);
     if plan.grid.record_initial {
-        record(plan, model, &g, 0, moments, acc, specs)?;
+        record(plan, model, &g, 0, rec)?;
     }
     for seg in &plan.grid.segments {
-        if control.cancel.load(Ordering::Relaxed) {
-            return Err(Error::Cancelled);
-        }
+        rec.check_cancel()?;
         for j in 0..seg.steps {
             let t = seg.t0 + j as f64 * seg.h;
             for (q, open_q) in open.iter_mut().enumerate() {
@@ -153,6 +155,9 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
                     }
                     if na[i] <= a_min {
                         g.alive[l] = false;
+                        // The crossing time, linear in a over the step.
+                        let frac = ((a[i] - a_min) / (a[i] - na[i])).clamp(0.0, 1.0);
+                        rec.event(first + l as u64, COLLAPSE, t + frac * seg.h);
                         (a[i], v[i]) = (a_min, 0.0);
                     } else if na[i].is_finite() && nv[i].is_finite() {
                         (a[i], v[i]) = (na[i], nv[i]);
@@ -170,7 +175,7 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
             }
         }
         if let Some(k) = seg.record {
-            record(plan, model, &g, k, moments, acc, specs)?;
+            record(plan, model, &g, k, rec)?;
         }
     }
     Ok(())
@@ -183,19 +188,13 @@ fn record<M: SecondOrder>(
     model: &M,
     g: &Group,
     k: usize,
-    moments: &mut [Moments],
-    acc: &mut ChunkAcc,
-    specs: &[CellSpec],
+    rec: &mut Recorder<'_>,
 ) -> Result<()> {
-    let nv = plan.vars.len();
     let p = plan.grid.pressure[k];
     for l in 0..g.lanes {
         let path = g.first + l as u64;
-        if !g.alive[l] {
-            acc.collapsed[k] += 1;
-            if plan.collapsed == Collapsed::Drop {
-                continue;
-            }
+        if !g.alive[l] && plan.collapsed == Collapsed::Drop {
+            continue;
         }
         let (a, v) = g.state(l);
         for (vi, &var) in plan.vars.iter().enumerate() {
@@ -211,16 +210,7 @@ fn record<M: SecondOrder>(
                     limit: plan.stability.dt_limit_at_a0,
                 });
             }
-            let cell = k * nv + vi;
-            moments[cell].push(x);
-            acc.sketches[cell].push(x, &specs[cell]);
-            if let Some(h) = acc.hists.get_mut(cell) {
-                h.push(x);
-            }
-            if path < plan.sample_paths {
-                let s: Sample = (path, k as u32, vi as u16, x);
-                acc.samples.push(s);
-            }
+            rec.value(path, k, vi, x);
         }
     }
     Ok(())
