@@ -2,14 +2,16 @@
 //! ship the same CLI as a console script. Exit codes: 0 ok, 2 bad input,
 //! 1 other failure, 130 interrupted.
 
+pub mod sweep;
 pub mod write;
 
 use clap::{Parser, Subcommand};
 use std::ffi::OsString;
 use std::path::PathBuf;
 use std::time::Duration;
-use stochpore_core::ensemble::monitor::run_polled;
-use stochpore_core::ensemble::{ColumnData, Tables};
+use stochpore_core::ensemble::checkpoint;
+use stochpore_core::ensemble::monitor::{run_job_polled, run_polled};
+use stochpore_core::ensemble::{ColumnData, Stop, Table, Tables};
 use stochpore_core::error::Error;
 use stochpore_core::scene::builtin::{BUILTIN_SCENES, builtin_toml};
 use stochpore_core::scene::material::builtin_materials;
@@ -45,6 +47,42 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
         /// No progress bar and no summary.
+        #[arg(long, short)]
+        quiet: bool,
+        /// Save the run's accumulators to FILE now and then (atomically) and
+        /// when it ends.
+        #[arg(long, value_name = "FILE")]
+        checkpoint: Option<PathBuf>,
+        /// Least seconds between two checkpoint saves.
+        #[arg(
+            long,
+            value_name = "SECS",
+            default_value_t = 60.0,
+            requires = "checkpoint"
+        )]
+        checkpoint_every: f64,
+        /// Continue from the checkpoint FILE (to --paths, which may exceed its paths).
+        #[arg(long, requires = "checkpoint")]
+        resume: bool,
+    },
+    /// Run a scene over every combination of --set values; one tidy moments
+    /// table with the parameters as its first columns.
+    Sweep {
+        scene: String,
+        /// A dotted scene key and its values: --set loading.P=1e9,2e9 (repeatable).
+        #[arg(long = "set", value_name = "KEY=V1,V2", required = true)]
+        set: Vec<String>,
+        #[arg(long)]
+        paths: Option<u64>,
+        #[arg(long)]
+        seed: Option<u64>,
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        threads: Option<u64>,
+        #[arg(long)]
+        chunk: Option<u64>,
+        /// Output file: .csv, .parquet or .json.
+        #[arg(long)]
+        out: Option<PathBuf>,
         #[arg(long, short)]
         quiet: bool,
     },
@@ -126,9 +164,19 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
             chunk,
             out,
             quiet,
+            checkpoint,
+            checkpoint_every,
+            resume,
         } => {
             if let Some(p) = &out {
                 write::format_of(p)?;
+            }
+            if !(checkpoint_every.is_finite() && checkpoint_every >= 0.0) {
+                return Err(Error::invalid(
+                    "--checkpoint-every",
+                    checkpoint_every,
+                    "must be a number of seconds >= 0",
+                ));
             }
             let scene = Scene::load(&scene)?;
             let plan = Plan::new(&scene, &Overrides { paths, seed, chunk })?;
@@ -140,26 +188,118 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
                     eprintln!("stochpore: warning: {w}");
                 }
             }
+            let opts = checkpoint.map(|path| checkpoint::Options {
+                path,
+                every: Duration::from_secs_f64(checkpoint_every),
+                resume,
+            });
             let started = std::time::Instant::now();
-            let tables = run_polled(plan.clone(), threads, !quiet, |h| {
-                let r = h.wait(Duration::from_millis(100));
-                if r.is_none() && interrupted() {
-                    return Err(Error::Cancelled);
-                }
-                Ok(r)
-            })?;
+            let job_plan = plan.clone();
+            let outcome = run_job_polled(
+                plan.paths,
+                move |c| checkpoint::run(&job_plan, threads, c, opts.as_ref()),
+                !quiet,
+                |h| {
+                    let r = h.wait(Duration::from_millis(100));
+                    if r.is_none() && interrupted() {
+                        return Err(Error::Cancelled);
+                    }
+                    Ok(r)
+                },
+            )?;
             let secs = started.elapsed().as_secs_f64();
+            let tables = &outcome.tables;
             match out {
                 Some(p) => {
-                    let files = write::write_tables(&tables, &info, &p)?;
+                    let mut files = write::write_tables(tables, &info, &p)?;
+                    if outcome.stop.target.rows() > 0 {
+                        let t = write::sibling(&p, "target");
+                        write_table(&outcome.stop.target, &t)?;
+                        files.push(t);
+                    }
                     if !quiet {
                         for f in files {
                             eprintln!("wrote {}", f.display());
                         }
                     }
                 }
-                None if !quiet => print!("{}", summary(&plan, &tables, threads, secs)),
+                None if !quiet => {
+                    print!("{}", summary(&plan, tables, threads, secs));
+                    print!("{}", stop_line(&outcome.stop));
+                }
                 None => {}
+            }
+            Ok(())
+        }
+        Command::Sweep {
+            scene,
+            set,
+            paths,
+            seed,
+            threads,
+            chunk,
+            out,
+            quiet,
+        } => {
+            if let Some(p) = &out {
+                write::format_of(p)?;
+            }
+            let base = Scene::load(&scene)?;
+            let axes = set
+                .iter()
+                .map(|s| sweep::parse_axis(s))
+                .collect::<stochpore_core::Result<Vec<_>>>()?;
+            let threads = threads_or_default(threads);
+            let points = sweep::points(&axes);
+            // Every point is checked before any runs: a bad value fails fast.
+            let mut plans = Vec::new();
+            for p in &points {
+                let sets: Vec<(&str, &serde_json::Value)> = axes
+                    .iter()
+                    .zip(p)
+                    .map(|(a, &i)| (a.key.as_str(), &a.values[i]))
+                    .collect();
+                let sc = sweep::with_value(&base, &sets)?;
+                let plan = Plan::new(&sc, &Overrides { paths, seed, chunk })?;
+                plan.check_runnable()?;
+                plans.push(plan);
+            }
+            let mut all = Table::default();
+            for (i, plan) in plans.into_iter().enumerate() {
+                let tables = run_polled(plan, threads, !quiet, |h| {
+                    let r = h.wait(Duration::from_millis(100));
+                    if r.is_none() && interrupted() {
+                        return Err(Error::Cancelled);
+                    }
+                    Ok(r)
+                })?;
+                let rows = tables.moments.rows();
+                let mut t = Table::default();
+                for ax in axes.iter().enumerate() {
+                    t.push(
+                        ax.1.key.clone(),
+                        sweep::axis_column(ax.1, &vec![points[i][ax.0]; rows]),
+                    );
+                }
+                t.columns.extend(tables.moments.columns);
+                sweep::append(&mut all, t)?;
+                if !quiet {
+                    let desc: Vec<String> = axes
+                        .iter()
+                        .zip(&points[i])
+                        .map(|(a, &j)| format!("{}={}", a.key, a.raw[j]))
+                        .collect();
+                    eprintln!("point {}/{}: {}", i + 1, points.len(), desc.join(" "));
+                }
+            }
+            match out {
+                Some(p) => {
+                    write_table(&all, &p)?;
+                    if !quiet {
+                        eprintln!("wrote {} ({} rows)", p.display(), all.rows());
+                    }
+                }
+                None => print!("{}", csv_text(&all)),
             }
             Ok(())
         }
@@ -224,6 +364,56 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
             println!("units: rho kg/m^3, cv J/(kg K), Y1 Pa, Tm K, eta_m Pa s, B K");
             Ok(())
         }
+    }
+}
+
+/// Write one table in the format of `path`'s suffix.
+fn write_table(t: &Table, path: &std::path::Path) -> stochpore_core::Result<()> {
+    match write::format_of(path)? {
+        write::Format::Csv => write::write_csv(t, path),
+        write::Format::Parquet => write::write_parquet(t, path),
+        write::Format::Json => sweep::write_json(t, path),
+    }
+}
+
+/// A table as CSV text (what `sweep` prints without --out).
+fn csv_text(t: &Table) -> String {
+    let mut s = t
+        .columns
+        .iter()
+        .map(|c| c.name.as_str())
+        .collect::<Vec<_>>()
+        .join(",");
+    s.push('\n');
+    for r in 0..t.rows() {
+        let cells: Vec<String> = t
+            .columns
+            .iter()
+            .map(|c| match &c.data {
+                ColumnData::F64(v) => format!("{:e}", v[r]),
+                ColumnData::U64(v) => v[r].to_string(),
+                ColumnData::Str(v) => v[r].clone(),
+            })
+            .collect();
+        s.push_str(&cells.join(","));
+        s.push('\n');
+    }
+    s
+}
+
+/// How a run with a target ended (empty without one).
+fn stop_line(stop: &Stop) -> String {
+    match stop.target_met {
+        None => String::new(),
+        Some(met) => format!(
+            "target_sem {} after {} paths\n",
+            if met {
+                "met"
+            } else {
+                "NOT met (path cap reached)"
+            },
+            stop.paths
+        ),
     }
 }
 

@@ -1,22 +1,32 @@
-//! Accumulators of a chunk and of the whole run, and their merge.
+//! Accumulators of a chunk and of the whole run, their merge, and their
+//! binary form (for other processes and for checkpoints).
 
 use super::sampler::Layout;
+use crate::error::{Error, Result};
 use crate::stats::{CellQuantiles, CellSpec, Histogram, Moments};
+use serde::{Deserialize, Serialize, de::DeserializeOwned};
 
 /// One sampled value: (path, output index, variable index, value).
 pub type Sample = (u64, u32, u16, f64);
 
 /// What every cell's accumulators are fixed to before the run (from the
 /// scene and the pilot leaf): quantile reference and atoms, histogram range.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CellSetup {
     pub specs: Vec<CellSpec>,
     pub ranges: Vec<(f64, f64)>,
+    /// Paths in the pilot this came from (min(LEAF, paths)): a run with
+    /// another pilot size would have another setup.
+    pub pilot: u64,
 }
 
-/// Results of one chunk: moments per leaf (merged later in leaf order), one
-/// sketch per cell, event hits per (event, output interval), sampled values.
+/// Results of one chunk, paths [first, first + count): moments per leaf
+/// (merged later in leaf order), one sketch per cell, event hits per (event,
+/// output interval), sampled values.
+#[derive(Serialize, Deserialize)]
 pub struct ChunkAcc {
+    pub first: u64,
+    pub count: u64,
     /// Per leaf, `Layout::cells()` moments: values, then hitting times.
     pub leaves: Vec<Vec<Moments>>,
     pub sketches: Vec<CellQuantiles>,
@@ -29,10 +39,12 @@ pub struct ChunkAcc {
 }
 
 impl ChunkAcc {
-    pub fn new(layout: &Layout, setup: &CellSetup) -> Self {
+    pub fn new(layout: &Layout, setup: &CellSetup, first: u64) -> Self {
         let slots = layout.events.len() * layout.times.len();
         let bins = layout.histogram_bins as usize;
         ChunkAcc {
+            first,
+            count: 0,
             leaves: Vec::new(),
             sketches: vec![CellQuantiles::new(layout.quantile_accuracy); layout.value_cells()],
             hists: if bins == 0 {
@@ -49,9 +61,61 @@ impl ChunkAcc {
             samples: Vec::new(),
         }
     }
+
+    /// Append the chunk that follows this one. Leaves stay separate, so a
+    /// run absorbing the joined chunk merges exactly what it would have
+    /// merged chunk by chunk: the tables do not change bitwise.
+    pub fn append(&mut self, o: ChunkAcc) -> Result<()> {
+        if o.first != self.first + self.count {
+            return Err(Error::invalid(
+                "accumulator",
+                format!("paths [{}, {})", o.first, o.first + o.count),
+                format!(
+                    "does not follow paths [{}, {}): chunks merge in path order",
+                    self.first,
+                    self.first + self.count
+                ),
+            ));
+        }
+        check_shape(self.sketches.len(), o.sketches.len())?;
+        self.leaves.extend(o.leaves);
+        merge_into(&mut self.sketches, &o.sketches, CellQuantiles::merge);
+        merge_into(&mut self.hists, &o.hists, Histogram::merge);
+        for (g, n) in self.hits.iter_mut().zip(&o.hits) {
+            *g += n;
+        }
+        merge_into(
+            &mut self.hit_sketches,
+            &o.hit_sketches,
+            CellQuantiles::merge,
+        );
+        self.samples.extend(o.samples);
+        self.count += o.count;
+        Ok(())
+    }
 }
 
-/// The whole run's accumulators.
+fn merge_into<T>(into: &mut [T], from: &[T], f: impl Fn(&mut T, &T)) {
+    for (g, x) in into.iter_mut().zip(from) {
+        f(g, x);
+    }
+}
+
+fn check_shape(want: usize, got: usize) -> Result<()> {
+    if want == got {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            "accumulator",
+            format!("{got} cells"),
+            format!("does not match this scene's {want} cells"),
+        ))
+    }
+}
+
+/// The whole run's accumulators: everything the tables need, so that a
+/// checkpoint of it can be resumed or extended.
+#[derive(Serialize, Deserialize)]
 pub struct RunAcc {
     pub moments: Vec<Moments>,
     pub sketches: Vec<CellQuantiles>,
@@ -59,13 +123,14 @@ pub struct RunAcc {
     pub hits: Vec<u64>,
     pub hit_sketches: Vec<CellQuantiles>,
     pub samples: Vec<Sample>,
+    /// Paths absorbed: [0, paths), also the next path to run.
     pub paths: u64,
     pub setup: CellSetup,
 }
 
 impl RunAcc {
     pub fn new(layout: &Layout, setup: CellSetup) -> Self {
-        let c = ChunkAcc::new(layout, &setup);
+        let c = ChunkAcc::new(layout, &setup, 0);
         RunAcc {
             setup,
             moments: vec![Moments::default(); layout.cells()],
@@ -78,26 +143,91 @@ impl RunAcc {
         }
     }
 
-    /// Absorb chunks strictly in chunk order.
-    pub fn absorb(&mut self, c: ChunkAcc, paths: u64) {
+    /// Absorb chunks strictly in path order: the next chunk must start at
+    /// `self.paths`, and its leaves merge one by one in order.
+    pub fn absorb(&mut self, c: ChunkAcc) -> Result<()> {
+        if c.first != self.paths {
+            return Err(Error::invalid(
+                "accumulator",
+                format!("paths [{}, {})", c.first, c.first + c.count),
+                format!(
+                    "the run has paths [0, {}): chunks merge in path order",
+                    self.paths
+                ),
+            ));
+        }
+        check_shape(self.sketches.len(), c.sketches.len())?;
+        check_shape(self.hists.len(), c.hists.len())?;
         for leaf in &c.leaves {
+            check_shape(self.moments.len(), leaf.len())?;
             for (g, m) in self.moments.iter_mut().zip(leaf) {
                 g.merge(m);
             }
         }
-        for (g, s) in self.sketches.iter_mut().zip(&c.sketches) {
-            g.merge(s);
-        }
-        for (g, h) in self.hists.iter_mut().zip(&c.hists) {
-            g.merge(h);
-        }
+        merge_into(&mut self.sketches, &c.sketches, CellQuantiles::merge);
+        merge_into(&mut self.hists, &c.hists, Histogram::merge);
         for (g, n) in self.hits.iter_mut().zip(&c.hits) {
             *g += n;
         }
-        for (g, s) in self.hit_sketches.iter_mut().zip(&c.hit_sketches) {
-            g.merge(s);
-        }
+        merge_into(
+            &mut self.hit_sketches,
+            &c.hit_sketches,
+            CellQuantiles::merge,
+        );
         self.samples.extend(c.samples);
-        self.paths += paths;
+        self.paths += c.count;
+        Ok(())
     }
+}
+
+/// What a byte string holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Kind {
+    Setup = 1,
+    Chunk = 2,
+    Run = 3,
+}
+
+/// Binary form: MAGIC, FORMAT_VERSION (u16 LE), the kind (u8), the scene
+/// fingerprint (u64 LE), then the value in postcard (varint integers, IEEE
+/// f64 little-endian, so every bit survives).
+pub const MAGIC: &[u8; 8] = b"STOCHACC";
+pub const FORMAT_VERSION: u16 = 1;
+const HEADER: usize = 8 + 2 + 1 + 8;
+
+pub fn encode<T: Serialize>(kind: Kind, fingerprint: u64, value: &T) -> Vec<u8> {
+    let mut out = Vec::with_capacity(HEADER);
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.push(kind as u8);
+    out.extend_from_slice(&fingerprint.to_le_bytes());
+    // Serializing plain structs into a Vec cannot fail.
+    postcard::to_extend(value, out).unwrap_or_default()
+}
+
+/// The fingerprint and value of `bytes`, which must be of `kind`; any other
+/// content is an error naming `what` (e.g. a checkpoint file).
+pub fn decode<T: DeserializeOwned>(bytes: &[u8], kind: Kind, what: &str) -> Result<(u64, T)> {
+    let bad = |reason: String| Error::invalid(what, format!("<{} bytes>", bytes.len()), reason);
+    if bytes.len() < HEADER || &bytes[..8] != MAGIC {
+        return Err(bad("not stochpore accumulators (bad magic)".into()));
+    }
+    let version = u16::from_le_bytes([bytes[8], bytes[9]]);
+    if version != FORMAT_VERSION {
+        return Err(bad(format!(
+            "format version {version}; this build reads version {FORMAT_VERSION}"
+        )));
+    }
+    if bytes[10] != kind as u8 {
+        return Err(bad(format!(
+            "holds kind {} where kind {} ({kind:?}) was expected",
+            bytes[10], kind as u8
+        )));
+    }
+    let mut fp = [0u8; 8];
+    fp.copy_from_slice(&bytes[11..19]);
+    let value = postcard::from_bytes(&bytes[HEADER..])
+        .map_err(|e| bad(format!("corrupt or truncated: {e}")))?;
+    Ok((u64::from_le_bytes(fp), value))
 }

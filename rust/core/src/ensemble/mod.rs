@@ -6,7 +6,8 @@
 //! merged in leaf order. Chunk size, wave size and thread count only change
 //! who computes a leaf, so tables are bitwise identical across them.
 
-mod accum;
+pub mod accum;
+pub mod checkpoint;
 mod iso_lanes;
 pub mod monitor;
 mod runner;
@@ -14,7 +15,10 @@ pub mod sampler;
 pub mod table;
 
 pub use monitor::{Control, RunHandle};
-pub use runner::{run, run_sampler};
+pub use runner::{
+    Drive, Outcome, Stop, merge_chunks, pilot_setup, run, run_plan, run_range, run_sampler,
+    with_sampler,
+};
 pub use sampler::{Layout, Recorder, Sampler};
 pub use table::{Column, ColumnData, Table, Tables};
 

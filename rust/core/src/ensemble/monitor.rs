@@ -18,25 +18,27 @@ pub struct Control {
     pub done: AtomicU64,
 }
 
-pub struct RunHandle {
+pub struct RunHandle<T = Tables> {
     control: Arc<Control>,
-    rx: mpsc::Receiver<Result<Tables>>,
+    rx: mpsc::Receiver<Result<T>>,
     worker: Option<JoinHandle<()>>,
     total: u64,
     started: Instant,
 }
 
-impl RunHandle {
+impl RunHandle<Tables> {
     pub fn spawn(plan: Plan, threads: usize) -> RunHandle {
         let total = plan.paths;
         Self::spawn_job(total, move |c| super::run(&plan, threads, c))
     }
+}
 
+impl<T: Send + 'static> RunHandle<T> {
     /// Run `job` on a worker thread; `total` is its size in paths, for progress.
     pub fn spawn_job(
         total: u64,
-        job: impl FnOnce(&Control) -> Result<Tables> + Send + 'static,
-    ) -> RunHandle {
+        job: impl FnOnce(&Control) -> Result<T> + Send + 'static,
+    ) -> RunHandle<T> {
         let control = Arc::new(Control::default());
         let (tx, rx) = mpsc::channel();
         let c = Arc::clone(&control);
@@ -53,7 +55,7 @@ impl RunHandle {
     }
 
     /// The result if the run ended within `timeout`.
-    pub fn wait(&mut self, timeout: Duration) -> Option<Result<Tables>> {
+    pub fn wait(&mut self, timeout: Duration) -> Option<Result<T>> {
         match self.rx.recv_timeout(timeout) {
             Ok(r) => {
                 self.join();
@@ -105,7 +107,7 @@ impl Progress {
         Progress { bar: None, enabled }
     }
 
-    pub fn update(&mut self, h: &RunHandle) {
+    pub fn update<T: Send + 'static>(&mut self, h: &RunHandle<T>) {
         if !self.enabled {
             return;
         }
@@ -151,12 +153,12 @@ pub fn run_polled<E: From<Error>>(
 }
 
 /// `run_polled` for any job of `total` paths.
-pub fn run_job_polled<E: From<Error>>(
+pub fn run_job_polled<T: Send + 'static, E: From<Error>>(
     total: u64,
-    job: impl FnOnce(&Control) -> Result<Tables> + Send + 'static,
+    job: impl FnOnce(&Control) -> Result<T> + Send + 'static,
     progress: bool,
-    mut poll: impl FnMut(&mut RunHandle) -> std::result::Result<Option<Result<Tables>>, E>,
-) -> std::result::Result<Tables, E> {
+    mut poll: impl FnMut(&mut RunHandle<T>) -> std::result::Result<Option<Result<T>>, E>,
+) -> std::result::Result<T, E> {
     let mut h = RunHandle::spawn_job(total, job);
     #[cfg(feature = "progress")]
     let mut bar = Progress::new(progress);

@@ -1,5 +1,6 @@
 //! Run a sampler: chunks on a rayon pool of the requested size, merged in
-//! order, then the tables.
+//! order, then the tables. Also the pieces a distributed run or a
+//! checkpointed one is made of: the pilot setup, a range of paths, the merge.
 
 use super::accum::{CellSetup, ChunkAcc, RunAcc};
 use super::iso_lanes::IsoLanes;
@@ -9,7 +10,7 @@ use super::table::{ColumnData, Table, Tables};
 use super::{LEAF, quantile_column, wave_chunks};
 use crate::error::{Error, Result};
 use crate::scene::Method;
-use crate::scene::plan::Plan;
+use crate::scene::plan::{Plan, SemBound, Target};
 use crate::solvers::{Euler, Heun, Implicit};
 use crate::stats::{CellSpec, Moments};
 use rayon::prelude::*;
@@ -18,18 +19,52 @@ use std::sync::atomic::Ordering;
 /// Run a pore `plan` on `threads` threads (0: all cores). Blocks; `control`
 /// can cancel it from another thread and reports progress in paths.
 pub fn run(plan: &Plan, threads: usize, control: &Control) -> Result<Tables> {
-    plan.check_runnable()?;
+    run_plan(plan, threads, control, Drive::default()).map(|o| o.tables)
+}
+
+/// Call `f` with the sampler of `plan`'s model variant and solver.
+pub fn with_sampler<T>(plan: &Plan, f: impl FnOnce(&dyn Sampler) -> T) -> T {
     let layout = plan.layout();
     match plan.method {
-        Method::Euler => run_sampler(&IsoLanes::<Euler>::new(plan, layout), threads, control),
-        Method::Heun => run_sampler(&IsoLanes::<Heun>::new(plan, layout), threads, control),
-        Method::Implicit => run_sampler(&IsoLanes::<Implicit>::new(plan, layout), threads, control),
+        Method::Euler => f(&IsoLanes::<Euler>::new(plan, layout)),
+        Method::Heun => f(&IsoLanes::<Heun>::new(plan, layout)),
+        Method::Implicit => f(&IsoLanes::<Implicit>::new(plan, layout)),
     }
 }
 
-/// Run any sampler on a pool of `threads` threads (0: all cores).
-pub fn run_sampler<S: Sampler>(s: &S, threads: usize, control: &Control) -> Result<Tables> {
-    let pool = rayon::ThreadPoolBuilder::new()
+/// Hook called after every merged wave with the run so far (a checkpoint
+/// writer); an error from it stops the run.
+pub type WaveHook<'a> = &'a mut (dyn FnMut(&RunAcc) -> Result<()> + Send);
+
+/// How a run is driven beyond the plan: where it starts, what happens
+/// between waves.
+#[derive(Default)]
+pub struct Drive<'a> {
+    /// Continue from these accumulators (a checkpoint) instead of path 0.
+    pub resume: Option<RunAcc>,
+    pub on_wave: Option<WaveHook<'a>>,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stop {
+    /// Paths simulated.
+    pub paths: u64,
+    /// With a target: whether it was met, and per checked cell t, variable,
+    /// n, mean, sem, limit (the bound on sem) and met (1 or 0), at the stop.
+    pub target_met: Option<bool>,
+    pub target: Table,
+}
+
+pub struct Outcome {
+    pub tables: Tables,
+    pub stop: Stop,
+    /// The final accumulators (what a checkpoint of the finished run holds).
+    pub acc: RunAcc,
+}
+
+fn pool(threads: usize) -> Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .map_err(|e| {
@@ -38,12 +73,165 @@ pub fn run_sampler<S: Sampler>(s: &S, threads: usize, control: &Control) -> Resu
                 threads,
                 format!("cannot start the thread pool: {e}"),
             )
-        })?;
-    pool.install(|| run_in_pool(s, control))
+        })
+}
+
+/// Run a plan with its target (if any), resuming and checkpointing as
+/// `drive` says.
+pub fn run_plan(plan: &Plan, threads: usize, control: &Control, drive: Drive) -> Result<Outcome> {
+    plan.check_runnable()?;
+    let target = plan.target()?;
+    if let Some(acc) = &drive.resume {
+        check_resumable(plan, acc)?;
+    }
+    pool(threads)?.install(|| {
+        with_sampler(plan, |s| {
+            let acc = drive_sampler(s, control, drive, target.as_ref())?;
+            let stop = stop_report(s.layout(), &acc, target.as_ref());
+            Ok(Outcome {
+                tables: tables(s.layout(), &acc),
+                stop,
+                acc,
+            })
+        })
+    })
+}
+
+/// A checkpoint continues this plan only if it has no more paths than the
+/// plan and came from the same pilot.
+fn check_resumable(plan: &Plan, acc: &RunAcc) -> Result<()> {
+    if acc.paths > plan.paths {
+        return Err(Error::invalid(
+            "ensemble.paths",
+            plan.paths,
+            format!(
+                "the checkpoint already holds {} paths; ask for at least that many",
+                acc.paths
+            ),
+        ));
+    }
+    if acc.setup.pilot != LEAF.min(plan.paths) {
+        return Err(Error::invalid(
+            "ensemble.paths",
+            plan.paths,
+            format!(
+                "the checkpoint's run had {} paths, under one leaf of {LEAF}, so its quantile \
+                 pilot differs from this run's; extend only runs of at least {LEAF} paths",
+                acc.setup.pilot
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Run any sampler on a pool of `threads` threads (0: all cores).
+pub fn run_sampler<S: Sampler + ?Sized>(
+    s: &S,
+    threads: usize,
+    control: &Control,
+) -> Result<Tables> {
+    pool(threads)?.install(|| {
+        let acc = drive_sampler(s, control, Drive::default(), None)?;
+        Ok(tables(s.layout(), &acc))
+    })
+}
+
+/// The per-cell setup of a plan's run (from its pilot leaf).
+pub fn pilot_setup(plan: &Plan, control: &Control) -> Result<CellSetup> {
+    plan.check_runnable()?;
+    with_sampler(plan, |s| cell_setup(s, control))
+}
+
+/// Simulate paths [first, first + count) of `plan` on `threads` threads, as
+/// one chunk accumulator. `first` must start a leaf (a multiple of `LEAF`).
+pub fn run_range(
+    plan: &Plan,
+    setup: &CellSetup,
+    first: u64,
+    count: u64,
+    threads: usize,
+    control: &Control,
+) -> Result<ChunkAcc> {
+    plan.check_runnable()?;
+    if first % LEAF != 0 {
+        return Err(Error::invalid(
+            "first",
+            first,
+            format!("a range must start at a multiple of the leaf size {LEAF}"),
+        ));
+    }
+    if count == 0 || first + count > plan.paths {
+        return Err(Error::invalid(
+            "count",
+            count,
+            format!(
+                "paths [{first}, {}) must be non-empty and within the run's {} paths",
+                first + count,
+                plan.paths
+            ),
+        ));
+    }
+    check_setup(plan, setup)?;
+    pool(threads)?.install(|| {
+        with_sampler(plan, |s| {
+            let chunk = s.layout().chunk;
+            let firsts: Vec<u64> = (first..first + count).step_by(chunk as usize).collect();
+            let parts: Vec<Result<ChunkAcc>> = firsts
+                .into_par_iter()
+                .map(|f| simulate_chunk(s, f, chunk.min(first + count - f), control, setup))
+                .collect();
+            let mut acc = ChunkAcc::new(s.layout(), setup, first);
+            for p in parts {
+                acc.append(p?)?;
+            }
+            Ok(acc)
+        })
+    })
+}
+
+fn check_setup(plan: &Plan, setup: &CellSetup) -> Result<()> {
+    let cells = plan.layout().value_cells();
+    if setup.specs.len() != cells || setup.ranges.len() != cells {
+        return Err(Error::invalid(
+            "setup",
+            format!("{} cells", setup.specs.len()),
+            format!("does not match this scene's {cells} cells"),
+        ));
+    }
+    Ok(())
+}
+
+/// Merge chunks (in path order, together covering [0, paths)) into the
+/// plan's tables: bitwise what `run` gives.
+pub fn merge_chunks(
+    plan: &Plan,
+    setup: CellSetup,
+    chunks: impl IntoIterator<Item = ChunkAcc>,
+) -> Result<Outcome> {
+    check_setup(plan, &setup)?;
+    let layout = plan.layout();
+    let mut acc = RunAcc::new(&layout, setup);
+    for c in chunks {
+        acc.absorb(c)?;
+    }
+    if acc.paths != plan.paths {
+        return Err(Error::invalid(
+            "accumulator",
+            format!("paths [0, {})", acc.paths),
+            format!("the run has {} paths", plan.paths),
+        ));
+    }
+    let target = plan.target()?;
+    let stop = stop_report(&layout, &acc, target.as_ref());
+    Ok(Outcome {
+        tables: tables(&layout, &acc),
+        stop,
+        acc,
+    })
 }
 
 /// Simulate paths [first, first + count) leaf by leaf into one chunk.
-pub fn simulate_chunk<S: Sampler>(
+pub fn simulate_chunk<S: Sampler + ?Sized>(
     s: &S,
     first: u64,
     count: u64,
@@ -51,7 +239,7 @@ pub fn simulate_chunk<S: Sampler>(
     setup: &CellSetup,
 ) -> Result<ChunkAcc> {
     let layout = s.layout();
-    let mut acc = ChunkAcc::new(layout, setup);
+    let mut acc = ChunkAcc::new(layout, setup, first);
     let mut leaf_start = first;
     while leaf_start < first + count {
         if control.cancel.load(Ordering::Relaxed) {
@@ -62,51 +250,136 @@ pub fn simulate_chunk<S: Sampler>(
         s.simulate(leaf_start, leaf_len, &mut rec)?;
         let moments = std::mem::take(&mut rec.moments);
         acc.leaves.push(moments);
+        acc.count += leaf_len;
         control.done.fetch_add(leaf_len, Ordering::Relaxed);
         leaf_start += leaf_len;
     }
     Ok(acc)
 }
 
-fn run_in_pool<S: Sampler>(s: &S, control: &Control) -> Result<Tables> {
+/// The run loop. Paths go in batches; with a target, each batch ends at a
+/// multiple of its `batch` paths and the target is checked only there (and
+/// at the cap), after the merge in path order, so the stopping point is a
+/// function of the seed alone. Within a batch, waves of chunks run in
+/// parallel and merge in order.
+fn drive_sampler<S: Sampler + ?Sized>(
+    s: &S,
+    control: &Control,
+    mut drive: Drive,
+    target: Option<&Target>,
+) -> Result<RunAcc> {
     let layout = s.layout();
-    let n_chunks = layout.paths.div_ceil(layout.chunk);
     let wave = wave_chunks(rayon::current_num_threads()) as u64;
     // The quantile references and atoms and the pilot histogram ranges come
     // from the first leaf of paths, which depends on nothing but the plan.
-    let mut acc = RunAcc::new(layout, cell_setup(s, control)?);
-    control.done.store(0, Ordering::Relaxed);
-    let mut start = 0;
-    while start < n_chunks {
-        let end = (start + wave).min(n_chunks);
-        let results: Vec<Result<_>> = (start..end)
-            .into_par_iter()
-            .map(|c| {
-                let first = c * layout.chunk;
-                let count = layout.chunk.min(layout.paths - first);
-                simulate_chunk(s, first, count, control, &acc.setup).map(|r| (r, count))
-            })
-            .collect();
-        for r in results {
-            let (chunk, count) = r?;
-            acc.absorb(chunk, count);
+    let mut acc = match drive.resume.take() {
+        Some(acc) => acc,
+        None => RunAcc::new(layout, cell_setup(s, control)?),
+    };
+    control.done.store(acc.paths, Ordering::Relaxed);
+    let cap = layout.paths;
+    loop {
+        if let Some(t) = target {
+            // A resumed run re-checks at a boundary: an uninterrupted one
+            // would have stopped there if the target was met.
+            let at_check = acc.paths > 0 && (acc.paths % t.batch == 0 || acc.paths == cap);
+            if at_check && target_met(layout, &acc, t) {
+                break;
+            }
         }
-        start = end;
+        if acc.paths >= cap {
+            break;
+        }
+        let end = target.map_or(cap, |t| ((acc.paths / t.batch + 1) * t.batch).min(cap));
+        while acc.paths < end {
+            let start = acc.paths;
+            let firsts: Vec<u64> = (0..wave)
+                .map(|i| start + i * layout.chunk)
+                .take_while(|&f| f < end)
+                .collect();
+            let results: Vec<Result<ChunkAcc>> = firsts
+                .into_par_iter()
+                .map(|f| simulate_chunk(s, f, layout.chunk.min(end - f), control, &acc.setup))
+                .collect();
+            for r in results {
+                acc.absorb(r?)?;
+            }
+            if let Some(hook) = drive.on_wave.as_mut() {
+                hook(&acc)?;
+            }
+        }
     }
-    Ok(tables(layout, acc))
+    Ok(acc)
+}
+
+/// One checked cell: (sem, limit, met). A cell with fewer than 2 paths is
+/// not met (its sem says nothing), except in a one-path deterministic run.
+fn cell_status(layout: &Layout, m: &Moments, bound: SemBound) -> (f64, f64, bool) {
+    let s = m.summary();
+    let limit = match bound {
+        SemBound::Relative(r) => r * s.mean.abs(),
+        SemBound::Absolute(a) => a,
+    };
+    let enough = s.n >= 2 || (layout.paths == 1 && s.n == 1);
+    (s.sem, limit, enough && s.sem <= limit)
+}
+
+fn target_met(layout: &Layout, acc: &RunAcc, t: &Target) -> bool {
+    t.cells
+        .iter()
+        .all(|&c| cell_status(layout, &acc.moments[c], t.bound).2)
+}
+
+fn stop_report(layout: &Layout, acc: &RunAcc, target: Option<&Target>) -> Stop {
+    let mut table = Table::default();
+    let Some(t) = target else {
+        return Stop {
+            paths: acc.paths,
+            target_met: None,
+            target: table,
+        };
+    };
+    let nv = layout.vars.len();
+    let (mut tk, mut var, mut n, mut mean) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut sem, mut limit, mut met) = (Vec::new(), Vec::new(), Vec::new());
+    for &c in &t.cells {
+        let m = &acc.moments[c];
+        let (se, lim, ok) = cell_status(layout, m, t.bound);
+        tk.push(layout.times[c / nv]);
+        var.push(layout.vars[c % nv].clone());
+        n.push(m.n);
+        mean.push(m.summary().mean);
+        sem.push(se);
+        limit.push(lim);
+        met.push(u64::from(ok));
+    }
+    let all = met.iter().all(|&x| x == 1);
+    table.push("t", ColumnData::F64(tk));
+    table.push("variable", ColumnData::Str(var));
+    table.push("n", ColumnData::U64(n));
+    table.push("mean", ColumnData::F64(mean));
+    table.push("sem", ColumnData::F64(sem));
+    table.push("limit", ColumnData::F64(limit));
+    table.push("met", ColumnData::U64(met));
+    Stop {
+        paths: acc.paths,
+        target_met: Some(all),
+        target: table,
+    }
 }
 
 /// Per-cell setup from a pilot pass over the first leaf: for quantiles the
 /// median as reference, repeated values and the sampler's known atoms as
 /// atoms; for histograms the scene's range, or the pilot's widened by a
 /// quarter a side.
-fn cell_setup<S: Sampler>(s: &S, control: &Control) -> Result<CellSetup> {
+fn cell_setup<S: Sampler + ?Sized>(s: &S, control: &Control) -> Result<CellSetup> {
     let layout = s.layout();
     let n = LEAF.min(layout.paths);
     let cells = layout.value_cells();
     let blank = CellSetup {
         specs: vec![CellSpec::ZERO; cells],
         ranges: vec![(0.0, 1.0); cells],
+        pilot: n,
     };
     let pilot = Pilot(
         s,
@@ -116,6 +389,7 @@ fn cell_setup<S: Sampler>(s: &S, control: &Control) -> Result<CellSetup> {
         },
     );
     let first = simulate_chunk(&pilot, 0, n, control, &blank)?;
+    control.done.store(0, Ordering::Relaxed);
     let mut values: Vec<Vec<f64>> = vec![Vec::new(); cells];
     let nv = layout.vars.len();
     for &(_, k, vi, x) in &first.samples {
@@ -130,13 +404,17 @@ fn cell_setup<S: Sampler>(s: &S, control: &Control) -> Result<CellSetup> {
             None => pilot_range(&values[cell]),
         })
         .collect();
-    Ok(CellSetup { specs, ranges })
+    Ok(CellSetup {
+        specs,
+        ranges,
+        pilot: n,
+    })
 }
 
 /// A sampler seen through a layout that keeps every pilot path.
-struct Pilot<'s, S>(&'s S, Layout);
+struct Pilot<'s, S: ?Sized>(&'s S, Layout);
 
-impl<S: Sampler> Sampler for Pilot<'_, S> {
+impl<S: Sampler + ?Sized> Sampler for Pilot<'_, S> {
     fn layout(&self) -> &Layout {
         &self.1
     }
@@ -165,7 +443,7 @@ fn pilot_range(values: &[f64]) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-fn tables(layout: &Layout, mut acc: RunAcc) -> Tables {
+fn tables(layout: &Layout, acc: &RunAcc) -> Tables {
     let times = &layout.times;
     let nv = layout.vars.len();
     let mut t = Vec::new();
@@ -186,22 +464,23 @@ fn tables(layout: &Layout, mut acc: RunAcc) -> Tables {
     moments.push("variable", ColumnData::Str(variable));
     cols.write(&mut moments, "", &layout.quantiles, true);
 
-    let events = event_table(layout, &acc);
-    let histograms = histogram_table(layout, &acc);
-    acc.samples.sort_by_key(|&(p, k, vi, _)| (p, k, vi));
+    let events = event_table(layout, acc);
+    let histograms = histogram_table(layout, acc);
+    let mut samples = acc.samples.clone();
+    samples.sort_by_key(|&(p, k, vi, _)| (p, k, vi));
     let mut paths = Table::default();
     paths.push(
         "path",
-        ColumnData::U64(acc.samples.iter().map(|s| s.0).collect()),
+        ColumnData::U64(samples.iter().map(|s| s.0).collect()),
     );
     paths.push(
         "t",
-        ColumnData::F64(acc.samples.iter().map(|s| times[s.1 as usize]).collect()),
+        ColumnData::F64(samples.iter().map(|s| times[s.1 as usize]).collect()),
     );
     paths.push(
         "variable",
         ColumnData::Str(
-            acc.samples
+            samples
                 .iter()
                 .map(|s| layout.vars[s.2 as usize].clone())
                 .collect(),
@@ -209,7 +488,7 @@ fn tables(layout: &Layout, mut acc: RunAcc) -> Tables {
     );
     paths.push(
         "value",
-        ColumnData::F64(acc.samples.iter().map(|s| s.3).collect()),
+        ColumnData::F64(samples.iter().map(|s| s.3).collect()),
     );
     Tables {
         moments,

@@ -212,6 +212,82 @@ fn unstable_below(model: &PoreIso, dt: f64) -> f64 {
     hi
 }
 
+/// The bound of a standard-error target.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SemBound {
+    /// sem <= x |mean| (dimensionless).
+    Relative(f64),
+    /// sem <= x (the variable's unit).
+    Absolute(f64),
+}
+
+/// `[ensemble.target_sem]` resolved against the output layout.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Target {
+    /// Value cells checked: output k, variable vi at k * vars + vi.
+    pub cells: Vec<usize>,
+    pub bound: SemBound,
+    /// Paths between two checks (a multiple of `LEAF`).
+    pub batch: u64,
+}
+
+fn target(s: &Scene, times: &[f64], vars: &[Var]) -> Result<Option<Target>> {
+    let Some(t) = &s.ensemble.target_sem else {
+        return Ok(None);
+    };
+    let bound = match (t.relative, t.absolute) {
+        (Some(r), _) => SemBound::Relative(r),
+        (None, Some(a)) => SemBound::Absolute(a),
+        // validate() requires one of them.
+        (None, None) => unreachable!("validate requires relative or absolute"),
+    };
+    let var_idx: Vec<usize> = if t.variables.is_empty() {
+        (0..vars.len()).collect()
+    } else {
+        t.variables
+            .iter()
+            .filter_map(|v| vars.iter().position(|w| w == v))
+            .collect()
+    };
+    // A listed time matches an output time within 1e-9 of t_end, so that
+    // 1.5e-9 finds the last of `times = 51` however it was rounded.
+    let tol = 1e-9 * s.output.t_end.abs();
+    let ks: Vec<usize> = if t.times.is_empty() {
+        (0..times.len()).collect()
+    } else {
+        t.times
+            .iter()
+            .map(|&x| {
+                times
+                    .iter()
+                    .position(|&tk| (tk - x).abs() <= tol)
+                    .ok_or_else(|| {
+                        crate::error::Error::invalid(
+                            "ensemble.target_sem.times",
+                            super::validate::num(x),
+                            format!(
+                                "is not an output time; output times run from {:e} to {:e} s ({} of them)",
+                                times[0],
+                                times[times.len() - 1],
+                                times.len()
+                            ),
+                        )
+                    })
+            })
+            .collect::<Result<_>>()?
+    };
+    let cells = ks
+        .iter()
+        .flat_map(|&k| var_idx.iter().map(move |&v| k * vars.len() + v))
+        .collect();
+    Ok(Some(Target {
+        cells,
+        bound,
+        batch: t.batch,
+    }))
+}
+
 /// Typical size of one quantile sketch (B): a few thousand 8-byte buckets.
 const SKETCH_BYTES: u64 = 16 * 1024;
 const MOMENTS_BYTES: u64 = std::mem::size_of::<crate::stats::Moments>() as u64;
@@ -318,6 +394,8 @@ impl Plan {
             scene.ensemble.paths
         };
         let chunk = scene.ensemble.chunk.div_ceil(LEAF) * LEAF;
+        // Resolved here so that `check` reports bad target times too.
+        target(&scene, &grid.times, &scene.output.variables)?;
         let o = &scene.output;
         Ok(Plan {
             variant,
@@ -362,6 +440,11 @@ impl Plan {
             chunk: self.chunk,
             seed: self.seed,
         }
+    }
+
+    /// The resolved `[ensemble.target_sem]`, if the scene has one.
+    pub fn target(&self) -> Result<Option<Target>> {
+        target(&self.scene, &self.grid.times, &self.vars)
     }
 
     /// The error a run of this plan must stop with, if any.

@@ -2,7 +2,7 @@
 //! Values below or above the range are counted apart, never clipped into
 //! the edge bins (which would bias the density there).
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Histogram {
     /// Range [lo, hi] (the variable's unit); hi falls in the last bin.
     pub lo: f64,

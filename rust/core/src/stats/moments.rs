@@ -3,7 +3,7 @@
 //! SAND2008-6212). Merging is exact in arithmetic but not in floating point,
 //! so the ensemble merges in a fixed order (see `ensemble`).
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Moments {
     pub n: u64,
     pub mean: f64,

@@ -20,7 +20,9 @@ pub const MIN_MAGNITUDE: f64 = 1e-300;
 /// bound and order independence): 2^20 buckets span e^(2e4) at accuracy 0.01.
 const MAX_BINS: u32 = 1 << 20;
 
-#[derive(Clone)]
+// Serializable (crate feature `use_serde`) so that accumulators can travel
+// between processes and into checkpoints with every bucket intact.
+#[derive(Clone, serde::Serialize, serde::Deserialize)]
 pub struct QuantileSketch {
     sketch: DDSketch,
 }
@@ -59,7 +61,7 @@ pub const MAX_ATOMS: usize = 3;
 
 /// What a cell's quantile accumulator is fixed to before the run: the
 /// reference its sketch is offset by, and atom values counted exactly.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CellSpec {
     pub reference: f64,
     pub atoms: [f64; MAX_ATOMS],
@@ -115,7 +117,7 @@ impl CellSpec {
 /// Quantiles of one cell: exact counts at the atoms, a sketch of the rest.
 /// Atoms make the common point masses of this model exact: a collapsed
 /// radius, a stuck wall (v = 0), a loading held constant.
-#[derive(Clone)]
+#[derive(Clone, serde::Serialize, serde::Deserialize)]
 pub struct CellQuantiles {
     counts: [u64; MAX_ATOMS],
     rest: QuantileSketch,
