@@ -11,11 +11,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from . import _native
+from . import _native, checkpoint, distributed
 from ._result import Result
 from ._run import run
 from ._scene import Scene
 from .errors import SceneError, SimulationError, StochporeError
+from .sweep import sweep
 
 __version__: str = _native.__version__
 
@@ -39,6 +40,9 @@ __all__ = [
     "StochporeError",
     "builtin_scenes",
     "materials",
+    "checkpoint",
+    "distributed",
     "run",
+    "sweep",
     "__version__",
 ]

@@ -5,6 +5,11 @@ from typing import Any, final
 __all__ = [
     "NativeScene",
     "run",
+    "pilot",
+    "run_range",
+    "merge",
+    "checkpoint_info",
+    "fingerprint",
     "builtin_scenes",
     "builtin_scene_toml",
     "materials",
@@ -40,7 +45,36 @@ def run(
     threads: int | None = None,
     chunk: int | None = None,
     progress: bool = True,
+    checkpoint: str | None = None,
+    checkpoint_every: float = 60.0,
+    resume: bool = False,
 ) -> dict[str, Any]: ...
+def pilot(
+    scene: NativeScene,
+    paths: int | None = None,
+    seed: int | None = None,
+    chunk: int | None = None,
+) -> bytes: ...
+def run_range(
+    scene: NativeScene,
+    setup: bytes,
+    first: int,
+    count: int,
+    paths: int | None = None,
+    seed: int | None = None,
+    chunk: int | None = None,
+    threads: int | None = 1,
+) -> bytes: ...
+def merge(
+    scene: NativeScene,
+    setup: bytes,
+    chunks: list[bytes],
+    paths: int | None = None,
+    seed: int | None = None,
+    chunk: int | None = None,
+) -> dict[str, Any]: ...
+def checkpoint_info(path: str) -> dict[str, Any]: ...
+def fingerprint(scene: NativeScene) -> str: ...
 def builtin_scenes() -> list[tuple[str, str]]: ...
 def builtin_scene_toml(name: str) -> str: ...
 def materials() -> list[dict[str, Any]]: ...

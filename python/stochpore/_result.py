@@ -45,6 +45,12 @@ class Result:
         (bin_lo = -inf) and one above (bin_hi = inf) whose density is NaN.
     plan : dict
         What ran: variant, solver, steps, paths, seed, memory, stability limits.
+    stop : dict
+        How the run ended: ``paths`` simulated and ``target_met`` (True/False with
+        ``[ensemble.target_sem]``, else None).
+    target : polars.DataFrame
+        With a target: per checked (t, variable) ``n``, ``mean``, ``sem``, ``limit``
+        (the bound on sem) and ``met`` (bool), at the stop. Empty otherwise.
     """
 
     def __init__(self, raw: dict[str, Any]) -> None:
@@ -59,6 +65,15 @@ class Result:
             raw["paths"],
             {"path": pl.UInt64, "t": pl.Float64, "variable": pl.String, "value": pl.Float64},
         )
+        self.stop: dict[str, Any] = dict(raw.get("stop", {}))
+        target = _frame(
+            raw.get("target", {}),
+            {"t": pl.Float64, "variable": pl.String, "n": pl.UInt64, "mean": pl.Float64,
+             "sem": pl.Float64, "limit": pl.Float64, "met": pl.Boolean},
+        )
+        if target.height:
+            target = target.with_columns(pl.col("met").cast(pl.Boolean))
+        self.target: pl.DataFrame = target
         self.histograms: pl.DataFrame = _frame(
             raw["histograms"],
             {"t": pl.Float64, "variable": pl.String, "bin_lo": pl.Float64,

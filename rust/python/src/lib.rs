@@ -5,10 +5,13 @@
 use numpy::IntoPyArray;
 use pyo3::exceptions::{PyFileNotFoundError, PyKeyboardInterrupt, PyOSError, PyPermissionError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyType};
+use pyo3::types::{PyBytes, PyDict, PyList, PyType};
+use std::path::PathBuf;
 use std::time::Duration;
-use stochpore_core::ensemble::monitor::run_polled;
-use stochpore_core::ensemble::{ColumnData, Table};
+use stochpore_core::ensemble::accum::{CellSetup, ChunkAcc, FORMAT_VERSION, Kind, decode, encode};
+use stochpore_core::ensemble::checkpoint;
+use stochpore_core::ensemble::monitor::run_job_polled;
+use stochpore_core::ensemble::{ColumnData, Control, Outcome, Table};
 use stochpore_core::scene::builtin::{BUILTIN_SCENES, builtin_toml};
 use stochpore_core::scene::material::builtin_materials;
 use stochpore_core::{Error, Overrides, Plan, Scene};
@@ -144,9 +147,46 @@ impl From<Error> for RunError {
     }
 }
 
-/// Run a scene; returns {"plan": dict, and "moments", "events", "paths", "histograms": columns}.
+fn outcome_dict<'py>(
+    py: Python<'py>,
+    info: Bound<'py, PyAny>,
+    o: Outcome,
+) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    out.set_item("plan", info)?;
+    out.set_item("moments", table_dict(py, o.tables.moments)?)?;
+    out.set_item("events", table_dict(py, o.tables.events)?)?;
+    out.set_item("paths", table_dict(py, o.tables.paths)?)?;
+    out.set_item("histograms", table_dict(py, o.tables.histograms)?)?;
+    let stop = PyDict::new(py);
+    stop.set_item("paths", o.stop.paths)?;
+    stop.set_item("target_met", o.stop.target_met)?;
+    out.set_item("stop", stop)?;
+    out.set_item("target", table_dict(py, o.stop.target)?)?;
+    Ok(out)
+}
+
+fn plan_of(
+    py: Python<'_>,
+    scene: &NativeScene,
+    paths: Option<u64>,
+    seed: Option<u64>,
+    chunk: Option<u64>,
+) -> PyResult<Plan> {
+    let plan =
+        Plan::new(&scene.inner, &overrides(paths, seed, chunk)).map_err(|e| to_pyerr(py, e))?;
+    plan.check_runnable().map_err(|e| to_pyerr(py, e))?;
+    Ok(plan)
+}
+
+/// Run a scene; returns {"plan": dict, "stop": {"paths", "target_met"}, and
+/// "moments", "events", "paths", "histograms", "target": columns}. With
+/// `checkpoint`, the accumulators are saved there at least `checkpoint_every`
+/// seconds apart and at the end; `resume` continues from that file.
 #[pyfunction]
-#[pyo3(signature = (scene, paths = None, seed = None, threads = None, chunk = None, progress = true))]
+#[pyo3(signature = (scene, paths = None, seed = None, threads = None, chunk = None, progress = true,
+                    checkpoint = None, checkpoint_every = 60.0, resume = false))]
+#[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
     scene: &NativeScene,
@@ -155,30 +195,172 @@ fn run<'py>(
     threads: Option<usize>,
     chunk: Option<u64>,
     progress: bool,
+    checkpoint: Option<PathBuf>,
+    checkpoint_every: f64,
+    resume: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let threads = threads_arg(py, threads)?;
-    let plan =
-        Plan::new(&scene.inner, &overrides(paths, seed, chunk)).map_err(|e| to_pyerr(py, e))?;
-    plan.check_runnable().map_err(|e| to_pyerr(py, e))?;
+    if !(checkpoint_every.is_finite() && checkpoint_every >= 0.0) {
+        return Err(raise(
+            py,
+            "SceneError",
+            format!("checkpoint_every = {checkpoint_every}: must be a number of seconds >= 0"),
+        ));
+    }
+    if resume && checkpoint.is_none() {
+        return Err(raise(
+            py,
+            "SceneError",
+            "resume = True: needs checkpoint = the file to resume from".into(),
+        ));
+    }
+    let plan = plan_of(py, scene, paths, seed, chunk)?;
     let info = pythonize::pythonize(py, &plan.info(threads))?;
-    let tables = run_polled(plan, threads, progress, |h| {
-        let r = py.detach(|| h.wait(Duration::from_millis(100)));
-        if r.is_none() {
-            py.check_signals().map_err(RunError::Py)?;
-        }
-        Ok(r)
-    })
+    let opts = checkpoint.map(|path| checkpoint::Options {
+        path,
+        every: Duration::from_secs_f64(checkpoint_every),
+        resume,
+    });
+    let total = plan.paths;
+    let outcome = run_job_polled(
+        total,
+        move |c| checkpoint::run(&plan, threads, c, opts.as_ref()),
+        progress,
+        |h| {
+            let r = py.detach(|| h.wait(Duration::from_millis(100)));
+            if r.is_none() {
+                py.check_signals().map_err(RunError::Py)?;
+            }
+            Ok(r)
+        },
+    )
     .map_err(|e| match e {
         RunError::Core(e) => to_pyerr(py, e),
         RunError::Py(e) => e,
     })?;
-    let out = PyDict::new(py);
-    out.set_item("plan", info)?;
-    out.set_item("moments", table_dict(py, tables.moments)?)?;
-    out.set_item("events", table_dict(py, tables.events)?)?;
-    out.set_item("paths", table_dict(py, tables.paths)?)?;
-    out.set_item("histograms", table_dict(py, tables.histograms)?)?;
-    Ok(out)
+    outcome_dict(py, info, outcome)
+}
+
+/// The pilot setup of a run (quantile references, histogram ranges) as
+/// bytes: what every range of the run is accumulated against.
+#[pyfunction]
+#[pyo3(signature = (scene, paths = None, seed = None, chunk = None))]
+fn pilot<'py>(
+    py: Python<'py>,
+    scene: &NativeScene,
+    paths: Option<u64>,
+    seed: Option<u64>,
+    chunk: Option<u64>,
+) -> PyResult<Bound<'py, PyBytes>> {
+    let plan = plan_of(py, scene, paths, seed, chunk)?;
+    let setup = py
+        .detach(|| stochpore_core::ensemble::pilot_setup(&plan, &Control::default()))
+        .map_err(|e| to_pyerr(py, e))?;
+    let fp = checkpoint::fingerprint(&plan);
+    Ok(PyBytes::new(py, &encode(Kind::Setup, fp, &setup)))
+}
+
+fn setup_of(py: Python<'_>, plan: &Plan, bytes: &[u8]) -> PyResult<CellSetup> {
+    let (fp, setup): (u64, CellSetup) =
+        decode(bytes, Kind::Setup, "setup").map_err(|e| to_pyerr(py, e))?;
+    check_fp(py, plan, fp, "setup")?;
+    Ok(setup)
+}
+
+fn check_fp(py: Python<'_>, plan: &Plan, fp: u64, what: &str) -> PyResult<()> {
+    let want = checkpoint::fingerprint(plan);
+    if fp == want {
+        Ok(())
+    } else {
+        Err(raise(
+            py,
+            "SceneError",
+            format!("{what}: made for another scene (fingerprint {fp:016x}, this one {want:016x})"),
+        ))
+    }
+}
+
+/// Paths [first, first + count) of a run as chunk-accumulator bytes; the GIL
+/// is released meanwhile (a Dask worker keeps its heartbeat).
+#[pyfunction]
+#[pyo3(signature = (scene, setup, first, count, paths = None, seed = None, chunk = None, threads = 1))]
+#[allow(clippy::too_many_arguments)]
+fn run_range<'py>(
+    py: Python<'py>,
+    scene: &NativeScene,
+    setup: &[u8],
+    first: u64,
+    count: u64,
+    paths: Option<u64>,
+    seed: Option<u64>,
+    chunk: Option<u64>,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyBytes>> {
+    let threads = threads_arg(py, threads)?;
+    let plan = plan_of(py, scene, paths, seed, chunk)?;
+    let setup = setup_of(py, &plan, setup)?;
+    let fp = checkpoint::fingerprint(&plan);
+    let bytes = py
+        .detach(|| {
+            stochpore_core::ensemble::run_range(
+                &plan,
+                &setup,
+                first,
+                count,
+                threads,
+                &Control::default(),
+            )
+            .map(|acc| encode(Kind::Chunk, fp, &acc))
+        })
+        .map_err(|e| to_pyerr(py, e))?;
+    Ok(PyBytes::new(py, &bytes))
+}
+
+/// Merge chunk bytes, in path order and covering the run, into the result
+/// dict `run` returns (bitwise the same tables).
+#[pyfunction]
+#[pyo3(signature = (scene, setup, chunks, paths = None, seed = None, chunk = None))]
+fn merge<'py>(
+    py: Python<'py>,
+    scene: &NativeScene,
+    setup: &[u8],
+    chunks: Vec<Bound<'py, PyBytes>>,
+    paths: Option<u64>,
+    seed: Option<u64>,
+    chunk: Option<u64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let plan = plan_of(py, scene, paths, seed, chunk)?;
+    let setup = setup_of(py, &plan, setup)?;
+    let mut accs = Vec::with_capacity(chunks.len());
+    for (i, b) in chunks.iter().enumerate() {
+        let (fp, acc): (u64, ChunkAcc) = decode(b.as_bytes(), Kind::Chunk, &format!("chunk {i}"))
+            .map_err(|e| to_pyerr(py, e))?;
+        check_fp(py, &plan, fp, &format!("chunk {i}"))?;
+        accs.push(acc);
+    }
+    let info = pythonize::pythonize(py, &plan.info(1))?;
+    let outcome = py
+        .detach(|| stochpore_core::ensemble::merge_chunks(&plan, setup, accs))
+        .map_err(|e| to_pyerr(py, e))?;
+    outcome_dict(py, info, outcome)
+}
+
+/// {"paths": paths held, "fingerprint": hex, "format_version": int} of a checkpoint file.
+#[pyfunction]
+fn checkpoint_info<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    let (fp, paths) = checkpoint::peek(&path).map_err(|e| to_pyerr(py, e))?;
+    let d = PyDict::new(py);
+    d.set_item("paths", paths)?;
+    d.set_item("fingerprint", format!("{fp:016x}"))?;
+    d.set_item("format_version", FORMAT_VERSION)?;
+    Ok(d)
+}
+
+/// The fingerprint (hex) a checkpoint of this scene carries.
+#[pyfunction]
+fn fingerprint(py: Python<'_>, scene: &NativeScene) -> PyResult<String> {
+    let plan = Plan::new(&scene.inner, &Overrides::default()).map_err(|e| to_pyerr(py, e))?;
+    Ok(format!("{:016x}", checkpoint::fingerprint(&plan)))
 }
 
 /// [(name, summary)] of the built-in scenes.
@@ -218,6 +400,11 @@ fn cli(py: Python<'_>, argv: Vec<String>) -> i32 {
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NativeScene>()?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(pilot, m)?)?;
+    m.add_function(wrap_pyfunction!(run_range, m)?)?;
+    m.add_function(wrap_pyfunction!(merge, m)?)?;
+    m.add_function(wrap_pyfunction!(checkpoint_info, m)?)?;
+    m.add_function(wrap_pyfunction!(fingerprint, m)?)?;
     m.add_function(wrap_pyfunction!(builtin_scenes, m)?)?;
     m.add_function(wrap_pyfunction!(builtin_scene_toml, m)?)?;
     m.add_function(wrap_pyfunction!(materials, m)?)?;

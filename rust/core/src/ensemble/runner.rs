@@ -202,7 +202,9 @@ fn check_setup(plan: &Plan, setup: &CellSetup) -> Result<()> {
 }
 
 /// Merge chunks (in path order, together covering [0, paths)) into the
-/// plan's tables: bitwise what `run` gives.
+/// plan's tables: bitwise what `run` gives. With a target the chunks may
+/// stop early at a check (a multiple of its batch): the stop report then
+/// says whether a local run would have stopped there.
 pub fn merge_chunks(
     plan: &Plan,
     setup: CellSetup,
@@ -214,14 +216,17 @@ pub fn merge_chunks(
     for c in chunks {
         acc.absorb(c)?;
     }
-    if acc.paths != plan.paths {
+    let target = plan.target()?;
+    let at_check = target
+        .as_ref()
+        .is_some_and(|t| acc.paths > 0 && acc.paths % t.batch == 0 && acc.paths < plan.paths);
+    if acc.paths != plan.paths && !at_check {
         return Err(Error::invalid(
             "accumulator",
             format!("paths [0, {})", acc.paths),
             format!("the run has {} paths", plan.paths),
         ));
     }
-    let target = plan.target()?;
     let stop = stop_report(&layout, &acc, target.as_ref());
     Ok(Outcome {
         tables: tables(&layout, &acc),

@@ -1,0 +1,42 @@
+"""Checkpoints: a run's accumulators on disk, so that a long run can be resumed
+after a crash or Ctrl-C, or extended with more paths later, with tables bitwise
+identical to one uninterrupted run.
+
+    stochpore.run(scene, paths=10**6, checkpoint="run.ck", checkpoint_every=60)
+    # ... interrupted, or finished and wanting more paths:
+    stochpore.run(scene, paths=4 * 10**6, checkpoint="run.ck", resume=True)
+
+The file is written atomically (a temporary file beside it, synced, then renamed),
+at least ``checkpoint_every`` seconds apart at the end of a wave of chunks, and when
+the run ends; an interrupted run leaves the last complete save in place. It holds
+the accumulators of paths [0, n), the pilot setup, and a fingerprint of the scene
+(all but ``[ensemble]`` paths, chunk and target_sem): resuming with another scene
+raises :class:`stochpore.SceneError`. The format is versioned (magic ``STOCHACC``).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from . import _native
+from ._run import as_scene
+from ._scene import Scene
+
+
+def info(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """``{"paths": n, "fingerprint": hex, "format_version": v}`` of a checkpoint file."""
+    return dict(_native.checkpoint_info(os.fspath(path)))
+
+
+def fingerprint(scene: Scene | str | os.PathLike[str]) -> str:
+    """The fingerprint (hex) a checkpoint of ``scene`` carries."""
+    return _native.fingerprint(as_scene(scene)._native)
+
+
+def matches(path: str | os.PathLike[str], scene: Scene | str | os.PathLike[str]) -> bool:
+    """Whether the checkpoint at ``path`` can resume ``scene``."""
+    return info(path)["fingerprint"] == fingerprint(scene)
+
+
+__all__ = ["info", "fingerprint", "matches"]
