@@ -29,14 +29,16 @@ def info(path: str | os.PathLike[str]) -> dict[str, Any]:
     return dict(_native.checkpoint_info(os.fspath(path)))
 
 
-def fingerprint(scene: Scene | str | os.PathLike[str]) -> str:
-    """The fingerprint (hex) a checkpoint of ``scene`` carries."""
-    return _native.fingerprint(as_scene(scene)._native)
+def fingerprint(scene: Scene | str | os.PathLike[str], seed: int | None = None) -> str:
+    """The fingerprint (hex) a checkpoint of ``scene`` run with ``seed`` (default: the
+    scene's) carries."""
+    return _native.fingerprint(as_scene(scene)._native, seed=seed)
 
 
-def matches(path: str | os.PathLike[str], scene: Scene | str | os.PathLike[str]) -> bool:
-    """Whether the checkpoint at ``path`` can resume ``scene``."""
-    return info(path)["fingerprint"] == fingerprint(scene)
+def matches(path: str | os.PathLike[str], scene: Scene | str | os.PathLike[str],
+            seed: int | None = None) -> bool:
+    """Whether the checkpoint at ``path`` can resume ``scene`` run with ``seed``."""
+    return info(path)["fingerprint"] == fingerprint(scene, seed)
 
 
 __all__ = ["info", "fingerprint", "matches"]

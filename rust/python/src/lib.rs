@@ -356,10 +356,12 @@ fn checkpoint_info<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, P
     Ok(d)
 }
 
-/// The fingerprint (hex) a checkpoint of this scene carries.
+/// The fingerprint (hex) a checkpoint of this scene (with this seed) carries.
 #[pyfunction]
-fn fingerprint(py: Python<'_>, scene: &NativeScene) -> PyResult<String> {
-    let plan = Plan::new(&scene.inner, &Overrides::default()).map_err(|e| to_pyerr(py, e))?;
+#[pyo3(signature = (scene, seed = None))]
+fn fingerprint(py: Python<'_>, scene: &NativeScene, seed: Option<u64>) -> PyResult<String> {
+    let plan =
+        Plan::new(&scene.inner, &overrides(None, seed, None)).map_err(|e| to_pyerr(py, e))?;
     Ok(format!("{:016x}", checkpoint::fingerprint(&plan)))
 }
 

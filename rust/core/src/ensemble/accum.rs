@@ -23,7 +23,7 @@ pub struct CellSetup {
 /// Results of one chunk, paths [first, first + count): moments per leaf
 /// (merged later in leaf order), one sketch per cell, event hits per (event,
 /// output interval), sampled values.
-#[derive(Serialize, Deserialize)]
+#[derive(Clone, Serialize, Deserialize)]
 pub struct ChunkAcc {
     pub first: u64,
     pub count: u64,
@@ -115,7 +115,7 @@ fn check_shape(want: usize, got: usize) -> Result<()> {
 
 /// The whole run's accumulators: everything the tables need, so that a
 /// checkpoint of it can be resumed or extended.
-#[derive(Serialize, Deserialize)]
+#[derive(Clone, Serialize, Deserialize)]
 pub struct RunAcc {
     pub moments: Vec<Moments>,
     pub sketches: Vec<CellQuantiles>,
@@ -126,6 +126,10 @@ pub struct RunAcc {
     /// Paths absorbed: [0, paths), also the next path to run.
     pub paths: u64,
     pub setup: CellSetup,
+    /// A last, partial leaf (fewer than `LEAF` paths), kept apart: a longer
+    /// run would have a full leaf there, so extending the run drops it and
+    /// simulates that leaf anew. The tables include it (see `view`).
+    pub tail: Option<ChunkAcc>,
 }
 
 impl RunAcc {
@@ -140,12 +144,56 @@ impl RunAcc {
             hit_sketches: c.hit_sketches,
             samples: Vec::new(),
             paths: 0,
+            tail: None,
+        }
+    }
+
+    /// The accumulators with the tail merged in: what the tables show.
+    pub fn view(&self) -> std::borrow::Cow<'_, RunAcc> {
+        match &self.tail {
+            None => std::borrow::Cow::Borrowed(self),
+            Some(t) => {
+                let mut all = self.clone();
+                all.tail = None;
+                all.paths -= t.count;
+                // The tail follows the merged paths, so this cannot fail.
+                let _ = all.absorb_whole(t.clone());
+                std::borrow::Cow::Owned(all)
+            }
+        }
+    }
+
+    /// Forget the tail, so that the run continues at a leaf boundary.
+    pub fn drop_tail(&mut self) {
+        if let Some(t) = self.tail.take() {
+            self.paths -= t.count;
         }
     }
 
     /// Absorb chunks strictly in path order: the next chunk must start at
-    /// `self.paths`, and its leaves merge one by one in order.
+    /// `self.paths`, and its leaves merge one by one in order. A chunk of
+    /// less than one leaf becomes the tail (it can only be the last).
     pub fn absorb(&mut self, c: ChunkAcc) -> Result<()> {
+        if self.tail.is_some() {
+            return Err(Error::invalid(
+                "accumulator",
+                format!("paths [{}, {})", c.first, c.first + c.count),
+                format!(
+                    "follows a partial leaf ending at path {}: only the last chunk may be partial",
+                    self.paths
+                ),
+            ));
+        }
+        if c.count < super::LEAF && c.first == self.paths {
+            check_shape(self.sketches.len(), c.sketches.len())?;
+            self.paths += c.count;
+            self.tail = Some(c);
+            return Ok(());
+        }
+        self.absorb_whole(c)
+    }
+
+    fn absorb_whole(&mut self, c: ChunkAcc) -> Result<()> {
         if c.first != self.paths {
             return Err(Error::invalid(
                 "accumulator",

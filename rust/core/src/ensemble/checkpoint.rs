@@ -238,10 +238,10 @@ mod tests {
             every: Duration::ZERO,
             resume,
         };
-        // 320 paths, then extended to 700 with another chunk and thread count.
-        let first = super::run(&plan(320, 64, None), 1, &c, Some(&opts(false))).unwrap();
-        same(&first.tables, &run(&plan(320, 64, None), 2, &c).unwrap());
-        assert_eq!(peek(&file).unwrap().1, 320);
+        // 300 paths (a partial last leaf), then 700 with another chunk and thread count.
+        let first = super::run(&plan(300, 64, None), 1, &c, Some(&opts(false))).unwrap();
+        same(&first.tables, &run(&plan(300, 64, None), 2, &c).unwrap());
+        assert_eq!(peek(&file).unwrap().1, 300);
         let more = super::run(&plan(700, 192, None), 2, &c, Some(&opts(true))).unwrap();
         same(&more.tables, &run(&plan(700, 64, None), 1, &c).unwrap());
         // A checkpoint of another scene, or with more paths than asked, is refused.

@@ -87,19 +87,29 @@ pub fn run_plan(plan: &Plan, threads: usize, control: &Control, drive: Drive) ->
     pool(threads)?.install(|| {
         with_sampler(plan, |s| {
             let acc = drive_sampler(s, control, drive, target.as_ref())?;
-            let stop = stop_report(s.layout(), &acc, target.as_ref());
-            Ok(Outcome {
-                tables: tables(s.layout(), &acc),
-                stop,
-                acc,
-            })
+            let all = acc.view();
+            let stop = stop_report(s.layout(), &all, target.as_ref());
+            let tables = tables(s.layout(), &all);
+            drop(all);
+            Ok(Outcome { tables, stop, acc })
         })
     })
 }
 
 /// A checkpoint continues this plan only if it has no more paths than the
-/// plan and came from the same pilot.
+/// plan, ends on a leaf boundary (or a kept tail), and came from the same pilot.
 fn check_resumable(plan: &Plan, acc: &RunAcc) -> Result<()> {
+    let aligned = acc.paths - acc.tail.as_ref().map_or(0, |t| t.count);
+    if aligned % LEAF != 0 && acc.paths < plan.paths {
+        return Err(Error::invalid(
+            "ensemble.paths",
+            plan.paths,
+            format!(
+                "the checkpoint ends at path {} inside a leaf of {LEAF}; it cannot be extended",
+                acc.paths
+            ),
+        ));
+    }
     if acc.paths > plan.paths {
         return Err(Error::invalid(
             "ensemble.paths",
@@ -132,7 +142,7 @@ pub fn run_sampler<S: Sampler + ?Sized>(
 ) -> Result<Tables> {
     pool(threads)?.install(|| {
         let acc = drive_sampler(s, control, Drive::default(), None)?;
-        Ok(tables(s.layout(), &acc))
+        Ok(tables(s.layout(), &acc.view()))
     })
 }
 
@@ -227,12 +237,11 @@ pub fn merge_chunks(
             format!("the run has {} paths", plan.paths),
         ));
     }
-    let stop = stop_report(&layout, &acc, target.as_ref());
-    Ok(Outcome {
-        tables: tables(&layout, &acc),
-        stop,
-        acc,
-    })
+    let all = acc.view();
+    let stop = stop_report(&layout, &all, target.as_ref());
+    let tables = tables(&layout, &all);
+    drop(all);
+    Ok(Outcome { tables, stop, acc })
 }
 
 /// Simulate paths [first, first + count) leaf by leaf into one chunk.
@@ -278,7 +287,13 @@ fn drive_sampler<S: Sampler + ?Sized>(
     // The quantile references and atoms and the pilot histogram ranges come
     // from the first leaf of paths, which depends on nothing but the plan.
     let mut acc = match drive.resume.take() {
-        Some(acc) => acc,
+        Some(mut acc) => {
+            // A partial last leaf is simulated anew as part of a full one.
+            if acc.paths < layout.paths {
+                acc.drop_tail();
+            }
+            acc
+        }
         None => RunAcc::new(layout, cell_setup(s, control)?),
     };
     control.done.store(acc.paths, Ordering::Relaxed);
@@ -288,7 +303,7 @@ fn drive_sampler<S: Sampler + ?Sized>(
             // A resumed run re-checks at a boundary: an uninterrupted one
             // would have stopped there if the target was met.
             let at_check = acc.paths > 0 && (acc.paths % t.batch == 0 || acc.paths == cap);
-            if at_check && target_met(layout, &acc, t) {
+            if at_check && target_met(layout, &acc.view(), t) {
                 break;
             }
         }
@@ -298,13 +313,10 @@ fn drive_sampler<S: Sampler + ?Sized>(
         let end = target.map_or(cap, |t| ((acc.paths / t.batch + 1) * t.batch).min(cap));
         while acc.paths < end {
             let start = acc.paths;
-            let firsts: Vec<u64> = (0..wave)
-                .map(|i| start + i * layout.chunk)
-                .take_while(|&f| f < end)
-                .collect();
-            let results: Vec<Result<ChunkAcc>> = firsts
+            let ranges = wave_ranges(start, end, layout.chunk, wave);
+            let results: Vec<Result<ChunkAcc>> = ranges
                 .into_par_iter()
-                .map(|f| simulate_chunk(s, f, layout.chunk.min(end - f), control, &acc.setup))
+                .map(|(f, n)| simulate_chunk(s, f, n, control, &acc.setup))
                 .collect();
             for r in results {
                 acc.absorb(r?)?;
@@ -315,6 +327,26 @@ fn drive_sampler<S: Sampler + ?Sized>(
         }
     }
     Ok(acc)
+}
+
+/// Up to `wave` chunks of `chunk` paths from `start`, not past `end`. A
+/// partial last leaf is a chunk of its own, so that the run accumulators
+/// keep it apart (`RunAcc::tail`) and the run can be extended exactly.
+fn wave_ranges(start: u64, end: u64, chunk: u64, wave: u64) -> Vec<(u64, u64)> {
+    let mut out = Vec::new();
+    let mut f = start;
+    while f < end && (out.len() as u64) < wave {
+        let n = chunk.min(end - f);
+        let part = n % LEAF;
+        if n > LEAF && part != 0 {
+            out.push((f, n - part));
+            out.push((f + n - part, part));
+        } else {
+            out.push((f, n));
+        }
+        f += n;
+    }
+    out
 }
 
 /// One checked cell: (sem, limit, met). A cell with fewer than 2 paths is
