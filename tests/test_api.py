@@ -33,7 +33,9 @@ MOMENT_COLUMNS = [
 MOMENT_DTYPES = [pl.Float64, pl.String, pl.UInt64] + [pl.Float64] * 10
 EVENT_SCHEMA = {
     "t": pl.Float64, "event": pl.String, "count": pl.UInt64, "n": pl.UInt64,
-    "fraction": pl.Float64, "sem": pl.Float64,
+    "fraction": pl.Float64, "sem": pl.Float64, "t_hit_mean": pl.Float64,
+    "t_hit_std": pl.Float64, "t_hit_sem": pl.Float64, "t_hit_q05": pl.Float64,
+    "t_hit_q50": pl.Float64, "t_hit_q95": pl.Float64,
 }
 PATH_SCHEMA = {"path": pl.UInt64, "t": pl.Float64, "variable": pl.String, "value": pl.Float64}
 SECTIONS = {
@@ -190,6 +192,12 @@ def test_events_schema_and_consistency(iso: Scene) -> None:
     f = e["fraction"].to_numpy()
     np.testing.assert_allclose(f, count / 400, rtol=1e-15, atol=0)
     np.testing.assert_allclose(e["sem"].to_numpy(), np.sqrt(f * (1 - f) / 400), rtol=1e-12)
+    # Hitting times among the paths that collapsed by t: within [0, t], and the
+    # last row's statistics are those of the sampled paths' collapse times.
+    hit = e.filter(pl.col("count") > 0)
+    assert (hit["t_hit_q05"] <= hit["t_hit_q50"]).all()
+    assert (hit["t_hit_q95"] <= hit["t"]).all() and (hit["t_hit_mean"] <= hit["t"]).all()
+    assert (hit["t_hit_q05"] > 0).all()
 
 
 def test_paths_table(iso: Scene) -> None:

@@ -462,29 +462,28 @@ def collapse_time_exact(b0: float, a_min: float, p: float) -> float:
 def test_rayleigh_collapse_time():
     p = P_STEP
     t_r = 0.914681 * A0 * math.sqrt(RHO / p)
-    spacing = 1e-4 * t_r
-    times = [0.0, *np.linspace(0.9 * t_r, 1.01 * t_r, 1101)]
+    dt = 2e-14
     dev = {}
     for k in (20.0, 100.0):
         b0 = k * A0
         sc = make_scene(material={"Y": 0.0, "eta": 0.0}, geometry={"b0": b0},
-                        noise={"kind": "none"}, solver={"method": "heun", "dt": 2e-14},
-                        output={"t_end": times[-1], "times": times, "collapse": 1e-3})
+                        noise={"kind": "none"}, solver={"method": "heun", "dt": dt},
+                        output={"t_end": 1.01 * t_r, "times": 3, "collapse": 1e-3})
         ev = run(sc).events.sort("t")
-        frac = ev["fraction"].to_numpy()
-        assert set(np.unique(frac)) <= {0.0, 1.0}
-        assert frac[-1] == 1.0, "no collapse within 1.01 t_R"
-        tc = float(ev["t"].to_numpy()[np.argmax(frac == 1.0)])
+        assert ev["fraction"].to_list() == [0.0, 0.0, 1.0], "no collapse within 1.01 t_R"
+        # The hitting time is the crossing of a_min interpolated linearly within
+        # the step: good to one step dt.
+        tc = float(ev["t_hit_mean"][-1])
+        assert ev["t_hit_q50"][-1] == pytest.approx(tc, rel=0.01)
         # Finite outer radius: 1/a - 1/b = (1 - a/b)/a with a/b <= a0/b_min, b_min^3 = V,
         # so t/t_R lies in [sqrt(1 - a0/b_min), 1]. Collapse at 1e-3 a0 instead of 0 saves
-        # only ~(1e-3)^(5/2) t_R. The events table resolves tc to one output spacing.
+        # only ~(1e-3)^(5/2) t_R.
         b_min = (b0**3 - A0**3) ** (1 / 3)
         lo = math.sqrt(1.0 - A0 / b_min)
-        assert lo * t_r - spacing <= tc <= t_r + spacing, (k, tc / t_r, lo)
-        # and the exact finite-b0 time: first output time at or after it, plus the
-        # Heun time error (<< spacing at dt = 2e-14, see the convergence tests)
+        assert lo * t_r - dt <= tc <= t_r + dt, (k, tc / t_r, lo)
+        # and the exact finite-b0 time, to one step plus Heun's O(dt^2) time error
         t_ex = collapse_time_exact(b0, 1e-3 * A0, p)
-        assert t_ex - 0.1 * spacing <= tc <= t_ex + 1.1 * spacing, (k, tc, t_ex)
+        assert abs(tc - t_ex) <= 1.5 * dt, (k, tc, t_ex, (tc - t_ex) / dt)
         dev[k] = abs(tc / t_r - 1.0)
     assert dev[100.0] < dev[20.0] / 3, dev  # approaches t_R as alpha0 -> 1
     assert dev[100.0] < 0.006
