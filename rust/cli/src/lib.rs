@@ -227,6 +227,30 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
     }
 }
 
+/// The noise model in words, from its JSON form in the plan.
+fn describe_noise(n: &serde_json::Value) -> String {
+    let kind = n.get("kind").and_then(|k| k.as_str()).unwrap_or("none");
+    let num = |k: &str| n.get(k).and_then(|x| x.as_f64()).unwrap_or(f64::NAN);
+    let white = n.get("white").and_then(|w| w.as_bool()).unwrap_or(false);
+    let structure = if white { "white" } else { "uniform" };
+    match kind {
+        "none" => "none (one deterministic path)".into(),
+        "uniform" => format!("uniform, sigma0 = {:e} Pa s^0.5", num("sigma")),
+        "white" => format!("white, sigma0 = {:e} Pa m^0.5 s^0.5", num("sigma")),
+        "constant" => format!("{structure}, sigma0 = {:e}", num("sigma")),
+        "draft_fd" => format!(
+            "draft fluctuation-dissipation ({structure}): c_fd = {:e}, sigma_m = {:e} Pa s^0.5",
+            num("c_fd"),
+            num("sigma_m")
+        ),
+        "fdt" => format!(
+            "consistent fluctuation-dissipation: theta = {:e} J",
+            num("theta")
+        ),
+        other => other.to_string(),
+    }
+}
+
 /// The plan as `check` prints it.
 pub fn describe(plan: &Plan, info: &stochpore_core::scene::plan::PlanInfo) -> String {
     let mut s = String::new();
@@ -246,18 +270,19 @@ pub fn describe(plan: &Plan, info: &stochpore_core::scene::plan::PlanInfo) -> St
             m.rho, m.y, m.eta
         ),
     );
-    line(
-        "noise",
-        match info.noise {
-            stochpore_core::noise::NoiseGain::None => "none (one deterministic path)".to_string(),
-            stochpore_core::noise::NoiseGain::Uniform { sigma } => {
-                format!("uniform, sigma0 = {sigma:e} Pa s^0.5")
-            }
-            stochpore_core::noise::NoiseGain::White { sigma } => {
-                format!("white, sigma0 = {sigma:e} Pa m^0.5 s^0.5")
-            }
-        },
-    );
+    for r in &info.reasons {
+        line("why", r.clone());
+    }
+    if let Some(t) = &info.thermal_material {
+        line(
+            "thermal material",
+            format!(
+                "Y1 = {:.4e} Pa, Tm = {} K, eta_m = {:.4e} Pa s, B = {} K, cv = {} J/(kg K)",
+                t.y1, t.tm, t.eta_m, t.b, t.cv
+            ),
+        );
+    }
+    line("noise", describe_noise(&info.noise));
     line(
         "solver",
         format!("{:?} (strong order {})", info.solver, info.strong_order).to_lowercase(),

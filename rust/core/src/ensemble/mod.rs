@@ -9,6 +9,7 @@
 mod accum;
 mod iso_lanes;
 pub mod monitor;
+pub mod pore_path;
 mod runner;
 pub mod sampler;
 pub mod table;

@@ -4,6 +4,7 @@
 use super::accum::{CellSetup, ChunkAcc, RunAcc};
 use super::iso_lanes::IsoLanes;
 use super::monitor::Control;
+use super::pore_path::{PathModel, PorePath};
 use super::sampler::{Layout, Recorder, Sampler};
 use super::table::{ColumnData, Table, Tables};
 use super::{LEAF, quantile_column, wave_chunks};
@@ -20,11 +21,93 @@ use std::sync::atomic::Ordering;
 pub fn run(plan: &Plan, threads: usize, control: &Control) -> Result<Tables> {
     plan.check_runnable()?;
     let layout = plan.layout();
+    if let Some(pm) = &plan.path_model {
+        let mut tables = split_profiles(run_sampler(
+            &PorePath::new(plan, pm, layout),
+            threads,
+            control,
+        )?);
+        if let (
+            Some(ColumnData::U64(shell)),
+            Some(PathModel::Shells(th) | PathModel::ClosedForm(th)),
+        ) = (tables.profiles.column("shell").cloned(), &plan.path_model)
+        {
+            let at = |f: &dyn Fn(usize) -> f64| {
+                ColumnData::F64(shell.iter().map(|&i| f(i as usize)).collect())
+            };
+            let p = &mut tables.profiles;
+            p.columns.insert(
+                2,
+                super::table::Column {
+                    name: "m".into(),
+                    data: at(&|i| th.cells.centres[i]),
+                },
+            );
+            p.columns.insert(
+                3,
+                super::table::Column {
+                    name: "R0".into(),
+                    data: at(&|i| th.cells.r0[i]),
+                },
+            );
+        }
+        return Ok(tables);
+    }
     match plan.method {
         Method::Euler => run_sampler(&IsoLanes::<Euler>::new(plan, layout), threads, control),
         Method::Heun => run_sampler(&IsoLanes::<Heun>::new(plan, layout), threads, control),
         Method::Implicit => run_sampler(&IsoLanes::<Implicit>::new(plan, layout), threads, control),
     }
+}
+
+/// Move the per-shell rows (variables `T[i]` and `r[i]`) of the moments
+/// table into a profiles table: t, shell, then T's and r's statistics.
+fn split_profiles(mut t: Tables) -> Tables {
+    let vars = match t.moments.column("variable") {
+        Some(ColumnData::Str(v)) => v.clone(),
+        _ => return t,
+    };
+    let shell_of = |name: &str, prefix: &str| -> Option<u64> {
+        name.strip_prefix(prefix)?.strip_suffix(']')?.parse().ok()
+    };
+    let keep: Vec<bool> = vars
+        .iter()
+        .map(|v| shell_of(v, "T[").is_none() && shell_of(v, "r[").is_none())
+        .collect();
+    let temp_rows: Vec<usize> = (0..vars.len())
+        .filter(|&i| shell_of(&vars[i], "T[").is_some())
+        .collect();
+    if temp_rows.is_empty() {
+        return t;
+    }
+    let mut profiles = Table::default();
+    for c in &t.moments.columns {
+        let pick = |rows: &[usize]| c.data.take(rows);
+        match c.name.as_str() {
+            "t" => profiles.push("t", pick(&temp_rows)),
+            "variable" => profiles.push(
+                "shell",
+                ColumnData::U64(
+                    temp_rows
+                        .iter()
+                        .map(|&i| shell_of(&vars[i], "T[").unwrap_or_default())
+                        .collect(),
+                ),
+            ),
+            name => {
+                // T[i] sits right before r[i].
+                let r_rows: Vec<usize> = temp_rows.iter().map(|&i| i + 1).collect();
+                profiles.push(format!("T_{name}"), pick(&temp_rows));
+                profiles.push(format!("r_{name}"), pick(&r_rows));
+            }
+        }
+    }
+    let rows: Vec<usize> = (0..vars.len()).filter(|&i| keep[i]).collect();
+    for c in &mut t.moments.columns {
+        c.data = c.data.take(&rows);
+    }
+    t.profiles = profiles;
+    t
 }
 
 /// Run any sampler on a pool of `threads` threads (0: all cores).
@@ -216,6 +299,7 @@ fn tables(layout: &Layout, mut acc: RunAcc) -> Tables {
         events,
         paths,
         histograms,
+        profiles: Table::default(),
     }
 }
 

@@ -19,6 +19,17 @@ pub struct Table {
     pub columns: Vec<Column>,
 }
 
+impl ColumnData {
+    /// The rows `rows`, in that order.
+    pub fn take(&self, rows: &[usize]) -> ColumnData {
+        match self {
+            ColumnData::F64(v) => ColumnData::F64(rows.iter().map(|&i| v[i]).collect()),
+            ColumnData::U64(v) => ColumnData::U64(rows.iter().map(|&i| v[i]).collect()),
+            ColumnData::Str(v) => ColumnData::Str(rows.iter().map(|&i| v[i].clone()).collect()),
+        }
+    }
+}
+
 impl Table {
     pub fn push(&mut self, name: impl Into<String>, data: ColumnData) {
         self.columns.push(Column {
@@ -54,4 +65,7 @@ pub struct Tables {
     pub paths: Table,
     /// t, variable, bin_lo, bin_hi, count, density, sem (when asked for).
     pub histograms: Table,
+    /// Thermal runs with `output.profiles`: one row per (t, shell) with the
+    /// shell's Lagrangian coordinate and its T and r statistics.
+    pub profiles: Table,
 }

@@ -3,6 +3,8 @@
 
 pub mod loading;
 pub mod pore_iso;
+pub mod pore_quasi;
+pub mod pore_thermal;
 
 use crate::lanes::Real;
 

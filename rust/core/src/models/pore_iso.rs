@@ -138,6 +138,9 @@ impl SecondOrder for PoreIso {
             Var::B => self.outer_radius(a),
             Var::Porosity => 1.0 - self.vol / (a * a * a + self.vol),
             Var::P => p,
+            // Temperatures and energies live in the per-path variants; the
+            // plan never asks this model for them.
+            _ => f64::NAN,
         }
     }
 }

@@ -1,12 +1,15 @@
 //! The random stress and how it enters the force balance. The model adds
 //! `gain * dW` to the integrated stress 2 int s dr/r (Pa); dW is a standard
-//! Wiener increment (s^0.5). Noise does no heating.
+//! Wiener increment (s^0.5). Noise does no heating: the temperature equation
+//! sees only the deterministic dissipation s : e of the sampled motion.
 
 use crate::lanes::Real;
 use crate::scene::{Noise, Spatial};
 
+/// The gain as a function of the pore radius alone: uniform temperature
+/// (isothermal scenes), so every strength model has a closed form.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-#[serde(tag = "kind", rename_all = "lowercase")]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum NoiseGain {
     /// No noise: the ensemble is one deterministic path.
     None,
@@ -14,10 +17,22 @@ pub enum NoiseGain {
     Uniform { sigma: f64 },
     /// xi independent at every radius: gain = 2 sigma sqrt(1/a - 1/b).
     White { sigma: f64 },
+    /// The draft's strength at uniform T0: sigma^2 = c_fd 2 T0 eta (b - a)
+    /// + sigma_m^2, with the uniform or white structure.
+    DraftFd {
+        c_fd: f64,
+        sigma_m: f64,
+        /// 2 T0 eta(T0) (K Pa s).
+        two_t_eta: f64,
+        white: bool,
+    },
+    /// Random pressure with gain^2 = 2 theta eta (1/a^3 - 1/b^3) / pi.
+    Fdt { theta: f64, eta: f64 },
 }
 
 impl NoiseGain {
-    pub fn new(n: &Noise) -> Self {
+    /// At uniform temperature T0 (K) with viscosity eta (Pa s).
+    pub fn new(n: &Noise, t0: f64, eta: f64) -> Self {
         match *n {
             Noise::None => NoiseGain::None,
             Noise::Constant { sigma0: 0.0, .. } => NoiseGain::None,
@@ -29,6 +44,21 @@ impl NoiseGain {
                 sigma0,
                 spatial: Spatial::White,
             } => NoiseGain::White { sigma: sigma0 },
+            Noise::DraftFd { c_fd, sigma_m, .. } if c_fd * eta == 0.0 && sigma_m == 0.0 => {
+                NoiseGain::None
+            }
+            Noise::DraftFd {
+                c_fd,
+                sigma_m,
+                spatial,
+            } => NoiseGain::DraftFd {
+                c_fd,
+                sigma_m,
+                two_t_eta: 2.0 * t0 * eta,
+                white: spatial == Spatial::White,
+            },
+            Noise::Fdt { theta } if theta * eta == 0.0 => NoiseGain::None,
+            Noise::Fdt { theta } => NoiseGain::Fdt { theta, eta },
         }
     }
 
@@ -41,9 +71,37 @@ impl NoiseGain {
     pub fn gain<R: Real>(&self, a: R, ln_ba: R) -> R {
         match *self {
             NoiseGain::None => R::splat(0.0),
-            NoiseGain::Uniform { sigma } => R::splat(2.0 * sigma) * ln_ba,
-            // 1/a - 1/b = (1 - a/b)/a, with 1 - a/b = -expm1(-ln(b/a)).
-            NoiseGain::White { sigma } => R::splat(2.0 * sigma) * (-((-ln_ba).exp_m1() / a)).sqrt(),
+            NoiseGain::Uniform { sigma } => structure(false, R::splat(sigma), a, ln_ba),
+            NoiseGain::White { sigma } => structure(true, R::splat(sigma), a, ln_ba),
+            NoiseGain::DraftFd {
+                c_fd,
+                sigma_m,
+                two_t_eta,
+                white,
+            } => {
+                // b - a = a (b/a - 1) = a expm1(ln(b/a))
+                let s2 =
+                    R::splat(c_fd * two_t_eta) * a * ln_ba.exp_m1() + R::splat(sigma_m * sigma_m);
+                structure(white, s2.sqrt(), a, ln_ba)
+            }
+            NoiseGain::Fdt { theta, eta } => {
+                // 1/a^3 - 1/b^3 = (1 - (a/b)^3) / a^3
+                let r = R::splat(1.0) / a;
+                let span = -(R::splat(-3.0) * ln_ba).exp_m1() * r * r * r;
+                (R::splat(2.0 * theta * eta / std::f64::consts::PI) * span).sqrt()
+            }
         }
+    }
+}
+
+/// The gain of a random stress of strength sigma with the uniform or white
+/// spatial structure (MODEL.md section 1).
+#[inline(always)]
+pub fn structure<R: Real>(white: bool, sigma: R, a: R, ln_ba: R) -> R {
+    if white {
+        // 1/a - 1/b = (1 - a/b)/a, with 1 - a/b = -expm1(-ln(b/a)).
+        R::splat(2.0) * sigma * (-((-ln_ba).exp_m1() / a)).sqrt()
+    } else {
+        R::splat(2.0) * sigma * ln_ba
     }
 }

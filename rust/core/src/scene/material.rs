@@ -167,3 +167,47 @@ pub fn isothermal(m: &Material, t0: f64) -> Result<IsothermalMaterial> {
     };
     Ok(IsothermalMaterial { rho, y, eta })
 }
+
+/// Constants of the thermal model: Y(T) from Y1 and Tm, eta(T) from eta_m
+/// and B (a material without viscosity data, such as Al-6061, has eta = 0).
+pub fn thermal(m: &Material) -> Result<crate::models::pore_thermal::ThermalMaterial> {
+    for (key, given) in [("material.Y", m.y), ("material.eta", m.eta)] {
+        if let Some(x) = given {
+            return Err(Error::invalid(
+                key,
+                super::validate::num(x),
+                "a thermal scene derives it from the temperature (Y1 and Tm; eta_m, B and Tm); \
+                 remove it or set physics.thermal = false",
+            ));
+        }
+    }
+    let m = merged(m)?;
+    let need = |key: &str, v: Option<f64>, what: &str| {
+        v.ok_or_else(|| {
+            Error::invalid(
+                format!("material.{key}"),
+                "missing",
+                format!("a thermal scene needs {what}, or a built-in material name"),
+            )
+        })
+    };
+    let eta_m = m.eta_m.unwrap_or(0.0);
+    let b = match (m.eta_m, m.b) {
+        (Some(e), None) if e > 0.0 => {
+            return Err(Error::invalid(
+                "material.B",
+                "missing",
+                "eta_m > 0 needs the Arrhenius constant B (K)",
+            ));
+        }
+        (_, b) => b.unwrap_or(0.0),
+    };
+    Ok(crate::models::pore_thermal::ThermalMaterial {
+        rho: need("rho", m.rho, "the density rho (kg/m^3)")?,
+        cv: need("cv", m.cv, "the specific heat cv (J/(kg K))")?,
+        y1: need("Y1", m.y1, "the cold yield stress Y1 (Pa)")?,
+        tm: need("Tm", m.tm, "the melting temperature Tm (K)")?,
+        eta_m,
+        b,
+    })
+}

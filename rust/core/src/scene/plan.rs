@@ -4,12 +4,16 @@
 //! loading breakpoint is a step boundary.
 
 use super::material::{IsothermalMaterial, isothermal};
-use super::schema::{Collapsed, Method, Scene, Times, Var};
+use super::schema::{Collapsed, Inertia, Method, Noise, Scene, Times, Var};
 use super::validate::validate;
 use crate::ensemble::LEAF;
+use crate::ensemble::pore_path::PathModel;
+use crate::error::Error;
 use crate::error::Result;
 use crate::models::loading::{Linear, PressureHistory};
 use crate::models::pore_iso::PoreIso;
+use crate::models::pore_quasi::PoreQuasi;
+use crate::models::pore_thermal::{FieldNoise, PoreThermal, ThermalMaterial};
 use crate::noise::NoiseGain;
 use serde::Serialize;
 
@@ -28,6 +32,14 @@ pub enum Variant {
     IsothermalDeterministic,
     /// Isothermal, inertial, with noise: state (a, v), one Wiener process.
     IsothermalStochastic,
+    /// Isothermal, inertial, with work and heat integrated per path.
+    IsothermalEnergy,
+    /// Temperature shells with their heating ODEs.
+    ThermalShells,
+    /// eta = 0, monotone collapse: closed-form shell temperatures, state (a, v).
+    ThermalClosedForm,
+    /// Inertia-free: a first-order SDE in a.
+    QuasiStatic,
 }
 
 /// A run of equal steps between two knots of the grid.
@@ -92,14 +104,22 @@ pub struct Plan {
     pub warnings: Vec<String>,
     /// Why this plan cannot run (a dt the chosen solver cannot take), if so.
     pub refusal: Option<String>,
+    /// The per-path model of the variants beyond (a, v) in SIMD lanes.
+    pub path_model: Option<PathModel>,
+    /// Why the variant was chosen.
+    pub reasons: Vec<String>,
+    /// Hot-spot temperature of `hotspot_radius` (K).
+    pub hotspot_t: f64,
+    pub thermal_material: Option<ThermalMaterial>,
 }
 
 /// What `check` prints and Python's `Result.plan` holds.
 #[derive(Debug, Clone, Serialize)]
 pub struct PlanInfo {
     pub variant: Variant,
+    pub reasons: Vec<String>,
     pub state_size: usize,
-    pub state: &'static str,
+    pub state: String,
     pub solver: Method,
     pub strong_order: f64,
     pub dt_max: f64,
@@ -110,7 +130,11 @@ pub struct PlanInfo {
     pub seed: u64,
     pub chunk: u64,
     pub material: IsothermalMaterial,
-    pub noise: NoiseGain,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub thermal_material: Option<ThermalMaterial>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shells: Option<usize>,
+    pub noise: serde_json::Value,
     pub p_threshold: f64,
     pub t_inertial: f64,
     pub stability: Stability,
@@ -212,6 +236,206 @@ fn unstable_below(model: &PoreIso, dt: f64) -> f64 {
     hi
 }
 
+/// What `choose_variant` decided, and why.
+struct Choice {
+    variant: Variant,
+    path_model: Option<PathModel>,
+    reasons: Vec<String>,
+    warnings: Vec<String>,
+    noise_free: bool,
+    thermal: Option<ThermalMaterial>,
+}
+
+/// Quasi-static under `inertia = "auto"` when the velocity relaxes this much
+/// faster than the quasi-static motion evolves.
+pub const AUTO_INERTIA_RATIO: f64 = 1e-3;
+
+/// The cheapest model variant the scene's physics allows.
+fn choose_variant(scene: &Scene, model: &PoreIso, noise: &Noise, grid: &Grid) -> Result<Choice> {
+    let o = &scene.output;
+    let vars = &o.variables;
+    let energy = vars.iter().any(|v| v.is_energy());
+    let noise_free = NoiseGain::new(noise, scene.physics.t0, model.eta).is_none()
+        && FieldNoise::new(noise).is_none();
+    let loads = grid
+        .segments
+        .iter()
+        .flat_map(|s| [s.load.at(s.t0), s.load.at(s.t0 + s.h * s.steps as f64)]);
+    let (p_min, p_max) = loads.fold((f64::INFINITY, 0.0_f64), |(lo, hi), p| {
+        (lo.min(p), hi.max(p.abs()))
+    });
+    let mut reasons = Vec::new();
+    let mut warnings = Vec::new();
+    let quasi = match scene.physics.inertia {
+        Inertia::Yes => false,
+        Inertia::No => {
+            reasons.push("physics.inertia = false: the quasi-static SDE in a".into());
+            true
+        }
+        Inertia::Auto => {
+            let tau_v = 1.0 / model.viscous_rate(model.a0);
+            let t_qs = if p_max > 0.0 && model.eta > 0.0 {
+                4.0 * model.eta / (3.0 * p_max)
+            } else {
+                f64::INFINITY
+            };
+            let negligible = tau_v <= AUTO_INERTIA_RATIO * t_qs;
+            let eligible = !scene.physics.thermal && !energy && (noise_free || model.y == 0.0);
+            let verdict = if negligible && eligible {
+                "inertia is negligible: quasi-static"
+            } else if negligible {
+                "inertia is negligible, but the scene is thermal, asks for energies, or has noise                  with Y > 0, which the quasi-static variant does not model: inertial"
+            } else {
+                "inertia matters: inertial"
+            };
+            reasons.push(format!(
+                "physics.inertia = \"auto\": velocity relaxation time 1/lambda(a0) = {tau_v:.3e} s \
+                 vs {AUTO_INERTIA_RATIO:e} x the quasi-static time 4 eta / (3 |P|max) = {t_qs:.3e} s; \
+                 {verdict}"
+            ));
+            negligible && eligible
+        }
+    };
+    if quasi {
+        let refuse =
+            |key: &str, value: String, why: &str| Err(Error::invalid(key, value, why.to_string()));
+        if scene.physics.thermal {
+            return refuse(
+                "physics.inertia",
+                "false".into(),
+                "the quasi-static variant is isothermal; a thermal scene needs inertia = true",
+            );
+        }
+        if model.eta <= 0.0 {
+            return refuse(
+                "physics.inertia",
+                "false".into(),
+                "the quasi-static variant needs a viscosity eta > 0 (it sets the rate of collapse)",
+            );
+        }
+        if !noise_free && model.y > 0.0 {
+            return refuse(
+                "physics.inertia",
+                "false".into(),
+                "with noise the small-inertia limit erases the yield stress (the fast velocity's \
+                 spread grows without bound, so <sgn a'> -> 0): a stochastic quasi-static scene \
+                 needs Y = 0, or inertia = true",
+            );
+        }
+        if let Some(v) = vars.iter().find(|v| v.is_energy()) {
+            return refuse(
+                "output.variables",
+                v.name().into(),
+                "energies need the inertial model (inertia = true)",
+            );
+        }
+        match scene.solver.method {
+            Method::Implicit => {
+                return refuse(
+                    "solver.method",
+                    "implicit".into(),
+                    "the quasi-static SDE takes euler (Euler-Maruyama, Ito) or heun (deterministic only)",
+                );
+            }
+            Method::Heun if !noise_free => {
+                return refuse(
+                    "solver.method",
+                    "heun".into(),
+                    "stochastic Heun converges to the Stratonovich reading; the quasi-static SDE is Ito: \
+                     use euler",
+                );
+            }
+            _ => {}
+        }
+        if !noise_free {
+            reasons.push(
+                "Ito drift with the noise-induced term of the small-mass limit (state-dependent mass \
+                 and friction); Y = 0"
+                    .into(),
+            );
+        }
+        return Ok(Choice {
+            variant: Variant::QuasiStatic,
+            path_model: Some(PathModel::Quasi(PoreQuasi::new(*model))),
+            reasons,
+            warnings,
+            noise_free,
+            thermal: None,
+        });
+    }
+    if scene.physics.thermal {
+        let mat = super::material::thermal(&scene.material)?;
+        let shells = scene.physics.shells as usize;
+        let field = FieldNoise::new(noise);
+        let th = PoreThermal::new(
+            mat,
+            scene.physics.t0,
+            model.vol,
+            model.a0,
+            model.a_min,
+            shells,
+            field,
+        );
+        let closed = mat.eta_m == 0.0 && noise_free && p_min >= 0.0;
+        let (variant, pm) = if closed {
+            reasons.push(format!(
+                "thermal, eta = 0, no noise and P(t) >= 0: the pore only shrinks, so each shell \
+                 follows T = Tm - (Tm - T0) (r/R)^k with k = {:.4}: no temperature ODEs",
+                mat.closed_form_exponent()
+            ));
+            (Variant::ThermalClosedForm, PathModel::ClosedForm(th))
+        } else {
+            let why = if mat.eta_m > 0.0 {
+                "eta > 0"
+            } else if !noise_free {
+                "noise can reverse the motion"
+            } else {
+                "P(t) < 0 somewhere"
+            };
+            reasons.push(format!(
+                "thermal: {shells} Lagrangian shells, uniform in ln(m + a_min^3), each with its \
+                 heating ODE ({why}, so no closed form)"
+            ));
+            (Variant::ThermalShells, PathModel::Shells(th))
+        };
+        if scene.output.t_ign.is_some_and(|t| t >= mat.tm) {
+            warnings.push(format!(
+                "output.T_ign = {} K is at or above Tm = {} K: the ignition event follows melting",
+                scene.output.t_ign.unwrap_or_default(),
+                mat.tm
+            ));
+        }
+        return Ok(Choice {
+            variant,
+            path_model: Some(pm),
+            reasons,
+            warnings,
+            noise_free,
+            thermal: Some(mat),
+        });
+    }
+    let variant = if energy {
+        reasons.push(
+            "isothermal with work and heat integrated per path (energy variables asked)".into(),
+        );
+        Variant::IsothermalEnergy
+    } else if noise_free {
+        reasons.push("isothermal, no noise: one deterministic path, closed-form integrals".into());
+        Variant::IsothermalDeterministic
+    } else {
+        reasons.push("isothermal: closed-form integrals, state (a, v) in SIMD lanes".into());
+        Variant::IsothermalStochastic
+    };
+    Ok(Choice {
+        variant,
+        path_model: energy.then_some(PathModel::Isothermal),
+        reasons,
+        warnings,
+        noise_free,
+        thermal: None,
+    })
+}
+
 /// Typical size of one quantile sketch (B): a few thousand 8-byte buckets.
 const SKETCH_BYTES: u64 = 16 * 1024;
 const MOMENTS_BYTES: u64 = std::mem::size_of::<crate::stats::Moments>() as u64;
@@ -236,7 +460,8 @@ impl Plan {
             (None, Some(al)) => g.a0.powi(3) / (al - 1.0),
             (None, None) => unreachable!("validate requires b0 or alpha0"),
         };
-        let noise = NoiseGain::new(&super::resolve::noise(&scene.noise)?);
+        let noise_spec = super::resolve::noise(&scene.noise)?;
+        let noise = NoiseGain::new(&noise_spec, scene.physics.t0, material.eta);
         let model = PoreIso::new(
             material.rho,
             material.y,
@@ -246,13 +471,10 @@ impl Plan {
             scene.output.collapse * g.a0,
             noise,
         );
-        let variant = if noise.is_none() {
-            Variant::IsothermalDeterministic
-        } else {
-            Variant::IsothermalStochastic
-        };
         let history = PressureHistory::new(&super::resolve::loading(&scene.loading)?);
         let grid = grid(&scene, &history);
+        let choice = choose_variant(&scene, &model, &noise_spec, &grid)?;
+        let variant = choice.variant;
         let rate_a0 = model.viscous_rate(g.a0);
         let rate_c = model.viscous_rate(model.a_min);
         let stability = Stability {
@@ -312,11 +534,17 @@ impl Plan {
                 "solver.dt = {dt:e} s is coarse against the inertial time {t_inertial:.3e} s: expect O(dt) bias"
             ));
         }
-        let paths = if variant == Variant::IsothermalDeterministic {
+        warnings.extend(choice.warnings);
+        let paths = if choice.noise_free {
             1
         } else {
             scene.ensemble.paths
         };
+        let hotspot_t = scene
+            .output
+            .hotspot_t
+            .or(choice.thermal.map(|t| t.tm))
+            .unwrap_or(f64::INFINITY);
         let chunk = scene.ensemble.chunk.div_ceil(LEAF) * LEAF;
         let o = &scene.output;
         Ok(Plan {
@@ -338,26 +566,66 @@ impl Plan {
             t_inertial,
             warnings,
             refusal,
+            path_model: choice.path_model,
+            reasons: choice.reasons,
+            hotspot_t,
+            thermal_material: choice.thermal,
             scene,
         })
+    }
+
+    /// Shells of a thermal plan (0 otherwise).
+    pub fn cells(&self) -> usize {
+        match &self.path_model {
+            Some(PathModel::Shells(t) | PathModel::ClosedForm(t)) => t.cells.len(),
+            _ => 0,
+        }
+    }
+
+    /// No noise: one path stands for the ensemble.
+    pub fn noise_free(&self) -> bool {
+        self.noise_is_none()
+    }
+
+    fn noise_is_none(&self) -> bool {
+        match &self.path_model {
+            Some(PathModel::Shells(t) | PathModel::ClosedForm(t)) => t.noise.is_none(),
+            _ => self.model.noise.is_none(),
+        }
     }
 
     /// The output layout of a run of this plan.
     pub fn layout(&self) -> crate::ensemble::Layout {
         let o = &self.scene.output;
+        let mut vars: Vec<String> = self.vars.iter().map(|v| v.name().to_string()).collect();
+        if o.profiles {
+            for i in 0..self.cells() {
+                vars.push(format!("T[{i}]"));
+                vars.push(format!("r[{i}]"));
+            }
+        }
+        let mut events = vec!["collapse".to_string()];
+        if self.cells() > 0 {
+            events.push("melting".into());
+            if o.t_ign.is_some() {
+                events.push("ignition".into());
+            }
+        }
+        let mut histogram_range: Vec<Option<(f64, f64)>> = self
+            .vars
+            .iter()
+            .map(|v| o.histogram_range.get(v).map(|&[lo, hi]| (lo, hi)))
+            .collect();
+        histogram_range.resize(vars.len(), None);
         crate::ensemble::Layout {
             times: self.grid.times.clone(),
-            vars: self.vars.iter().map(|v| v.name().to_string()).collect(),
-            events: vec!["collapse".to_string()],
+            vars,
+            events,
             quantiles: self.quantiles.clone(),
             quantile_accuracy: self.quantile_accuracy,
             sample_paths: self.sample_paths,
             histogram_bins: o.histogram_bins,
-            histogram_range: self
-                .vars
-                .iter()
-                .map(|v| o.histogram_range.get(v).map(|&[lo, hi]| (lo, hi)))
-                .collect(),
+            histogram_range,
             paths: self.paths,
             chunk: self.chunk,
             seed: self.seed,
@@ -391,8 +659,21 @@ impl Plan {
     pub fn info(&self, threads: usize) -> PlanInfo {
         PlanInfo {
             variant: self.variant,
-            state_size: 2,
-            state: "a (m), v (m/s)",
+            reasons: self.reasons.clone(),
+            state_size: match self.variant {
+                Variant::QuasiStatic => 1,
+                Variant::IsothermalEnergy => 4,
+                _ => 2 + self.cells() + usize::from(self.path_model.is_some()),
+            },
+            state: match self.variant {
+                Variant::QuasiStatic => "a (m)".into(),
+                Variant::IsothermalEnergy => "a (m), v (m/s), work (J), heat (J)".into(),
+                Variant::ThermalShells => {
+                    format!("a (m), v (m/s), T_1..T_{} (K), work (J)", self.cells())
+                }
+                Variant::ThermalClosedForm => "a (m), v (m/s), work (J)".into(),
+                _ => "a (m), v (m/s)".into(),
+            },
             solver: self.method,
             strong_order: match self.method {
                 Method::Euler => <crate::solvers::Euler as crate::solvers::Scheme>::STRONG_ORDER,
@@ -409,7 +690,14 @@ impl Plan {
             seed: self.seed,
             chunk: self.chunk,
             material: self.material,
-            noise: self.model.noise,
+            thermal_material: self.thermal_material,
+            shells: (self.cells() > 0).then(|| self.cells()),
+            noise: match &self.path_model {
+                Some(PathModel::Shells(t) | PathModel::ClosedForm(t)) => {
+                    serde_json::to_value(t.noise).unwrap_or_default()
+                }
+                _ => serde_json::to_value(self.model.noise).unwrap_or_default(),
+            },
             p_threshold: self.p_threshold,
             t_inertial: self.t_inertial,
             stability: self.stability,

@@ -78,15 +78,41 @@ pub fn loading(s: &LoadingSpec) -> Result<Loading> {
 }
 
 pub fn noise(s: &NoiseSpec) -> Result<Noise> {
-    Ok(match s.kind {
-        NoiseKind::None => {
-            forbid("noise", "none", "sigma0", "no other keys", &s.sigma0)?;
-            forbid("noise", "none", "spatial", "no other keys", &s.spatial)?;
-            Noise::None
+    let (kind, takes) = match s.kind {
+        NoiseKind::None => ("none", "no other keys"),
+        NoiseKind::Constant => ("constant", "sigma0, spatial"),
+        NoiseKind::DraftFd => ("draft_fd", "c_fd, sigma_m, spatial"),
+        NoiseKind::Fdt => ("fdt", "theta"),
+    };
+    let uses = |key: &str| takes.split(", ").any(|k| k == key);
+    let keys: [(&str, Option<String>); 5] = [
+        ("sigma0", s.sigma0.map(|x| format!("{x:?}"))),
+        (
+            "spatial",
+            s.spatial.map(|x| format!("{x:?}").to_lowercase()),
+        ),
+        ("c_fd", s.c_fd.map(|x| format!("{x:?}"))),
+        ("sigma_m", s.sigma_m.map(|x| format!("{x:?}"))),
+        ("theta", s.theta.map(|x| format!("{x:?}"))),
+    ];
+    for (key, v) in keys {
+        if !uses(key) {
+            forbid("noise", kind, key, takes, &v)?;
         }
+    }
+    Ok(match s.kind {
+        NoiseKind::None => Noise::None,
         NoiseKind::Constant => Noise::Constant {
-            sigma0: need("noise", "constant", "sigma0", "Pa s^0.5", &s.sigma0)?,
+            sigma0: need("noise", kind, "sigma0", "Pa s^0.5", &s.sigma0)?,
             spatial: s.spatial.unwrap_or(Spatial::Uniform),
+        },
+        NoiseKind::DraftFd => Noise::DraftFd {
+            c_fd: need("noise", kind, "c_fd", "Pa s / (K m)", &s.c_fd)?,
+            sigma_m: s.sigma_m.unwrap_or(0.0),
+            spatial: s.spatial.unwrap_or(Spatial::Uniform),
+        },
+        NoiseKind::Fdt => Noise::Fdt {
+            theta: need("noise", kind, "theta", "J", &s.theta)?,
         },
     })
 }

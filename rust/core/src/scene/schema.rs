@@ -149,10 +149,14 @@ impl From<Loading> for LoadingSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Physics {
+    /// Temperature shells: Y(T), eta(T) and adiabatic heating per shell.
     #[serde(default)]
     pub thermal: bool,
-    #[serde(default = "yes")]
-    pub inertia: bool,
+    /// Lagrangian shells of the thermal variant.
+    #[serde(default = "default_shells")]
+    pub shells: u32,
+    #[serde(default)]
+    pub inertia: Inertia,
     /// Initial (and, isothermal, constant) temperature (K).
     #[serde(rename = "T0", default = "room_temperature")]
     pub t0: f64,
@@ -162,14 +166,59 @@ impl Default for Physics {
     fn default() -> Self {
         Physics {
             thermal: false,
-            inertia: true,
+            shells: default_shells(),
+            inertia: Inertia::Yes,
             t0: room_temperature(),
         }
     }
 }
 
-fn yes() -> bool {
-    true
+/// `inertia = true | false | "auto"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Inertia {
+    #[default]
+    Yes,
+    No,
+    /// Quasi-static when the plan's criterion says inertia is negligible.
+    Auto,
+}
+
+impl Serialize for Inertia {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Inertia::Yes => s.serialize_bool(true),
+            Inertia::No => s.serialize_bool(false),
+            Inertia::Auto => s.serialize_str("auto"),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Inertia {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = Inertia;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("true, false or \"auto\"")
+            }
+            fn visit_bool<E: serde::de::Error>(self, b: bool) -> Result<Inertia, E> {
+                Ok(if b { Inertia::Yes } else { Inertia::No })
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Inertia, E> {
+                match v {
+                    "auto" => Ok(Inertia::Auto),
+                    _ => Err(E::custom(format!(
+                        "unknown value \"{v}\", expected true, false or \"auto\""
+                    ))),
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+fn default_shells() -> u32 {
+    64
 }
 
 fn room_temperature() -> f64 {
@@ -187,11 +236,15 @@ pub enum Spatial {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "snake_case")]
 pub enum NoiseKind {
     #[default]
     None,
     Constant,
+    /// The draft's fluctuation-dissipation strength, from the shell temperatures.
+    DraftFd,
+    /// Consistent fluctuation-dissipation: a random pressure at "temperature" theta.
+    Fdt,
 }
 
 /// `[noise]` as written (flat, like `[loading]`).
@@ -204,6 +257,16 @@ pub struct NoiseSpec {
     pub sigma0: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spatial: Option<Spatial>,
+    /// draft_fd: coefficient of sigma^2 = c_fd int 2 T eta dr + sigma_m^2
+    /// (Pa s / (K m), so that sigma is in Pa s^0.5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub c_fd: Option<f64>,
+    /// draft_fd: floor strength (Pa s^0.5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_m: Option<f64>,
+    /// fdt: the fluctuation energy Theta (J); k_B T is thermal noise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub theta: Option<f64>,
 }
 
 /// The noise model, resolved.
@@ -215,6 +278,16 @@ pub enum Noise {
         sigma0: f64,
         spatial: Spatial,
     },
+    /// sigma^2 = c_fd int_a^b 2 T eta(T) dr + sigma_m^2, with the given structure.
+    DraftFd {
+        c_fd: f64,
+        sigma_m: f64,
+        spatial: Spatial,
+    },
+    /// Random pressure of intensity 2 theta gamma / (16 pi^2 a^4), theta in J.
+    Fdt {
+        theta: f64,
+    },
 }
 
 impl From<Noise> for NoiseSpec {
@@ -225,6 +298,23 @@ impl From<Noise> for NoiseSpec {
                 kind: NoiseKind::Constant,
                 sigma0: Some(sigma0),
                 spatial: Some(spatial),
+                ..NoiseSpec::default()
+            },
+            Noise::DraftFd {
+                c_fd,
+                sigma_m,
+                spatial,
+            } => NoiseSpec {
+                kind: NoiseKind::DraftFd,
+                c_fd: Some(c_fd),
+                sigma_m: Some(sigma_m),
+                spatial: Some(spatial),
+                ..NoiseSpec::default()
+            },
+            Noise::Fdt { theta } => NoiseSpec {
+                kind: NoiseKind::Fdt,
+                theta: Some(theta),
+                ..NoiseSpec::default()
             },
         }
     }
@@ -304,10 +394,45 @@ pub enum Var {
     /// Applied pressure (Pa).
     #[serde(rename = "P")]
     P,
+    /// Pore-surface temperature (K), extrapolated from the innermost shells.
+    #[serde(rename = "T_surface")]
+    TSurface,
+    /// Hottest shell temperature (K).
+    #[serde(rename = "T_max")]
+    TMax,
+    /// Outer radius of the material hotter than `output.hotspot_T` (m).
+    #[serde(rename = "hotspot_radius")]
+    HotspotRadius,
+    /// Heat stored in the shell, int rho Cv (T - T0) dV (J per pore).
+    #[serde(rename = "heat")]
+    Heat,
+    /// Kinetic energy of the shell (J per pore).
+    #[serde(rename = "kinetic")]
+    Kinetic,
+    /// Work done by the applied pressure on the pore (J per pore).
+    #[serde(rename = "work")]
+    Work,
+    /// Energy balance residual work - kinetic - heat (J per pore).
+    #[serde(rename = "balance")]
+    Balance,
 }
 
 impl Var {
-    pub const ALL: [Var; 6] = [Var::A, Var::V, Var::Alpha, Var::B, Var::Porosity, Var::P];
+    pub const ALL: [Var; 13] = [
+        Var::A,
+        Var::V,
+        Var::Alpha,
+        Var::B,
+        Var::Porosity,
+        Var::P,
+        Var::TSurface,
+        Var::TMax,
+        Var::HotspotRadius,
+        Var::Heat,
+        Var::Kinetic,
+        Var::Work,
+        Var::Balance,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -317,7 +442,24 @@ impl Var {
             Var::B => "b",
             Var::Porosity => "porosity",
             Var::P => "P",
+            Var::TSurface => "T_surface",
+            Var::TMax => "T_max",
+            Var::HotspotRadius => "hotspot_radius",
+            Var::Heat => "heat",
+            Var::Kinetic => "kinetic",
+            Var::Work => "work",
+            Var::Balance => "balance",
         }
+    }
+
+    /// Needs the temperature field (a thermal scene).
+    pub fn is_thermal(self) -> bool {
+        matches!(self, Var::TSurface | Var::TMax | Var::HotspotRadius)
+    }
+
+    /// Needs per-path energy accounting.
+    pub fn is_energy(self) -> bool {
+        matches!(self, Var::Heat | Var::Kinetic | Var::Work | Var::Balance)
     }
 }
 
@@ -409,6 +551,16 @@ pub struct Output {
     /// widened by a quarter on each side (a pilot).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub histogram_range: BTreeMap<Var, [f64; 2]>,
+    /// Temperature of a hot spot (K): `hotspot_radius` bounds the material
+    /// above it. Default: the melting temperature.
+    #[serde(rename = "hotspot_T", default, skip_serializing_if = "Option::is_none")]
+    pub hotspot_t: Option<f64>,
+    /// Ignition threshold on T_surface (K): adds the `ignition` event.
+    #[serde(rename = "T_ign", default, skip_serializing_if = "Option::is_none")]
+    pub t_ign: Option<f64>,
+    /// Record temperature profiles T(shell) at the output times (thermal).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub profiles: bool,
 }
 
 fn default_times() -> Times {

@@ -8,6 +8,7 @@ pub const MAX_STEPS: f64 = 1.0e11;
 pub const MAX_OUTPUT_TIMES: u64 = 100_000;
 pub const MAX_PATHS: u64 = 1 << 40;
 pub const MAX_HISTOGRAM_BINS: u32 = 10_000;
+pub const MAX_SHELLS: u32 = 4096;
 
 /// A number as a message shows it: plain in [1e-3, 1e6), otherwise in
 /// exponent form (`1e-12`, not `0.000000000001`), so that it reads like the
@@ -205,29 +206,61 @@ pub fn validate(s: &Scene) -> Result<()> {
     geometry_representable(g)?;
     loading(&super::resolve::loading(&s.loading)?)?;
     positive("physics.T0", s.physics.t0, "K")?;
-    if s.physics.thermal {
+    let ph = &s.physics;
+    if !(2..=MAX_SHELLS).contains(&ph.shells) {
         return Err(Error::invalid(
-            "physics.thermal",
-            true,
-            "the thermal (temperature-shell) variant is not in this release; use thermal = false",
+            "physics.shells",
+            ph.shells,
+            format!("must be between 2 and {MAX_SHELLS}"),
         ));
     }
-    if !s.physics.inertia {
-        return Err(Error::invalid(
-            "physics.inertia",
-            false,
-            "the quasi-static (inertia-free) variant is not in this release; use inertia = true",
-        ));
+    let o = &s.output;
+    if !ph.thermal {
+        if let Some(v) = o.variables.iter().find(|v| v.is_thermal()) {
+            return Err(Error::invalid(
+                "output.variables",
+                v.name(),
+                "needs the temperature field: set physics.thermal = true",
+            ));
+        }
+        for (key, on) in [
+            ("output.profiles", o.profiles),
+            ("output.T_ign", o.t_ign.is_some()),
+            ("output.hotspot_T", o.hotspot_t.is_some()),
+        ] {
+            if on {
+                return Err(Error::invalid(
+                    key,
+                    "set",
+                    "needs the temperature field: set physics.thermal = true",
+                ));
+            }
+        }
     }
-    if let Noise::Constant { sigma0, .. } = super::resolve::noise(&s.noise)? {
-        non_negative(
-            "noise.sigma0",
-            sigma0,
-            "Pa s^0.5, or Pa m^0.5 s^0.5 for white noise",
-        )?;
+    if let Some(t) = o.t_ign {
+        positive("output.T_ign", t, "K")?;
+    }
+    if let Some(t) = o.hotspot_t {
+        positive("output.hotspot_T", t, "K")?;
+    }
+    match super::resolve::noise(&s.noise)? {
+        Noise::Constant { sigma0, .. } => {
+            non_negative(
+                "noise.sigma0",
+                sigma0,
+                "Pa s^0.5, or Pa m^0.5 s^0.5 for white noise",
+            )?;
+        }
+        Noise::DraftFd { c_fd, sigma_m, .. } => {
+            non_negative("noise.c_fd", c_fd, "Pa s / (K m)")?;
+            non_negative("noise.sigma_m", sigma_m, "Pa s^0.5")?;
+        }
+        Noise::Fdt { theta } => {
+            non_negative("noise.theta", theta, "J")?;
+        }
+        Noise::None => {}
     }
     positive("solver.dt", s.solver.dt, "s")?;
-    let o = &s.output;
     positive("output.t_end", o.t_end, "s")?;
     let steps = o.t_end / s.solver.dt;
     if steps > MAX_STEPS {

@@ -146,7 +146,8 @@ pub fn simpson(f: impl Fn(f64) -> f64, lo: f64, hi: f64, n: usize) -> f64 {
     s * h / 3.0
 }
 
-pub const ALL_VARS: [Var; 6] = Var::ALL;
+/// The mechanical variables, which every variant records.
+pub const ALL_VARS: [Var; 6] = [Var::A, Var::V, Var::Alpha, Var::B, Var::Porosity, Var::P];
 
 /// Every f64 of the events table is finite, except hitting-time statistics
 /// while fewer than two paths have reached the event (undefined: NaN).

@@ -1,0 +1,394 @@
+//! The pore variants that carry more than (a, v), one path at a time:
+//! energy accounting, temperature shells (stepped or closed form) and the
+//! quasi-static SDE. Each path's state is (a, v, T_1..T_N, work, heat).
+
+use super::sampler::{Layout, Recorder, Sampler};
+use crate::brownian::PathNoise;
+use crate::error::{Error, Result};
+use crate::lanes::Real;
+use crate::models::pore_quasi::PoreQuasi;
+use crate::models::pore_thermal::{PoreThermal, kinetic_energy};
+use crate::models::{Forces, SecondOrder};
+use crate::scene::plan::Plan;
+use crate::scene::{Collapsed, Method, Var};
+use std::f64::consts::PI;
+
+/// Which equations a path follows.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PathModel {
+    /// Isothermal inertial, with work and heat integrated along the path.
+    Isothermal,
+    /// Temperature shells, each with its own heating ODE.
+    Shells(PoreThermal),
+    /// eta = 0 and monotone collapse: T = Tm - (Tm - T0) (r/R)^k per cell.
+    ClosedForm(PoreThermal),
+    /// First-order SDE in a.
+    Quasi(PoreQuasi),
+}
+
+/// Event indices in the layout.
+pub const COLLAPSE: usize = 0;
+pub const MELTING: usize = 1;
+pub const IGNITION: usize = 2;
+
+pub struct PorePath<'p> {
+    plan: &'p Plan,
+    model: &'p PathModel,
+    layout: Layout,
+    /// Output variables, then (with profiles) T and r per cell.
+    profile_cells: usize,
+}
+
+#[derive(Debug, Clone)]
+struct PathState {
+    a: f64,
+    v: f64,
+    temps: Vec<f64>,
+    /// Work done by P (J).
+    work: f64,
+    /// Heat of an isothermal path: the dissipated energy (J).
+    heat: f64,
+    alive: bool,
+    /// T_surface (K) at the end of the last step, for event crossings.
+    t_surface: f64,
+    reached: [bool; 3],
+}
+
+impl<'p> PorePath<'p> {
+    pub fn new(plan: &'p Plan, model: &'p PathModel, layout: Layout) -> Self {
+        let profile_cells = if plan.scene.output.profiles {
+            plan.cells()
+        } else {
+            0
+        };
+        PorePath {
+            plan,
+            model,
+            layout,
+            profile_cells,
+        }
+    }
+
+    fn thermal(&self) -> Option<&PoreThermal> {
+        match self.model {
+            PathModel::Shells(t) | PathModel::ClosedForm(t) => Some(t),
+            _ => None,
+        }
+    }
+
+    /// Closed-form cell temperatures at radius a (K), clipped at Tm.
+    fn closed_form(&self, th: &PoreThermal, a: f64, out: &mut [f64]) {
+        let k = th.mat.closed_form_exponent();
+        let a3 = a * a * a;
+        for (i, t) in out.iter_mut().enumerate() {
+            let r = (a3 + th.cells.centres[i]).cbrt();
+            let ratio = (r / th.cells.r0[i]).min(1.0);
+            *t = th.mat.tm - (th.mat.tm - th.t0) * Real::exp(k * ratio.ln());
+        }
+    }
+
+    /// Forces and heating rates (K/s; empty for isothermal) at a state.
+    fn rates(&self, a: f64, v: f64, p: f64, temps: &[f64]) -> (Forces<f64>, Vec<f64>) {
+        match self.model {
+            PathModel::Isothermal => (self.plan.model.forces(a, v, p), Vec::new()),
+            PathModel::Shells(th) => {
+                let r = th.rates(a, v, p, temps);
+                (r.forces, r.heating)
+            }
+            PathModel::ClosedForm(th) => (th.rates(a, v, p, temps).forces, Vec::new()),
+            PathModel::Quasi(_) => unreachable!("the quasi-static path has no forces"),
+        }
+    }
+
+    /// Dissipated power of the isothermal model (W): a^2 |v| 2 int s dr/r.
+    fn iso_dissipation(&self, f: &Forces<f64>, a: f64, v: f64) -> f64 {
+        let mass = 1.0 / self.plan.model.shell(a).inv_m;
+        4.0 * PI * a * a * v.abs() * (f.friction + f.damping * v.abs()) * mass
+    }
+
+    fn step(&self, s: &mut PathState, t: f64, h: f64, dw: f64, p0: f64, p1: f64) {
+        if let PathModel::Quasi(q) = self.model {
+            let (mu0, sd0) = q.drift_diffusion(s.a, p0);
+            let a_pred = s.a + mu0 * h + sd0 * dw;
+            let a_new = if self.plan.method == Method::Heun && a_pred > self.plan.model.a_min {
+                // Deterministic Heun (the plan allows it only without noise).
+                let (mu1, _) = q.drift_diffusion(a_pred, p1);
+                s.a + 0.5 * (mu0 + mu1) * h
+            } else {
+                a_pred
+            };
+            let v = (a_new - s.a) / h;
+            s.work += -4.0 * PI * s.a * s.a * v * h * 0.5 * (p0 + p1);
+            s.v = v;
+            s.a = a_new;
+            let _ = t;
+            return;
+        }
+        let (f0, heat0) = self.rates(s.a, s.v, p0, &s.temps);
+        let hr = h;
+        let old = (s.a, s.v);
+        match self.plan.method {
+            Method::Euler => {
+                let v = (s.v + f0.drift(s.v) * hr + f0.noise * dw).coulomb(f0.friction * hr);
+                s.a += s.v * hr;
+                s.work += -4.0 * PI * old.0 * old.0 * old.1 * p0 * hr;
+                if matches!(self.model, PathModel::Isothermal) {
+                    s.heat += self.iso_dissipation(&f0, old.0, old.1) * hr;
+                }
+                for (t, r) in s.temps.iter_mut().zip(&heat0) {
+                    *t += r * hr;
+                }
+                s.v = v;
+            }
+            Method::Implicit => {
+                let w = s.v + f0.accel * hr + f0.noise * dw;
+                let v = w.coulomb(f0.friction * hr) / (1.0 + f0.damping * hr);
+                s.a += v * hr;
+                s.work += -4.0 * PI * old.0 * old.0 * v * p0 * hr;
+                // Heating at the new (damped) velocity: the step's motion.
+                match self.model {
+                    PathModel::Isothermal => {
+                        s.heat += self.iso_dissipation(&f0, old.0, v) * hr;
+                    }
+                    PathModel::Shells(th) => {
+                        let r = th.rates(old.0, v, p0, &s.temps).heating;
+                        for (t, r) in s.temps.iter_mut().zip(&r) {
+                            *t += r * hr;
+                        }
+                    }
+                    _ => {}
+                }
+                s.v = v;
+            }
+            Method::Heun => {
+                let v_pred = (s.v + f0.drift(s.v) * hr + f0.noise * dw).coulomb(f0.friction * hr);
+                let a_pred = s.a + s.v * hr;
+                if a_pred <= self.plan.model.a_min {
+                    // Outside the domain: end the path with the predictor.
+                    s.a = a_pred;
+                    s.v = v_pred;
+                    return;
+                }
+                let t_pred: Vec<f64> = s
+                    .temps
+                    .iter()
+                    .zip(&heat0)
+                    .map(|(t, r)| t + r * hr)
+                    .collect();
+                let (f1, heat1) = self.rates(a_pred, v_pred, p1, &t_pred);
+                let v = (s.v
+                    + 0.5 * (f0.drift(s.v) + f1.drift(v_pred)) * hr
+                    + 0.5 * (f0.noise + f1.noise) * dw)
+                    .coulomb(0.5 * (f0.friction + f1.friction) * hr);
+                s.a += 0.5 * (s.v + v_pred) * hr;
+                s.work +=
+                    -2.0 * PI * (old.0 * old.0 * old.1 * p0 + a_pred * a_pred * v_pred * p1) * hr;
+                if matches!(self.model, PathModel::Isothermal) {
+                    s.heat += 0.5
+                        * (self.iso_dissipation(&f0, old.0, old.1)
+                            + self.iso_dissipation(&f1, a_pred, v_pred))
+                        * hr;
+                }
+                for ((t, r0), r1) in s.temps.iter_mut().zip(&heat0).zip(&heat1) {
+                    *t += 0.5 * (r0 + r1) * hr;
+                }
+                s.v = v;
+            }
+        }
+    }
+
+    fn heat(&self, s: &PathState) -> f64 {
+        match self.thermal() {
+            Some(th) => th.heat(&s.temps),
+            None => s.heat,
+        }
+    }
+
+    fn kinetic(&self, s: &PathState) -> f64 {
+        match self.model {
+            PathModel::Quasi(_) => 0.0,
+            _ => kinetic_energy(&self.plan.model, s.a, s.v),
+        }
+    }
+
+    fn observe(&self, s: &PathState, p: f64, var: Var) -> f64 {
+        let th = self.thermal();
+        match var {
+            Var::TSurface => th.map_or(self.plan.scene.physics.t0, |t| {
+                t.surface_temperature(&s.temps)
+            }),
+            Var::TMax => s
+                .temps
+                .iter()
+                .copied()
+                .fold(self.plan.scene.physics.t0, f64::max),
+            Var::HotspotRadius => match th {
+                Some(t) => t.hotspot_radius(s.a, &s.temps, self.plan.hotspot_t),
+                None => s.a,
+            },
+            Var::Heat => self.heat(s),
+            Var::Kinetic => self.kinetic(s),
+            Var::Work => s.work,
+            Var::Balance => s.work - self.kinetic(s) - self.heat(s),
+            _ => self.plan.model.observe(s.a, s.v, p, var),
+        }
+    }
+
+    fn record(&self, path: u64, s: &PathState, k: usize, rec: &mut Recorder<'_>) -> Result<()> {
+        if !s.alive && self.plan.collapsed == Collapsed::Drop {
+            return Ok(());
+        }
+        let p = self.plan.grid.pressure[k];
+        for (vi, &var) in self.plan.vars.iter().enumerate() {
+            let x = self.observe(s, p, var);
+            if !x.is_finite() {
+                return Err(Error::NonFinite {
+                    path,
+                    t: self.plan.grid.times[k],
+                    what: format!("{} = {x} at a = {:e} m, v = {:e} m/s", var.name(), s.a, s.v),
+                    limit: self.plan.stability.dt_limit_at_a0,
+                });
+            }
+            rec.value(path, k, vi, x);
+        }
+        if self.profile_cells > 0 {
+            let th = self.thermal().expect("profiles need a thermal plan");
+            let nv = self.plan.vars.len();
+            let a3 = s.a * s.a * s.a;
+            for (i, t) in s.temps.iter().enumerate() {
+                rec.value(path, k, nv + 2 * i, *t);
+                rec.value(path, k, nv + 2 * i + 1, (a3 + th.cells.centres[i]).cbrt());
+            }
+        }
+        Ok(())
+    }
+
+    /// Record first crossings of T_surface over Tm and T_ign in the step
+    /// (t, t + h), linear in time between the step's end values.
+    fn temperature_events(
+        &self,
+        path: u64,
+        s: &mut PathState,
+        t: f64,
+        h: f64,
+        rec: &mut Recorder<'_>,
+    ) {
+        let Some(th) = self.thermal() else { return };
+        let ts = th.surface_temperature(&s.temps);
+        let thresholds = [
+            (MELTING, Some(th.mat.tm)),
+            (IGNITION, self.plan.scene.output.t_ign),
+        ];
+        for (e, thr) in thresholds {
+            let Some(thr) = thr else { continue };
+            if !s.reached[e] && ts >= thr {
+                s.reached[e] = true;
+                let f = if ts > s.t_surface {
+                    ((thr - s.t_surface) / (ts - s.t_surface)).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                rec.event(path, e, t + f * h);
+            }
+        }
+        s.t_surface = ts;
+    }
+
+    fn simulate_path(&self, path: u64, rec: &mut Recorder<'_>) -> Result<()> {
+        let plan = self.plan;
+        let a_min = plan.model.a_min;
+        let stochastic = plan.paths > 1 || !plan.noise_free();
+        let mut noise = PathNoise::new(plan.seed, path);
+        let n = self.thermal().map_or(0, |t| t.cells.len());
+        let mut s = PathState {
+            a: plan.model.a0,
+            v: 0.0,
+            temps: vec![plan.scene.physics.t0; n],
+            work: 0.0,
+            heat: 0.0,
+            alive: true,
+            t_surface: plan.scene.physics.t0,
+            reached: [false; 3],
+        };
+        if plan.grid.record_initial {
+            self.record(path, &s, 0, rec)?;
+        }
+        for seg in &plan.grid.segments {
+            rec.check_cancel()?;
+            for j in 0..seg.steps {
+                if !s.alive {
+                    break;
+                }
+                let t = seg.t0 + j as f64 * seg.h;
+                let dw = if stochastic {
+                    noise.increment(seg.sqrt_h)
+                } else {
+                    0.0
+                };
+                let before = s.a;
+                let (p0, p1) = (seg.load.at(t), seg.load.at(t + seg.h));
+                self.step(&mut s, t, seg.h, dw, p0, p1);
+                if let PathModel::ClosedForm(th) = self.model {
+                    let mut temps = std::mem::take(&mut s.temps);
+                    self.closed_form(th, s.a.max(a_min), &mut temps);
+                    s.temps = temps;
+                }
+                if s.a <= a_min {
+                    let frac = ((before - a_min) / (before - s.a)).clamp(0.0, 1.0);
+                    rec.event(path, COLLAPSE, t + frac * seg.h);
+                    s.alive = false;
+                    // Frozen at the collapse radius: T_surface is the value
+                    // reached there, the stopping criterion of the model.
+                    s.a = a_min;
+                    s.v = 0.0;
+                    continue;
+                }
+                if !(s.a.is_finite() && s.v.is_finite()) {
+                    return Err(Error::NonFinite {
+                        path,
+                        t: t + seg.h,
+                        what: format!("a = {}, v = {}", s.a, s.v),
+                        limit: plan.stability.dt_limit_at_a0,
+                    });
+                }
+                self.temperature_events(path, &mut s, t, seg.h, rec);
+            }
+            if let Some(k) = seg.record {
+                self.record(path, &s, k, rec)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Sampler for PorePath<'_> {
+    fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    fn atoms(&self, k: usize, var: usize) -> Vec<f64> {
+        let plan = self.plan;
+        if plan.collapsed != Collapsed::Freeze || var >= plan.vars.len() {
+            return Vec::new();
+        }
+        match plan.vars[var] {
+            Var::A | Var::V | Var::Alpha | Var::B | Var::Porosity | Var::P => {
+                let m = &plan.model;
+                vec![m.observe(
+                    m.collapse_radius(),
+                    0.0,
+                    plan.grid.pressure[k],
+                    plan.vars[var],
+                )]
+            }
+            _ => Vec::new(),
+        }
+    }
+
+    fn simulate(&self, first: u64, count: u64, rec: &mut Recorder<'_>) -> Result<()> {
+        for path in first..first + count {
+            self.simulate_path(path, rec)?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,427 @@
+//! Thermal Carroll-Holt hollow sphere (MODEL.md section 1, after Nesterenko):
+//! Y(T) and eta(T) vary across the shell, which is cut into N Lagrangian
+//! cells in the solid-volume coordinate m = r^3 - a^3 (m^3, per 4 pi / 3).
+//!
+//! T is constant within a cell, so every integral over a cell is exact:
+//!   w_i = int dm / (a^3 + m) = ln((a^3 + m_hi) / (a^3 + m_lo)),
+//!   u_i = int dm / (a^3 + m)^2 = 1 / (a^3 + m_lo) - 1 / (a^3 + m_hi),
+//! and with r'/r = a^2 a' / (a^3 + m):
+//!   2 int s dr/r = (2/3) sum_i [Y_i sgn(-a') w_i - 6 eta_i a^2 a' u_i],
+//!   dT_i/dt = [2 Y_i a^2 |a'| w_i + 12 eta_i a^4 a'^2 u_i] / (rho Cv dm_i).
+//! The heat the cells gain is then exactly the power the stress integral
+//! takes from the motion, so work = kinetic + heat holds to the time
+//! discretisation alone.
+//!
+//! Cells are uniform in xi = ln(m + m_s), m_s = a_min^3: the heating rate
+//! falls like (a^3 + m)^-2, so the hot layer at the surface (m ~ a^3) stays
+//! resolved down to the collapse radius.
+
+use super::Forces;
+use super::SecondOrder;
+use super::pore_iso::PoreIso;
+use crate::lanes::Real;
+use crate::noise::structure;
+use crate::scene::Spatial;
+
+/// Temperature-dependent constants: Y(T) = Y1 (1 - T/Tm) clipped at 0,
+/// eta(T) = eta_m exp[B (1/T - 1/Tm)].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ThermalMaterial {
+    /// Solid density (kg/m^3).
+    pub rho: f64,
+    /// Specific heat (J/(kg K)).
+    pub cv: f64,
+    /// Cold yield stress (Pa).
+    #[serde(rename = "Y1")]
+    pub y1: f64,
+    /// Melting temperature (K).
+    #[serde(rename = "Tm")]
+    pub tm: f64,
+    /// Viscosity at Tm (Pa s); 0: rate-independent.
+    pub eta_m: f64,
+    /// Arrhenius constant (K).
+    #[serde(rename = "B")]
+    pub b: f64,
+}
+
+impl ThermalMaterial {
+    /// Yield stress at T (K) (Pa).
+    #[inline]
+    pub fn yield_stress(&self, t: f64) -> f64 {
+        (self.y1 * (1.0 - t / self.tm)).max(0.0)
+    }
+
+    /// Viscosity at T (K) (Pa s). The crate's exp kernel keeps the bits
+    /// identical on every machine.
+    #[inline]
+    pub fn viscosity(&self, t: f64) -> f64 {
+        if self.eta_m == 0.0 {
+            0.0
+        } else {
+            self.eta_m * Real::exp(self.b * (1.0 / t - 1.0 / self.tm))
+        }
+    }
+
+    /// Exponent k of the eta = 0 closed form T = Tm - (Tm - T0) (r/R)^k.
+    pub fn closed_form_exponent(&self) -> f64 {
+        2.0 * self.y1 / (self.rho * self.cv * self.tm)
+    }
+}
+
+/// The noise strength, evaluated on the shell temperatures.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum FieldNoise {
+    None,
+    Constant {
+        sigma: f64,
+        white: bool,
+    },
+    /// sigma^2 = c_fd sum_i 2 T_i eta_i dr_i + sigma_m^2.
+    DraftFd {
+        c_fd: f64,
+        sigma_m: f64,
+        white: bool,
+    },
+    /// gain^2 = 2 theta gamma / (16 pi^2 a^4) = 2 theta sum_i eta_i u_i / pi.
+    Fdt {
+        theta: f64,
+    },
+}
+
+impl FieldNoise {
+    pub fn new(n: &crate::scene::Noise) -> Self {
+        use crate::scene::Noise;
+        match *n {
+            Noise::None => FieldNoise::None,
+            Noise::Constant { sigma0: 0.0, .. } => FieldNoise::None,
+            Noise::Constant { sigma0, spatial } => FieldNoise::Constant {
+                sigma: sigma0,
+                white: spatial == Spatial::White,
+            },
+            Noise::DraftFd {
+                c_fd,
+                sigma_m,
+                spatial,
+            } => FieldNoise::DraftFd {
+                c_fd,
+                sigma_m,
+                white: spatial == Spatial::White,
+            },
+            Noise::Fdt { theta: 0.0 } => FieldNoise::None,
+            Noise::Fdt { theta } => FieldNoise::Fdt { theta },
+        }
+    }
+
+    pub fn is_none(&self) -> bool {
+        matches!(self, FieldNoise::None)
+    }
+}
+
+/// The shell discretisation: N cells between m = 0 and m = V.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cells {
+    /// Cell edges m_0 = 0 < ... < m_N = V (m^3).
+    pub edges: Vec<f64>,
+    /// Cell volumes dm_i (m^3, per 4 pi / 3).
+    pub dm: Vec<f64>,
+    /// Centres in m (m^3): midpoints in xi.
+    pub centres: Vec<f64>,
+    /// Initial radius of each cell centre, (a0^3 + m)^(1/3) (m).
+    pub r0: Vec<f64>,
+    /// m_s (m^3): the offset of the grid coordinate xi = ln(m + m_s).
+    pub m_s: f64,
+}
+
+impl Cells {
+    pub fn new(n: usize, vol: f64, a0: f64, a_min: f64) -> Self {
+        let m_s = a_min.powi(3);
+        let span = (vol / m_s).ln_1p();
+        let at = |j: usize| {
+            if j == n {
+                vol
+            } else {
+                m_s * (span * j as f64 / n as f64).exp_m1()
+            }
+        };
+        let edges: Vec<f64> = (0..=n).map(at).collect();
+        let dm = edges.windows(2).map(|e| e[1] - e[0]).collect();
+        let centres: Vec<f64> = (0..n)
+            .map(|i| m_s * (span * (i as f64 + 0.5) / n as f64).exp_m1())
+            .collect();
+        let r0 = centres.iter().map(|m| (a0.powi(3) + m).cbrt()).collect();
+        Cells {
+            edges,
+            dm,
+            centres,
+            r0,
+            m_s,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.dm.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.dm.is_empty()
+    }
+}
+
+/// Per-cell weights at pore radius a.
+pub struct Weights {
+    /// w_i (dimensionless).
+    pub w: Vec<f64>,
+    /// u_i (1/m^3).
+    pub u: Vec<f64>,
+    /// r_i at cell edges (m).
+    pub r_edge: Vec<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct PoreThermal {
+    pub mat: ThermalMaterial,
+    /// Initial temperature (K).
+    pub t0: f64,
+    /// Solid volume per 4 pi / 3 (m^3).
+    pub vol: f64,
+    pub a0: f64,
+    pub a_min: f64,
+    pub cells: Cells,
+    pub noise: FieldNoise,
+    /// The inertial and geometric part, with Y = eta = 0 and no noise.
+    pub bare: PoreIso,
+}
+
+/// Derivatives of one path's state.
+pub struct Rates {
+    pub forces: Forces<f64>,
+    /// Heating rate per cell (K/s) at the velocity given, before any friction
+    /// projection.
+    pub heating: Vec<f64>,
+}
+
+impl PoreThermal {
+    pub fn new(
+        mat: ThermalMaterial,
+        t0: f64,
+        vol: f64,
+        a0: f64,
+        a_min: f64,
+        shells: usize,
+        noise: FieldNoise,
+    ) -> Self {
+        PoreThermal {
+            mat,
+            t0,
+            vol,
+            a0,
+            a_min,
+            cells: Cells::new(shells, vol, a0, a_min),
+            noise,
+            bare: PoreIso::new(
+                mat.rho,
+                0.0,
+                0.0,
+                vol,
+                a0,
+                a_min,
+                crate::noise::NoiseGain::None,
+            ),
+        }
+    }
+
+    pub fn weights(&self, a: f64) -> Weights {
+        let a3 = a * a * a;
+        let r_edge: Vec<f64> = self.cells.edges.iter().map(|m| (a3 + m).cbrt()).collect();
+        let mut w = Vec::with_capacity(self.cells.len());
+        let mut u = Vec::with_capacity(self.cells.len());
+        for e in self.cells.edges.windows(2) {
+            let (lo, hi) = (a3 + e[0], a3 + e[1]);
+            // ln(hi/lo) = ln(1 + dm/lo): exact for thin cells too.
+            w.push(((e[1] - e[0]) / lo).ln_1p());
+            u.push((e[1] - e[0]) / (lo * hi));
+        }
+        Weights { w, u, r_edge }
+    }
+
+    /// Forces on (a, v) and heating rates of the cells at temperatures `temps`
+    /// (K) under pressure p (Pa).
+    pub fn rates(&self, a: f64, v: f64, p: f64, temps: &[f64]) -> Rates {
+        let wt = self.weights(a);
+        let (mut fric, mut visc, mut fd, mut eta_u) = (0.0, 0.0, 0.0, 0.0);
+        let rc = 1.0 / (self.mat.rho * self.mat.cv);
+        let a2v = a * a * v.abs();
+        let mut heating = Vec::with_capacity(temps.len());
+        for (i, &ti) in temps.iter().enumerate() {
+            let (y, eta) = (self.mat.yield_stress(ti), self.mat.viscosity(ti));
+            fric += y * wt.w[i];
+            visc += eta * wt.u[i];
+            heating.push(
+                (2.0 * y * a2v * wt.w[i] + 12.0 * eta * a2v * a2v * wt.u[i]) * rc
+                    / self.cells.dm[i],
+            );
+            if let FieldNoise::DraftFd { .. } = self.noise {
+                fd += 2.0 * ti * eta * (wt.r_edge[i + 1] - wt.r_edge[i]);
+            }
+            eta_u += eta * wt.u[i];
+        }
+        let shell = self.bare.shell(a);
+        let base = self.bare.forces(a, v, p);
+        let gain = match self.noise {
+            FieldNoise::None => 0.0,
+            FieldNoise::Constant { sigma, white } => structure(white, sigma, a, shell.ln_ba),
+            FieldNoise::DraftFd {
+                c_fd,
+                sigma_m,
+                white,
+            } => structure(
+                white,
+                (c_fd * fd + sigma_m * sigma_m).sqrt(),
+                a,
+                shell.ln_ba,
+            ),
+            FieldNoise::Fdt { theta } => (2.0 * theta * eta_u / std::f64::consts::PI).sqrt(),
+        };
+        Rates {
+            forces: Forces {
+                accel: base.accel,
+                // 4 a^2 v sum eta_i u_i over rho a (1 - a/b)
+                damping: 4.0 * a * a * visc * shell.inv_m,
+                friction: (2.0 / 3.0) * fric * shell.inv_m,
+                noise: -gain * shell.inv_m,
+            },
+            heating,
+        }
+    }
+
+    /// Heat stored in the cells (J per pore): 4 pi / 3 sum rho Cv (T_i - T0) dm_i.
+    pub fn heat(&self, temps: &[f64]) -> f64 {
+        let s: f64 = temps
+            .iter()
+            .zip(&self.cells.dm)
+            .map(|(t, dm)| (t - self.t0) * dm)
+            .sum();
+        4.0 * std::f64::consts::PI / 3.0 * self.mat.rho * self.mat.cv * s
+    }
+
+    /// Kinetic energy (J per pore): 2 pi rho a^3 (1 - a/b) v^2.
+    pub fn kinetic(&self, a: f64, v: f64) -> f64 {
+        kinetic_energy(&self.bare, a, v)
+    }
+
+    /// Pore-surface temperature (K): the two innermost cells extrapolated
+    /// linearly in xi to the surface, half a cell inside the first centre.
+    pub fn surface_temperature(&self, temps: &[f64]) -> f64 {
+        match temps {
+            [] => self.t0,
+            [t] => *t,
+            [t1, t2, ..] => t1 + 0.5 * (t1 - t2),
+        }
+    }
+
+    /// Outer radius (m) of the material hotter than `hot` (K): the outermost
+    /// cell centre above it, interpolated linearly in r to the next centre;
+    /// `a` itself when no material is that hot.
+    pub fn hotspot_radius(&self, a: f64, temps: &[f64], hot: f64) -> f64 {
+        let a3 = a * a * a;
+        let r = |i: usize| (a3 + self.cells.centres[i]).cbrt();
+        let Some(i) = temps.iter().rposition(|&t| t >= hot) else {
+            return a;
+        };
+        if i + 1 == temps.len() {
+            return (a3 + self.vol).cbrt();
+        }
+        let f = (temps[i] - hot) / (temps[i] - temps[i + 1]);
+        r(i) + f * (r(i + 1) - r(i))
+    }
+}
+
+/// 2 pi rho a^3 (1 - a/b) v^2 (J), from the cancellation-free geometry.
+pub fn kinetic_energy(m: &PoreIso, a: f64, v: f64) -> f64 {
+    let s = m.shell(a);
+    2.0 * std::f64::consts::PI * a * a * v * v / s.inv_m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hmx() -> ThermalMaterial {
+        ThermalMaterial {
+            rho: 1903.0,
+            cv: 1444.0,
+            y1: 5.72e8,
+            tm: 550.0,
+            eta_m: 0.45,
+            b: 7750.0,
+        }
+    }
+
+    #[test]
+    fn uniform_temperature_gives_the_closed_forms() {
+        let (a0, vol) = (1e-6, 1e-18 / 0.3);
+        let m = PoreThermal::new(hmx(), 300.0, vol, a0, 1e-8, 48, FieldNoise::None);
+        let iso = PoreIso::new(
+            1903.0,
+            hmx().yield_stress(300.0),
+            hmx().viscosity(300.0),
+            vol,
+            a0,
+            1e-8,
+            crate::noise::NoiseGain::None,
+        );
+        let temps = vec![300.0; 48];
+        for (a, v, p) in [(1e-6, -20.0, 1e9), (3e-7, -300.0, 2e9), (2e-8, -1e3, 1e9)] {
+            let f = m.rates(a, v, p, &temps).forces;
+            let g = iso.forces(a, v, p);
+            for (x, y, what) in [
+                (f.accel, g.accel, "accel"),
+                (f.damping, g.damping, "damping"),
+                (f.friction, g.friction, "friction"),
+            ] {
+                assert!(
+                    (x - y).abs() <= 1e-12 * y.abs(),
+                    "{what} at a = {a}: {x} vs {y}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn heating_equals_the_power_of_the_stress_integral() {
+        // sum_i rho Cv dT_i/dt dm_i / 3 = -a^2 v 2 int s dr/r (per 4 pi), at
+        // any temperatures: the discrete energy balance.
+        let (a0, vol) = (1e-6, 1e-18 / 0.3);
+        let m = PoreThermal::new(hmx(), 300.0, vol, a0, 1e-8, 32, FieldNoise::None);
+        let temps: Vec<f64> = (0..32).map(|i| 300.0 + 400.0 / (1.0 + i as f64)).collect();
+        let (a, v) = (4e-7, -150.0);
+        let r = m.rates(a, v, 0.0, &temps);
+        let heat_rate: f64 = r
+            .heating
+            .iter()
+            .zip(&m.cells.dm)
+            .map(|(h, dm)| m.mat.rho * m.mat.cv * h * dm / 3.0)
+            .sum();
+        // the stress integral from the forces: friction and damping times the mass
+        let mass = 1.0 / m.bare.shell(a).inv_m;
+        let stress = (r.forces.friction + r.forces.damping * v.abs()) * mass;
+        let power = a * a * v.abs() * stress;
+        assert!(
+            (heat_rate - power).abs() <= 1e-12 * power,
+            "{heat_rate} vs {power}"
+        );
+    }
+
+    #[test]
+    fn cells_tile_the_shell() {
+        let c = Cells::new(40, 3e-18, 1e-6, 1e-8);
+        assert_eq!(c.edges[0], 0.0);
+        assert_eq!(*c.edges.last().unwrap(), 3e-18);
+        assert!(c.dm.iter().all(|&d| d > 0.0));
+        let total: f64 = c.dm.iter().sum();
+        assert!((total - 3e-18).abs() < 1e-12 * 3e-18);
+        // the first cell is thin against the collapse radius cubed
+        assert!(c.dm[0] < c.m_s);
+    }
+}
