@@ -12,7 +12,11 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
 # Units of the output variables, for labels.
-UNITS = {"a": "m", "v": "m/s", "alpha": "-", "b": "m", "porosity": "-", "P": "Pa"}
+UNITS = {
+    "a": "m", "v": "m/s", "alpha": "-", "b": "m", "porosity": "-", "P": "Pa",
+    "T_surface": "K", "T_max": "K", "hotspot_radius": "m", "heat": "J", "kinetic": "J",
+    "work": "J", "balance": "J",
+}
 
 
 def _frame(columns: dict[str, Any], schema: dict[str, Any]) -> pl.DataFrame:
@@ -35,7 +39,12 @@ class Result:
         Values are in the variable's SI unit. Undefined statistics are NaN.
     events : polars.DataFrame
         One row per (t, event): ``count`` and ``fraction`` of the ``n`` paths that
-        reached the event by t, and the binomial standard error ``sem``.
+        reached the event by t, and the binomial standard error ``sem``; then the
+        hitting time (s) among the paths that reached it by t: ``t_hit_mean``,
+        ``t_hit_std``, ``t_hit_sem`` and the quantile columns ``t_hit_q05``, ...
+        (NaN while no path has). Events: ``collapse`` (a <= collapse * a0), and for
+        thermal scenes ``melting`` (T_surface >= Tm) and ``ignition`` (T_surface >=
+        ``output.T_ign``, when given).
     paths : polars.DataFrame
         Long table ``path, t, variable, value`` of the first ``sample_paths`` paths.
     histograms : polars.DataFrame
@@ -44,7 +53,14 @@ class Result:
         width), 1/unit) and its binomial ``sem``; plus a row below the range
         (bin_lo = -inf) and one above (bin_hi = inf) whose density is NaN.
     plan : dict
-        What ran: variant, solver, steps, paths, seed, memory, stability limits.
+        What ran: variant (and ``reasons``: why), solver, steps, paths, seed,
+        memory, stability limits.
+    profile_table : polars.DataFrame
+        Thermal scenes with ``output.profiles = true``: per (t, shell) the shell's
+        Lagrangian coordinate ``m`` (m^3, solid volume inside it over 4 pi / 3) and
+        initial radius ``R0`` (m), then ``T_`` + statistic (K) and ``r_`` +
+        statistic (m, its current radius) for n, mean, std, sem, ... and quantiles.
+        ``profiles(t)`` selects one output time.
     """
 
     def __init__(self, raw: dict[str, Any]) -> None:
@@ -53,7 +69,8 @@ class Result:
         self.events: pl.DataFrame = _frame(
             raw["events"],
             {"t": pl.Float64, "event": pl.String, "count": pl.UInt64, "n": pl.UInt64,
-             "fraction": pl.Float64, "sem": pl.Float64},
+             "fraction": pl.Float64, "sem": pl.Float64, "t_hit_mean": pl.Float64,
+             "t_hit_std": pl.Float64, "t_hit_sem": pl.Float64},
         )
         self.paths: pl.DataFrame = _frame(
             raw["paths"],
@@ -65,6 +82,44 @@ class Result:
              "bin_hi": pl.Float64, "count": pl.UInt64, "density": pl.Float64,
              "sem": pl.Float64},
         )
+        self.profile_table: pl.DataFrame = _frame(
+            raw.get("profiles", {}), {"t": pl.Float64, "shell": pl.UInt64}
+        )
+
+    def profiles(self, t: float) -> pl.DataFrame:
+        """The temperature profile T(r) at output time ``t`` (s): one row per
+        shell, from the pore surface outwards, with the ensemble mean, std, sem
+        and quantiles of the shell temperature (K, columns ``T_*``) and of its
+        radius (m, ``r_*``). ``t`` must be one of the output times (to 1e-9
+        relative)."""
+        if self.profile_table.height == 0:
+            raise ValueError(
+                "no profiles were recorded: run a thermal scene with output.profiles = true"
+            )
+        times = self.profile_table["t"].unique(maintain_order=True).to_numpy()
+        k = int(abs(times - t).argmin())
+        if abs(times[k] - t) > 1e-9 * max(abs(t), abs(times[k])):
+            raise ValueError(
+                f"t = {t!r} s is not an output time; the nearest is {times[k]!r} s"
+            )
+        return self.profile_table.filter(pl.col("t") == times[k]).sort("shell")
+
+    @property
+    def diagnostics(self) -> dict[str, Any]:
+        """Run diagnostics. ``energy_balance``: for runs that track energies, the
+        largest |mean(work - kinetic - heat)| over the output times (J) and that
+        relative to the largest |mean work|, so integration drift is visible."""
+        out: dict[str, Any] = {"variant": self.plan["variant"]}
+        m = self.moments
+        if "balance" in self.variables and "work" in self.variables:
+            bal = m.filter(pl.col("variable") == "balance")["mean"].abs().max()
+            work = m.filter(pl.col("variable") == "work")["mean"].abs().max()
+            rel = float(bal) / float(work) if work else float("nan")  # type: ignore[arg-type]
+            out["energy_balance"] = {"max_abs_residual_J": float(bal),  # type: ignore[arg-type]
+                                     "relative": rel}
+        else:
+            out["energy_balance"] = None
+        return out
 
     @property
     def variables(self) -> list[str]:
@@ -88,6 +143,8 @@ class Result:
             out.append((self.paths, p.with_name(f"{p.stem}.paths{ext}")))
         if self.histograms.height:
             out.append((self.histograms, p.with_name(f"{p.stem}.histograms{ext}")))
+        if self.profile_table.height:
+            out.append((self.profile_table, p.with_name(f"{p.stem}.profiles{ext}")))
         for frame, target in out:
             if ext == ".parquet":
                 frame.write_parquet(target)

@@ -401,12 +401,47 @@ pub fn summary(plan: &Plan, t: &Tables, threads: usize, secs: f64) -> String {
             s.push('\n');
         }
     }
-    let frac = f64s(&t.events, "fraction");
-    s.push_str(&format!(
-        "\ncollapsed by t_end = {:.4e} s: {:.4} (sem {:.2e})\n",
-        plan.grid.times[nt - 1],
-        frac[nt - 1],
-        f64s(&t.events, "sem")[nt - 1]
-    ));
+    let (frac, sem) = (f64s(&t.events, "fraction"), f64s(&t.events, "sem"));
+    let (events, hit) = (strs(&t.events, "event"), f64s(&t.events, "t_hit_mean"));
+    s.push('\n');
+    // Rows run over the output times per event: the last of each block is t_end.
+    for r in (nt - 1..events.len()).step_by(nt) {
+        s.push_str(&format!(
+            "{} by t_end = {:.4e} s: {:.4} (sem {:.2e}), mean hitting time {:.4e} s\n",
+            events[r],
+            plan.grid.times[nt - 1],
+            frac[r],
+            sem[r],
+            hit[r]
+        ));
+    }
+    if let (Some(b), Some(w)) = (
+        rows_for(t, "balance").last().copied(),
+        rows_for(t, "work").last().copied(),
+    ) {
+        let mean = f64s(&t.moments, "mean");
+        s.push_str(&format!(
+            "energy balance at t_end: mean(work - kinetic - heat) = {:.4e} J ({:.3e} of the mean work)\n",
+            mean[b],
+            mean[b] / mean[w]
+        ));
+    }
     s
+}
+
+/// Rows of the moments table of one variable, in time order.
+fn rows_for(t: &Tables, var: &str) -> Vec<usize> {
+    strs(&t.moments, "variable")
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| *v == var)
+        .map(|(i, _)| i)
+        .collect()
+}
+
+fn strs<'a>(t: &'a stochpore_core::ensemble::Table, name: &str) -> &'a [String] {
+    match t.column(name) {
+        Some(ColumnData::Str(v)) => v,
+        _ => &[],
+    }
 }

@@ -1,6 +1,7 @@
 //! Writing run tables: the format comes from the file suffix. CSV and Parquet
 //! put the moments in FILE and the events and sampled paths beside it
-//! (FILE_STEM.events.EXT, FILE_STEM.paths.EXT, FILE_STEM.histograms.EXT); JSON
+//! (FILE_STEM.events.EXT, FILE_STEM.paths.EXT, FILE_STEM.histograms.EXT,
+//! FILE_STEM.profiles.EXT); JSON
 //! holds all in one object.
 
 use parquet::basic::{IntType, LogicalType, Repetition, Type as PhysicalType};
@@ -67,6 +68,7 @@ pub fn write_tables(
             "events": json_columns(&tables.events),
             "paths": json_columns(&tables.paths),
             "histograms": json_columns(&tables.histograms),
+            "profiles": json_columns(&tables.profiles),
         });
         let text = serde_json::to_string_pretty(&doc).map_err(|e| out_err(path, e))?;
         std::fs::write(path, text).map_err(|e| out_err(path, e))?;
@@ -78,6 +80,7 @@ pub fn write_tables(
         (&tables.events, sibling(path, "events")),
         (&tables.paths, sibling(path, "paths")),
         (&tables.histograms, sibling(path, "histograms")),
+        (&tables.profiles, sibling(path, "profiles")),
     ];
     for (i, (table, p)) in parts.into_iter().enumerate() {
         if i > 0 && table.rows() == 0 {

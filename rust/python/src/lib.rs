@@ -178,6 +178,7 @@ fn run<'py>(
     out.set_item("events", table_dict(py, tables.events)?)?;
     out.set_item("paths", table_dict(py, tables.paths)?)?;
     out.set_item("histograms", table_dict(py, tables.histograms)?)?;
+    out.set_item("profiles", table_dict(py, tables.profiles)?)?;
     Ok(out)
 }
 

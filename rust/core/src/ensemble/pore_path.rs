@@ -49,6 +49,9 @@ struct PathState {
     /// Heat of an isothermal path: the dissipated energy (J).
     heat: f64,
     alive: bool,
+    /// Kinetic energy the pore closed with (J): a collapsed path keeps it, so
+    /// the balance still closes.
+    impact: f64,
     /// T_surface (K) at the end of the last step, for event crossings.
     t_surface: f64,
     reached: [bool; 3],
@@ -169,12 +172,19 @@ impl<'p> PorePath<'p> {
                     s.v = v_pred;
                     return;
                 }
-                let t_pred: Vec<f64> = s
-                    .temps
-                    .iter()
-                    .zip(&heat0)
-                    .map(|(t, r)| t + r * hr)
-                    .collect();
+                let t_pred: Vec<f64> = match self.model {
+                    PathModel::ClosedForm(th) => {
+                        let mut t = s.temps.clone();
+                        self.closed_form(th, a_pred, &mut t);
+                        t
+                    }
+                    _ => s
+                        .temps
+                        .iter()
+                        .zip(&heat0)
+                        .map(|(t, r)| t + r * hr)
+                        .collect(),
+                };
                 let (f1, heat1) = self.rates(a_pred, v_pred, p1, &t_pred);
                 let v = (s.v
                     + 0.5 * (f0.drift(s.v) + f1.drift(v_pred)) * hr
@@ -207,6 +217,7 @@ impl<'p> PorePath<'p> {
     fn kinetic(&self, s: &PathState) -> f64 {
         match self.model {
             PathModel::Quasi(_) => 0.0,
+            _ if !s.alive => s.impact,
             _ => kinetic_energy(&self.plan.model, s.a, s.v),
         }
     }
@@ -307,9 +318,11 @@ impl<'p> PorePath<'p> {
             work: 0.0,
             heat: 0.0,
             alive: true,
+            impact: 0.0,
             t_surface: plan.scene.physics.t0,
             reached: [false; 3],
         };
+        let mut prev_temps = s.temps.clone();
         if plan.grid.record_initial {
             self.record(path, &s, 0, rec)?;
         }
@@ -326,6 +339,8 @@ impl<'p> PorePath<'p> {
                     0.0
                 };
                 let before = s.a;
+                let before_state = (s.a, s.v, s.work);
+                prev_temps.copy_from_slice(&s.temps);
                 let (p0, p1) = (seg.load.at(t), seg.load.at(t + seg.h));
                 self.step(&mut s, t, seg.h, dw, p0, p1);
                 if let PathModel::ClosedForm(th) = self.model {
@@ -334,6 +349,13 @@ impl<'p> PorePath<'p> {
                     s.temps = temps;
                 }
                 if s.a <= a_min {
+                    // The step's end state is outside the domain (1/a terms): a
+                    // collapsed path keeps the temperatures, work and kinetic
+                    // energy of its last state inside it, so the balance and
+                    // T_surface state the stopping point a > a_min.
+                    s.impact = kinetic_energy(&plan.model, before_state.0, before_state.1);
+                    s.work = before_state.2;
+                    s.temps.copy_from_slice(&prev_temps);
                     let frac = ((before - a_min) / (before - s.a)).clamp(0.0, 1.0);
                     rec.event(path, COLLAPSE, t + frac * seg.h);
                     s.alive = false;

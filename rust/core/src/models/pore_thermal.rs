@@ -233,7 +233,12 @@ impl PoreThermal {
 
     pub fn weights(&self, a: f64) -> Weights {
         let a3 = a * a * a;
-        let r_edge: Vec<f64> = self.cells.edges.iter().map(|m| (a3 + m).cbrt()).collect();
+        // Edge radii only for the draft's strength, which integrates over r.
+        let r_edge: Vec<f64> = if matches!(self.noise, FieldNoise::DraftFd { .. }) {
+            self.cells.edges.iter().map(|m| (a3 + m).cbrt()).collect()
+        } else {
+            Vec::new()
+        };
         let mut w = Vec::with_capacity(self.cells.len());
         let mut u = Vec::with_capacity(self.cells.len());
         for e in self.cells.edges.windows(2) {

@@ -22,6 +22,11 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         summary: "HMX at 300 K (isothermal Y, eta), 2 GPa step: cold, stiff viscous creep",
         toml: include_str!("../../scenes/hmx-step.toml"),
     },
+    BuiltinScene {
+        name: "hmx-hotspot",
+        summary: "thermal HMX-draft pore, 1 GPa step: surface melting, ignition, T(r) profiles",
+        toml: include_str!("../../scenes/hmx-hotspot.toml"),
+    },
 ];
 
 pub fn builtin_toml(name: &str) -> Result<&'static str> {

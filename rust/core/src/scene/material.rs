@@ -211,3 +211,18 @@ pub fn thermal(m: &Material) -> Result<crate::models::pore_thermal::ThermalMater
         b,
     })
 }
+
+/// The constants at T0 a plan needs for stability limits and the isothermal
+/// model: a thermal scene's from Y(T) and eta(T), else `isothermal`.
+pub fn at_t0(m: &Material, t0: f64, thermal: bool) -> Result<IsothermalMaterial> {
+    if thermal {
+        let t = self::thermal(m)?;
+        Ok(IsothermalMaterial {
+            rho: t.rho,
+            y: t.yield_stress(t0),
+            eta: t.viscosity(t0),
+        })
+    } else {
+        isothermal(m, t0)
+    }
+}

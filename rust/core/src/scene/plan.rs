@@ -3,7 +3,7 @@
 //! material, and lays the step grid so that every output time and every
 //! loading breakpoint is a step boundary.
 
-use super::material::{IsothermalMaterial, isothermal};
+use super::material::IsothermalMaterial;
 use super::schema::{Collapsed, Inertia, Method, Noise, Scene, Times, Var};
 use super::validate::validate;
 use crate::ensemble::LEAF;
@@ -453,7 +453,8 @@ impl Plan {
             scene.ensemble.chunk = c;
         }
         validate(&scene)?;
-        let material = isothermal(&scene.material, scene.physics.t0)?;
+        let t0 = scene.physics.t0;
+        let material = super::material::at_t0(&scene.material, t0, scene.physics.thermal)?;
         let g = &scene.geometry;
         let vol = match (g.b0, g.alpha0) {
             (Some(b0), _) => b0.powi(3) - g.a0.powi(3),
@@ -547,6 +548,15 @@ impl Plan {
             .unwrap_or(f64::INFINITY);
         let chunk = scene.ensemble.chunk.div_ceil(LEAF) * LEAF;
         let o = &scene.output;
+        let mut vars = o.variables.clone();
+        // Thermal runs always carry the energy balance, so drift is visible.
+        if matches!(variant, Variant::ThermalShells | Variant::ThermalClosedForm) {
+            for v in [Var::Work, Var::Balance] {
+                if !vars.contains(&v) {
+                    vars.push(v);
+                }
+            }
+        }
         Ok(Plan {
             variant,
             material,
@@ -556,7 +566,7 @@ impl Plan {
             paths,
             seed: scene.ensemble.seed,
             chunk,
-            vars: o.variables.clone(),
+            vars,
             quantiles: o.quantiles.clone(),
             sample_paths: o.sample_paths.min(paths),
             collapsed: o.collapsed,

@@ -417,7 +417,7 @@ pub fn validate(s: &Scene) -> Result<()> {
         }
     }
     // Resolving the material catches missing constants and unknown names.
-    let iso = super::material::isothermal(&s.material, s.physics.t0)?;
+    let iso = super::material::at_t0(&s.material, s.physics.t0, s.physics.thermal)?;
     positive("material.rho", iso.rho, "kg/m^3")?;
     // Y and eta given directly were checked above; derived ones can overflow
     // (eta_m exp[B (1/T0 - 1/Tm)] at a small T0).
