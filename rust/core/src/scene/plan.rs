@@ -503,13 +503,13 @@ impl Plan {
         let dt = scene.solver.dt;
         let mut warnings = Vec::new();
         // An explicit step beyond the viscous limit amplifies v every step: the
-        // numbers would be noise (or a spurious collapse), so refuse the scene.
-        // The implicit method damps at the new v, stable at any dt.
-        let explicit = scene.solver.method != Method::Implicit;
-        // An explicit step beyond the viscous limit amplifies v every step: the
         // numbers would be noise or spurious collapses. `check` shows the plan
-        // with this warning; `run` refuses it (see `refusal`).
-        let refusal = (explicit && dt > stability.dt_limit_at_a0).then(|| {
+        // with this warning; `run` refuses it (see `refusal`). The implicit
+        // method damps at the new v, stable at any dt; the quasi-static SDE has
+        // no velocity and its own limit below.
+        let quasi = variant == Variant::QuasiStatic;
+        let explicit = scene.solver.method != Method::Implicit && !quasi;
+        let mut refusal = (explicit && dt > stability.dt_limit_at_a0).then(|| {
             format!(
                 "exceeds the explicit stability limit {:.3e} s at a0 (viscous rate {:.3e} 1/s, \
                  4 eta / (rho a0^2) times a geometric factor); the explicit solvers would blow up. \
@@ -517,6 +517,25 @@ impl Plan {
                 stability.dt_limit_at_a0, rate_a0, stability.dt_limit_at_a0
             )
         });
+        if quasi {
+            // Linearised rate of the quasi-static motion at a0 (1/s): u relaxes
+            // at Y/(2 eta), and with Y = 0 alpha at 3P/(4 eta).
+            let rate = (model.y / (2.0 * model.eta)).max(3.0 * p_max / (4.0 * model.eta));
+            if dt * rate > 1.0 {
+                refusal = Some(format!(
+                    "exceeds 1 / rate = {:.3e} s, the quasi-static relaxation time at a0 \
+                     (rate max(Y/(2 eta), 3|P|/(4 eta)) = {rate:.3e} 1/s); use dt <= {:.3e} s",
+                    1.0 / rate,
+                    0.05 / rate
+                ));
+            } else if dt * rate > 0.05 {
+                warnings.push(format!(
+                    "solver.dt = {dt:e} s is coarse against the quasi-static relaxation time \
+                     {:.3e} s: expect O(dt) bias",
+                    1.0 / rate
+                ));
+            }
+        }
         if let Some(r) = &refusal {
             warnings.push(format!("solver.dt = {dt:e} {r}; `run` refuses this scene"));
         }
@@ -530,7 +549,7 @@ impl Plan {
                 stability.dt_limit_at_collapse
             ));
         }
-        if dt > t_inertial / 20.0 {
+        if !quasi && dt > t_inertial / 20.0 {
             warnings.push(format!(
                 "solver.dt = {dt:e} s is coarse against the inertial time {t_inertial:.3e} s: expect O(dt) bias"
             ));
