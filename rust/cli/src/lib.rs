@@ -417,6 +417,30 @@ fn stop_line(stop: &Stop) -> String {
     }
 }
 
+/// The noise model in words, from its JSON form in the plan.
+fn describe_noise(n: &serde_json::Value) -> String {
+    let kind = n.get("kind").and_then(|k| k.as_str()).unwrap_or("none");
+    let num = |k: &str| n.get(k).and_then(|x| x.as_f64()).unwrap_or(f64::NAN);
+    let white = n.get("white").and_then(|w| w.as_bool()).unwrap_or(false);
+    let structure = if white { "white" } else { "uniform" };
+    match kind {
+        "none" => "none (one deterministic path)".into(),
+        "uniform" => format!("uniform, sigma0 = {:e} Pa s^0.5", num("sigma")),
+        "white" => format!("white, sigma0 = {:e} Pa m^0.5 s^0.5", num("sigma")),
+        "constant" => format!("{structure}, sigma0 = {:e}", num("sigma")),
+        "draft_fd" => format!(
+            "draft fluctuation-dissipation ({structure}): c_fd = {:e}, sigma_m = {:e} Pa s^0.5",
+            num("c_fd"),
+            num("sigma_m")
+        ),
+        "fdt" => format!(
+            "consistent fluctuation-dissipation: theta = {:e} J",
+            num("theta")
+        ),
+        other => other.to_string(),
+    }
+}
+
 /// The plan as `check` prints it.
 pub fn describe(plan: &Plan, info: &stochpore_core::scene::plan::PlanInfo) -> String {
     let mut s = String::new();
@@ -436,18 +460,19 @@ pub fn describe(plan: &Plan, info: &stochpore_core::scene::plan::PlanInfo) -> St
             m.rho, m.y, m.eta
         ),
     );
-    line(
-        "noise",
-        match info.noise {
-            stochpore_core::noise::NoiseGain::None => "none (one deterministic path)".to_string(),
-            stochpore_core::noise::NoiseGain::Uniform { sigma } => {
-                format!("uniform, sigma0 = {sigma:e} Pa s^0.5")
-            }
-            stochpore_core::noise::NoiseGain::White { sigma } => {
-                format!("white, sigma0 = {sigma:e} Pa m^0.5 s^0.5")
-            }
-        },
-    );
+    for r in &info.reasons {
+        line("why", r.clone());
+    }
+    if let Some(t) = &info.thermal_material {
+        line(
+            "thermal material",
+            format!(
+                "Y1 = {:.4e} Pa, Tm = {} K, eta_m = {:.4e} Pa s, B = {} K, cv = {} J/(kg K)",
+                t.y1, t.tm, t.eta_m, t.b, t.cv
+            ),
+        );
+    }
+    line("noise", describe_noise(&info.noise));
     line(
         "solver",
         format!("{:?} (strong order {})", info.solver, info.strong_order).to_lowercase(),
@@ -566,12 +591,47 @@ pub fn summary(plan: &Plan, t: &Tables, threads: usize, secs: f64) -> String {
             s.push('\n');
         }
     }
-    let frac = f64s(&t.events, "fraction");
-    s.push_str(&format!(
-        "\ncollapsed by t_end = {:.4e} s: {:.4} (sem {:.2e})\n",
-        plan.grid.times[nt - 1],
-        frac[nt - 1],
-        f64s(&t.events, "sem")[nt - 1]
-    ));
+    let (frac, sem) = (f64s(&t.events, "fraction"), f64s(&t.events, "sem"));
+    let (events, hit) = (strs(&t.events, "event"), f64s(&t.events, "t_hit_mean"));
+    s.push('\n');
+    // Rows run over the output times per event: the last of each block is t_end.
+    for r in (nt - 1..events.len()).step_by(nt) {
+        s.push_str(&format!(
+            "{} by t_end = {:.4e} s: {:.4} (sem {:.2e}), mean hitting time {:.4e} s\n",
+            events[r],
+            plan.grid.times[nt - 1],
+            frac[r],
+            sem[r],
+            hit[r]
+        ));
+    }
+    if let (Some(b), Some(w)) = (
+        rows_for(t, "balance").last().copied(),
+        rows_for(t, "work").last().copied(),
+    ) {
+        let mean = f64s(&t.moments, "mean");
+        s.push_str(&format!(
+            "energy balance at t_end: mean(work - kinetic - heat) = {:.4e} J ({:.3e} of the mean work)\n",
+            mean[b],
+            mean[b] / mean[w]
+        ));
+    }
     s
+}
+
+/// Rows of the moments table of one variable, in time order.
+fn rows_for(t: &Tables, var: &str) -> Vec<usize> {
+    strs(&t.moments, "variable")
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| *v == var)
+        .map(|(i, _)| i)
+        .collect()
+}
+
+fn strs<'a>(t: &'a stochpore_core::ensemble::Table, name: &str) -> &'a [String] {
+    match t.column(name) {
+        Some(ColumnData::Str(v)) => v,
+        _ => &[],
+    }
 }

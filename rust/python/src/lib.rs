@@ -158,6 +158,7 @@ fn outcome_dict<'py>(
     out.set_item("events", table_dict(py, o.tables.events)?)?;
     out.set_item("paths", table_dict(py, o.tables.paths)?)?;
     out.set_item("histograms", table_dict(py, o.tables.histograms)?)?;
+    out.set_item("profiles", table_dict(py, o.tables.profiles)?)?;
     let stop = PyDict::new(py);
     stop.set_item("paths", o.stop.paths)?;
     stop.set_item("target_met", o.stop.target_met)?;

@@ -10,6 +10,7 @@ pub mod accum;
 pub mod checkpoint;
 mod iso_lanes;
 pub mod monitor;
+pub mod pore_path;
 mod runner;
 pub mod sampler;
 pub mod table;
