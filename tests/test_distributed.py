@@ -131,3 +131,20 @@ def test_a_worker_killed_mid_run_is_retried_and_the_table_is_unchanged() -> None
         # The nanny started a fresh worker process in its place.
         assert pid not in c.run(os.getpid).values()
     assert_same_result(res, local(sc, paths=2048, seed=9))
+
+
+def test_quasi_static_and_thermal_variants(client) -> None:
+    # The path-model samplers (quasi-static SDE in a; thermal shells with profiles)
+    # go through the same ranges and merge.
+    qs = small_scene(material={"Y": 0.0}, physics={"inertia": False},
+                     noise={"sigma0": 2e3}, loading={"P": 2e8})
+    assert qs.plan()["variant"] == "quasi-static"
+    assert_same_result(stochpore.distributed.run(qs, client, paths=300, seed=4, chunk=64),
+                       local(qs, paths=300, seed=4))
+    th = stochpore.Scene.builtin("hmx-hotspot").replace(
+        physics={"shells": 8}, output={"t_end": 2e-9, "times": 3})
+    dist = stochpore.distributed.run(th, client, paths=130, seed=2, chunk=64)
+    ref = local(th, paths=130, seed=2)
+    assert_same_result(dist, ref)
+    assert ref.profile_table.height > 0
+    assert_bitwise(dist.profile_table, ref.profile_table)
