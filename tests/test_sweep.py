@@ -105,6 +105,12 @@ def test_cli_sweep_writes_the_same_table(tmp_path, table, capfd) -> None:
                                   "loading.P=1e9", "--paths", "64", "-q"]) == 0
     text = capfd.readouterr().out
     assert text.splitlines()[0].startswith("loading.P,t,variable,n,mean")
+    assert stochpore._native.cli(["stochpore", "sweep", str(scene_file), "--set",
+                                  "noise.spatial=uniform,white", "--paths", "64", "-q",
+                                  "--table", "events"]) == 0
+    lines = capfd.readouterr().out.splitlines()
+    assert lines[0].startswith("noise.spatial,t,event,count,n,fraction")
+    assert {ln.split(",")[0] for ln in lines[1:]} == {"uniform", "white"}
 
 
 @pytest.mark.parametrize(

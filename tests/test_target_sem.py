@@ -120,3 +120,9 @@ def test_cli_reports_the_stop(tmp_path, capfd) -> None:
     tgt = pl.read_csv(tmp_path / "r.target.csv")
     assert tgt["met"].to_list() == [1, 1, 1, 1]
     assert (tgt["n"] == n).all()
+    capfd.readouterr()
+    assert stochpore._native.cli(["stochpore", "check", str(path)]) == 0
+    assert "sem <= 2e-3 |mean| in 4 cells, checked every 128 paths" in capfd.readouterr().out
+    files = run(sc, paths=20_000, seed=4).write(tmp_path / "py.csv")
+    assert tmp_path / "py.target.csv" in files
+    assert pl.read_csv(tmp_path / "py.target.csv")["met"].all()

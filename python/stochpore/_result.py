@@ -147,8 +147,8 @@ class Result:
     def write(self, path: str | os.PathLike[str]) -> list[Path]:
         """Write the tables; the format comes from the suffix (.parquet or .csv).
         The moments go to ``path``; events and sampled paths beside it as
-        ``STEM.events.EXT``, ``STEM.paths.EXT`` and ``STEM.histograms.EXT``. Returns the
-        files written."""
+        ``STEM.events.EXT``, ``STEM.paths.EXT``, ``STEM.histograms.EXT``, ``STEM.profiles.EXT``
+        and ``STEM.target.EXT`` (those that are not empty). Returns the files written."""
         p = Path(path)
         ext = p.suffix.lower()
         if ext not in (".parquet", ".csv"):
@@ -160,6 +160,8 @@ class Result:
             out.append((self.histograms, p.with_name(f"{p.stem}.histograms{ext}")))
         if self.profile_table.height:
             out.append((self.profile_table, p.with_name(f"{p.stem}.profiles{ext}")))
+        if self.target.height:
+            out.append((self.target, p.with_name(f"{p.stem}.target{ext}")))
         for frame, target in out:
             if ext == ".parquet":
                 frame.write_parquet(target)

@@ -65,8 +65,8 @@ enum Command {
         #[arg(long, requires = "checkpoint")]
         resume: bool,
     },
-    /// Run a scene over every combination of --set values; one tidy moments
-    /// table with the parameters as its first columns.
+    /// Run a scene over every combination of --set values; one tidy table
+    /// (moments by default) with the parameters as its first columns.
     Sweep {
         scene: String,
         /// A dotted scene key and its values: --set loading.P=1e9,2e9 (repeatable).
@@ -83,6 +83,9 @@ enum Command {
         /// Output file: .csv, .parquet or .json.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Which table of each run: moments, events or histograms.
+        #[arg(long, default_value = "moments", value_parser = ["moments", "events", "histograms"])]
+        table: String,
         #[arg(long, short)]
         quiet: bool,
     },
@@ -239,6 +242,7 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
             threads,
             chunk,
             out,
+            table,
             quiet,
         } => {
             if let Some(p) = &out {
@@ -273,7 +277,12 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
                     }
                     Ok(r)
                 })?;
-                let rows = tables.moments.rows();
+                let part = match table.as_str() {
+                    "events" => tables.events,
+                    "histograms" => tables.histograms,
+                    _ => tables.moments,
+                };
+                let rows = part.rows();
                 let mut t = Table::default();
                 for ax in axes.iter().enumerate() {
                     t.push(
@@ -281,7 +290,7 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
                         sweep::axis_column(ax.1, &vec![points[i][ax.0]; rows]),
                     );
                 }
-                t.columns.extend(tables.moments.columns);
+                t.columns.extend(part.columns);
                 sweep::append(&mut all, t)?;
                 if !quiet {
                     let desc: Vec<String> = axes
@@ -492,6 +501,21 @@ pub fn describe(plan: &Plan, info: &stochpore_core::scene::plan::PlanInfo) -> St
             info.paths, info.paths_requested, info.seed, info.chunk
         ),
     );
+    if let Some(t) = &plan.scene.ensemble.target_sem {
+        let bound = match (t.relative, t.absolute) {
+            (Some(r), _) => format!("sem <= {r:e} |mean|"),
+            (None, Some(a)) => format!("sem <= {a:e}"),
+            (None, None) => "?".into(),
+        };
+        line(
+            "target",
+            format!(
+                "{bound} in {} cells, checked every {} paths; paths above is the cap",
+                plan.target().ok().flatten().map_or(0, |t| t.cells.len()),
+                t.batch
+            ),
+        );
+    }
     line(
         "path-steps",
         format!("{:.3e}", info.paths as f64 * info.steps as f64),
