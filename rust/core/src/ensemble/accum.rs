@@ -101,6 +101,84 @@ fn merge_into<T>(into: &mut [T], from: &[T], f: impl Fn(&mut T, &T)) {
     }
 }
 
+/// Whether decoded accumulators fit `layout` (bytes may come from anywhere):
+/// every vector its length, every sampled value a valid cell.
+fn check_parts(
+    layout: &Layout,
+    sketches: &[CellQuantiles],
+    hists: &[Histogram],
+    hits: &[u64],
+    hit_sketches: &[CellQuantiles],
+    samples: &[Sample],
+) -> Result<()> {
+    let slots = layout.events.len() * layout.times.len();
+    let bins = layout.histogram_bins as usize;
+    check_shape(layout.value_cells(), sketches.len())?;
+    check_shape(
+        if bins == 0 { 0 } else { layout.value_cells() },
+        hists.len(),
+    )?;
+    if let Some(h) = hists.iter().find(|h| h.counts.len() != bins + 2) {
+        return Err(Error::invalid(
+            "accumulator",
+            format!("{} histogram slots", h.counts.len()),
+            format!("this scene has {bins} bins (+2 outside)"),
+        ));
+    }
+    check_shape(slots, hits.len())?;
+    check_shape(slots, hit_sketches.len())?;
+    if samples
+        .iter()
+        .any(|&(_, k, v, _)| k as usize >= layout.times.len() || v as usize >= layout.vars.len())
+    {
+        return Err(Error::invalid(
+            "accumulator",
+            "<sampled values>",
+            "a sampled value lies outside this scene's output times or variables",
+        ));
+    }
+    Ok(())
+}
+
+impl ChunkAcc {
+    /// Whether these (decoded) accumulators fit `layout`.
+    pub fn check_layout(&self, layout: &Layout) -> Result<()> {
+        check_parts(
+            layout,
+            &self.sketches,
+            &self.hists,
+            &self.hits,
+            &self.hit_sketches,
+            &self.samples,
+        )?;
+        for leaf in &self.leaves {
+            check_shape(layout.cells(), leaf.len())?;
+        }
+        Ok(())
+    }
+}
+
+impl RunAcc {
+    /// Whether these (decoded) accumulators fit `layout`.
+    pub fn check_layout(&self, layout: &Layout) -> Result<()> {
+        check_parts(
+            layout,
+            &self.sketches,
+            &self.hists,
+            &self.hits,
+            &self.hit_sketches,
+            &self.samples,
+        )?;
+        check_shape(layout.cells(), self.moments.len())?;
+        check_shape(layout.value_cells(), self.setup.specs.len())?;
+        check_shape(layout.value_cells(), self.setup.ranges.len())?;
+        if let Some(t) = &self.tail {
+            t.check_layout(layout)?;
+        }
+        Ok(())
+    }
+}
+
 fn check_shape(want: usize, got: usize) -> Result<()> {
     if want == got {
         Ok(())

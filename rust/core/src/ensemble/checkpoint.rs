@@ -225,6 +225,12 @@ mod tests {
         assert!(run_range(&p, &setup, 32, 64, 1, &c).is_err());
         assert!(decode::<ChunkAcc>(&bytes, Kind::Chunk, "chunk").is_err());
         assert!(decode::<ChunkAcc>(&bytes[..10], Kind::Setup, "chunk").is_err());
+        // Accumulators of another layout (one more histogram bin) do not merge.
+        let mut other = plan(460, 128, None);
+        other.scene.output.histogram_bins = 9;
+        let whole = run_range(&p, &setup, 0, 460, 2, &c).unwrap();
+        let e = merge_chunks(&other, setup.clone(), [whole]).err().unwrap();
+        assert!(e.to_string().contains("histogram"), "{e}");
     }
 
     #[test]

@@ -185,6 +185,7 @@ pub fn run_plan(plan: &Plan, threads: usize, control: &Control, drive: Drive) ->
 /// A checkpoint continues this plan only if it has no more paths than the
 /// plan, ends on a leaf boundary (or a kept tail), and came from the same pilot.
 fn check_resumable(plan: &Plan, acc: &RunAcc) -> Result<()> {
+    acc.check_layout(&plan.layout())?;
     let aligned = acc.paths - acc.tail.as_ref().map_or(0, |t| t.count);
     if aligned % LEAF != 0 && acc.paths < plan.paths {
         return Err(Error::invalid(
@@ -310,6 +311,7 @@ pub fn merge_chunks(
     let layout = plan.layout();
     let mut acc = RunAcc::new(&layout, setup);
     for c in chunks {
+        c.check_layout(&layout)?;
         acc.absorb(c)?;
     }
     let target = plan.target()?;
