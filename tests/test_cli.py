@@ -234,7 +234,7 @@ def test_run_json_matches_python(cli: list[str], tmp_path: Path,
     out = tmp_path / "iso.json"
     sh(cli, "run", "iso-bench", "--paths", PATHS, "--threads", 2, "--out", out)
     doc = json.loads(out.read_text())
-    assert set(doc) == {"plan", "moments", "events", "paths", "histograms"}
+    assert set(doc) == {"plan", "moments", "events", "paths", "histograms", "profiles"}
     assert doc["plan"] == Scene.builtin("iso-bench").plan(paths=PATHS, threads=2)
     assert_frame_equal(read_json_table(doc["moments"], py_result.moments), py_result.moments,
                        rel_tol=1e-12, abs_tol=0.0)
@@ -246,12 +246,13 @@ def test_run_json_matches_python(cli: list[str], tmp_path: Path,
 
 def test_run_summary(cli: list[str], py_result: stochpore.Result) -> None:
     out = sh(cli, "run", "iso-bench", "--paths", PATHS, "--threads", 2).stdout
-    assert "collapsed" in out
-    line = next(ln for ln in out.splitlines() if ln.startswith("collapsed"))
-    # "collapsed by t_end = 1.5000e-9 s: 0.7320 (sem 1.98e-2)"
+    line = next(ln for ln in out.splitlines() if ln.startswith("collapse by t_end"))
+    # "collapse by t_end = 1.5000e-9 s: 0.7320 (sem 1.98e-2), mean hitting time 1.0609e-9 s"
     frac = float(line.split(":")[1].split()[0])
     want = py_result.events["fraction"][-1]
     assert frac == pytest.approx(want, abs=5e-5)
+    hit = float(line.split("mean hitting time")[1].split()[0])
+    assert hit == pytest.approx(py_result.events["t_hit_mean"][-1], rel=1e-4)
     for var in ("a", "v", "alpha"):
         assert any(ln.split()[:2] == [var, "mean"] for ln in out.splitlines()), var
 

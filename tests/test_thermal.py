@@ -14,7 +14,6 @@ from typing import Any
 import numpy as np
 import polars as pl
 import pytest
-
 import stochpore
 from stochpore import Scene, SceneError, run
 
@@ -208,10 +207,10 @@ def test_hotspot_events_and_hitting_times(hotspot: stochpore.Result):
     assert set(e["event"].unique()) == {"collapse", "melting", "ignition"}
     last = e.group_by("event").agg(pl.col("fraction").last(), pl.col("t_hit_mean").last(),
                                    pl.col("count").last())
-    fr = dict(zip(last["event"], last["fraction"]))
+    fr = dict(zip(last["event"], last["fraction"], strict=True))
     # the hot layer melts and ignites before the pore closes
     assert fr["melting"] > 0.5 and fr["ignition"] >= fr["melting"]
-    hit = dict(zip(last["event"], last["t_hit_mean"]))
+    hit = dict(zip(last["event"], last["t_hit_mean"], strict=True))
     assert hit["ignition"] < hit["melting"] < hit["collapse"]
     for name in ("collapse", "melting", "ignition"):
         sub = e.filter(pl.col("event") == name).sort("t")

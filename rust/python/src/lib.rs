@@ -89,7 +89,7 @@ impl NativeScene {
         let mut de = pythonize::Depythonizer::from_object(d);
         let scene = stochpore_core::scene::parse::from_deserializer(&mut de)
             .map_err(|e| to_pyerr(py, e))?;
-        stochpore_core::scene::validate::validate(&scene).map_err(|e| to_pyerr(py, e))?;
+        scene.check().map_err(|e| to_pyerr(py, e))?;
         Ok(NativeScene { inner: scene })
     }
 

@@ -18,8 +18,14 @@ impl Scene {
     /// Parse and validate TOML text.
     pub fn from_toml(text: &str, origin: &str) -> Result<Scene> {
         let s = parse::from_toml(text, origin)?;
-        validate::validate(&s)?;
+        s.check()?;
         Ok(s)
+    }
+
+    /// Every value check, and whether some model variant can run the scene's
+    /// physics (the plan's choice refuses what no variant models).
+    pub fn check(&self) -> Result<()> {
+        plan::Plan::new(self, &plan::Overrides::default()).map(|_| ())
     }
 
     /// Read a scene file, or a built-in scene when `spec` is not an existing path.
@@ -38,7 +44,7 @@ impl Scene {
             })
         } else {
             let s = builtin::builtin(spec)?;
-            validate::validate(&s)?;
+            s.check()?;
             Ok(s)
         }
     }
