@@ -106,9 +106,11 @@ class Result:
 
     @property
     def diagnostics(self) -> dict[str, Any]:
-        """Run diagnostics. ``energy_balance``: for runs that track energies, the
-        largest |mean(work - kinetic - heat)| over the output times (J) and that
-        relative to the largest |mean work|, so integration drift is visible."""
+        """Run diagnostics. ``energy_balance``: for runs that track energies (thermal
+        runs always do; others when ``balance`` and ``work`` are output variables),
+        the largest |mean(work - kinetic - heat)| over the output times (J) and that
+        relative to the largest |mean work|, so integration drift is visible; None
+        when the variant does not track energies."""
         out: dict[str, Any] = {"variant": self.plan["variant"]}
         m = self.moments
         if "balance" in self.variables and "work" in self.variables:

@@ -237,7 +237,8 @@ fn describe_noise(n: &serde_json::Value) -> String {
         "none" => "none (one deterministic path)".into(),
         "uniform" => format!("uniform, sigma0 = {:e} Pa s^0.5", num("sigma")),
         "white" => format!("white, sigma0 = {:e} Pa m^0.5 s^0.5", num("sigma")),
-        "constant" => format!("{structure}, sigma0 = {:e}", num("sigma")),
+        "constant" if white => format!("white, sigma0 = {:e} Pa m^0.5 s^0.5", num("sigma")),
+        "constant" => format!("uniform, sigma0 = {:e} Pa s^0.5", num("sigma")),
         "draft_fd" => format!(
             "draft fluctuation-dissipation ({structure}): c_fd = {:e}, sigma_m = {:e} Pa s^0.5",
             num("c_fd"),
