@@ -7,7 +7,7 @@ use crate::brownian::PathNoise;
 use crate::error::{Error, Result};
 use crate::lanes::Real;
 use crate::models::pore_quasi::PoreQuasi;
-use crate::models::pore_thermal::{PoreThermal, kinetic_energy};
+use crate::models::pore_thermal::{PoreThermal, cbrt, kinetic_energy};
 use crate::models::{Forces, SecondOrder};
 use crate::scene::plan::Plan;
 use crate::scene::{Collapsed, Method, Var};
@@ -55,6 +55,9 @@ struct PathState {
     /// T_surface (K) at the end of the last step, for event crossings.
     t_surface: f64,
     reached: [bool; 3],
+    /// Per-cell buffers reused by every step: heating rates at the two Heun
+    /// stages and the predicted temperatures.
+    scratch: [Vec<f64>; 3],
 }
 
 impl<'p> PorePath<'p> {
@@ -84,21 +87,23 @@ impl<'p> PorePath<'p> {
         let k = th.mat.closed_form_exponent();
         let a3 = a * a * a;
         for (i, t) in out.iter_mut().enumerate() {
-            let r = (a3 + th.cells.centres[i]).cbrt();
+            let r = cbrt(a3 + th.cells.centres[i]);
             let ratio = (r / th.cells.r0[i]).min(1.0);
-            *t = th.mat.tm - (th.mat.tm - th.t0) * Real::exp(k * ratio.ln());
+            *t = th.mat.tm - (th.mat.tm - th.t0) * Real::exp(k * Real::ln(ratio));
         }
     }
 
-    /// Forces and heating rates (K/s; empty for isothermal) at a state.
-    fn rates(&self, a: f64, v: f64, p: f64, temps: &[f64]) -> (Forces<f64>, Vec<f64>) {
+    /// Forces at a state; heating rates (K/s) into `heating` (left empty
+    /// unless the cells carry heating ODEs).
+    fn rates(&self, a: f64, v: f64, p: f64, temps: &[f64], heating: &mut Vec<f64>) -> Forces<f64> {
         match self.model {
-            PathModel::Isothermal => (self.plan.model.forces(a, v, p), Vec::new()),
-            PathModel::Shells(th) => {
-                let r = th.rates(a, v, p, temps);
-                (r.forces, r.heating)
+            PathModel::Isothermal => self.plan.model.forces(a, v, p),
+            PathModel::Shells(th) => th.rates(a, v, p, temps, heating),
+            PathModel::ClosedForm(th) => {
+                let f = th.rates(a, v, p, temps, heating);
+                heating.clear();
+                f
             }
-            PathModel::ClosedForm(th) => (th.rates(a, v, p, temps).forces, Vec::new()),
             PathModel::Quasi(_) => unreachable!("the quasi-static path has no forces"),
         }
     }
@@ -127,7 +132,8 @@ impl<'p> PorePath<'p> {
             let _ = t;
             return;
         }
-        let (f0, heat0) = self.rates(s.a, s.v, p0, &s.temps);
+        let mut heat0 = std::mem::take(&mut s.scratch[0]);
+        let f0 = self.rates(s.a, s.v, p0, &s.temps, &mut heat0);
         let hr = h;
         let old = (s.a, s.v);
         match self.plan.method {
@@ -154,8 +160,8 @@ impl<'p> PorePath<'p> {
                         s.heat += self.iso_dissipation(&f0, old.0, v) * hr;
                     }
                     PathModel::Shells(th) => {
-                        let r = th.rates(old.0, v, p0, &s.temps).heating;
-                        for (t, r) in s.temps.iter_mut().zip(&r) {
+                        th.rates(old.0, v, p0, &s.temps, &mut heat0);
+                        for (t, r) in s.temps.iter_mut().zip(&heat0) {
                             *t += r * hr;
                         }
                     }
@@ -170,22 +176,20 @@ impl<'p> PorePath<'p> {
                     // Outside the domain: end the path with the predictor.
                     s.a = a_pred;
                     s.v = v_pred;
+                    s.scratch[0] = heat0;
                     return;
                 }
-                let t_pred: Vec<f64> = match self.model {
+                let mut t_pred = std::mem::take(&mut s.scratch[1]);
+                t_pred.clear();
+                match self.model {
                     PathModel::ClosedForm(th) => {
-                        let mut t = s.temps.clone();
-                        self.closed_form(th, a_pred, &mut t);
-                        t
+                        t_pred.resize(s.temps.len(), 0.0);
+                        self.closed_form(th, a_pred, &mut t_pred);
                     }
-                    _ => s
-                        .temps
-                        .iter()
-                        .zip(&heat0)
-                        .map(|(t, r)| t + r * hr)
-                        .collect(),
-                };
-                let (f1, heat1) = self.rates(a_pred, v_pred, p1, &t_pred);
+                    _ => t_pred.extend(s.temps.iter().zip(&heat0).map(|(t, r)| t + r * hr)),
+                }
+                let mut heat1 = std::mem::take(&mut s.scratch[2]);
+                let f1 = self.rates(a_pred, v_pred, p1, &t_pred, &mut heat1);
                 let v = (s.v
                     + 0.5 * (f0.drift(s.v) + f1.drift(v_pred)) * hr
                     + 0.5 * (f0.noise + f1.noise) * dw)
@@ -203,8 +207,11 @@ impl<'p> PorePath<'p> {
                     *t += 0.5 * (r0 + r1) * hr;
                 }
                 s.v = v;
+                s.scratch[1] = t_pred;
+                s.scratch[2] = heat1;
             }
         }
+        s.scratch[0] = heat0;
     }
 
     fn heat(&self, s: &PathState) -> f64 {
@@ -268,7 +275,7 @@ impl<'p> PorePath<'p> {
             let a3 = s.a * s.a * s.a;
             for (i, t) in s.temps.iter().enumerate() {
                 rec.value(path, k, nv + 2 * i, *t);
-                rec.value(path, k, nv + 2 * i + 1, (a3 + th.cells.centres[i]).cbrt());
+                rec.value(path, k, nv + 2 * i + 1, cbrt(a3 + th.cells.centres[i]));
             }
         }
         Ok(())
@@ -321,6 +328,7 @@ impl<'p> PorePath<'p> {
             impact: 0.0,
             t_surface: plan.scene.physics.t0,
             reached: [false; 3],
+            scratch: std::array::from_fn(|_| Vec::with_capacity(n)),
         };
         let mut prev_temps = s.temps.clone();
         if plan.grid.record_initial {

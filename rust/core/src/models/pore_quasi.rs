@@ -47,7 +47,7 @@ impl PoreQuasi {
         let x = sh.x;
         let x3 = x * x * x;
         // 1 - x^3 = -expm1(-3 ln(b/a)): no cancellation when a << b.
-        let one_m_x3 = -(-3.0 * sh.ln_ba).exp_m1();
+        let one_m_x3 = -Real::exp_m1(-3.0 * sh.ln_ba);
         let mobility = a / (4.0 * m.eta * one_m_x3);
         let drive = (-p).coulomb(2.0 * m.y * sh.ln_ba);
         let g = m.noise.gain(a, sh.ln_ba);

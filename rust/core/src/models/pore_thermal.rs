@@ -19,7 +19,7 @@
 use super::Forces;
 use super::SecondOrder;
 use super::pore_iso::PoreIso;
-use crate::lanes::Real;
+use crate::lanes::{Lanes, Real, WIDTH};
 use crate::noise::structure;
 use crate::scene::Spatial;
 
@@ -59,6 +59,19 @@ impl ThermalMaterial {
             0.0
         } else {
             self.eta_m * Real::exp(self.b * (1.0 / t - 1.0 / self.tm))
+        }
+    }
+
+    /// Viscosity of four cells at once (Pa s), the same bits as `viscosity`.
+    #[inline]
+    pub fn viscosity_lanes(&self, t: Lanes) -> Lanes {
+        if self.eta_m == 0.0 {
+            Lanes::splat(0.0)
+        } else {
+            Lanes::splat(self.eta_m)
+                * Real::exp(
+                    Lanes::splat(self.b) * (Lanes::splat(1.0) / t - Lanes::splat(1.0 / self.tm)),
+                )
         }
     }
 
@@ -135,21 +148,21 @@ pub struct Cells {
 
 impl Cells {
     pub fn new(n: usize, vol: f64, a0: f64, a_min: f64) -> Self {
-        let m_s = a_min.powi(3);
-        let span = (vol / m_s).ln_1p();
+        let m_s = a_min * a_min * a_min;
+        let span = Real::ln_1p(vol / m_s);
         let at = |j: usize| {
             if j == n {
                 vol
             } else {
-                m_s * (span * j as f64 / n as f64).exp_m1()
+                m_s * Real::exp_m1(span * j as f64 / n as f64)
             }
         };
         let edges: Vec<f64> = (0..=n).map(at).collect();
         let dm = edges.windows(2).map(|e| e[1] - e[0]).collect();
         let centres: Vec<f64> = (0..n)
-            .map(|i| m_s * (span * (i as f64 + 0.5) / n as f64).exp_m1())
+            .map(|i| m_s * Real::exp_m1(span * (i as f64 + 0.5) / n as f64))
             .collect();
-        let r0 = centres.iter().map(|m| (a0.powi(3) + m).cbrt()).collect();
+        let r0 = centres.iter().map(|m| cbrt(a0 * a0 * a0 + m)).collect();
         Cells {
             edges,
             dm,
@@ -168,16 +181,6 @@ impl Cells {
     }
 }
 
-/// Per-cell weights at pore radius a.
-pub struct Weights {
-    /// w_i (dimensionless).
-    pub w: Vec<f64>,
-    /// u_i (1/m^3).
-    pub u: Vec<f64>,
-    /// r_i at cell edges (m).
-    pub r_edge: Vec<f64>,
-}
-
 #[derive(Debug, Clone, PartialEq)]
 pub struct PoreThermal {
     pub mat: ThermalMaterial,
@@ -191,14 +194,6 @@ pub struct PoreThermal {
     pub noise: FieldNoise,
     /// The inertial and geometric part, with Y = eta = 0 and no noise.
     pub bare: PoreIso,
-}
-
-/// Derivatives of one path's state.
-pub struct Rates {
-    pub forces: Forces<f64>,
-    /// Heating rate per cell (K/s) at the velocity given, before any friction
-    /// projection.
-    pub heating: Vec<f64>,
 }
 
 impl PoreThermal {
@@ -231,45 +226,52 @@ impl PoreThermal {
         }
     }
 
-    pub fn weights(&self, a: f64) -> Weights {
+    /// Forces on (a, v) at temperatures `temps` (K) under pressure p (Pa);
+    /// the cells' heating rates (K/s) go to `heating` (its old contents are
+    /// dropped, its allocation kept: this runs every stage of every step).
+    pub fn rates(
+        &self,
+        a: f64,
+        v: f64,
+        p: f64,
+        temps: &[f64],
+        heating: &mut Vec<f64>,
+    ) -> Forces<f64> {
         let a3 = a * a * a;
-        // Edge radii only for the draft's strength, which integrates over r.
-        let r_edge: Vec<f64> = if matches!(self.noise, FieldNoise::DraftFd { .. }) {
-            self.cells.edges.iter().map(|m| (a3 + m).cbrt()).collect()
-        } else {
-            Vec::new()
-        };
-        let mut w = Vec::with_capacity(self.cells.len());
-        let mut u = Vec::with_capacity(self.cells.len());
-        for e in self.cells.edges.windows(2) {
-            let (lo, hi) = (a3 + e[0], a3 + e[1]);
-            // ln(hi/lo) = ln(1 + dm/lo): exact for thin cells too.
-            w.push(((e[1] - e[0]) / lo).ln_1p());
-            u.push((e[1] - e[0]) / (lo * hi));
-        }
-        Weights { w, u, r_edge }
-    }
-
-    /// Forces on (a, v) and heating rates of the cells at temperatures `temps`
-    /// (K) under pressure p (Pa).
-    pub fn rates(&self, a: f64, v: f64, p: f64, temps: &[f64]) -> Rates {
-        let wt = self.weights(a);
-        let (mut fric, mut visc, mut fd, mut eta_u) = (0.0, 0.0, 0.0, 0.0);
+        let (mut fric, mut visc, mut fd) = (0.0, 0.0, 0.0);
         let rc = 1.0 / (self.mat.rho * self.mat.cv);
         let a2v = a * a * v.abs();
-        let mut heating = Vec::with_capacity(temps.len());
-        for (i, &ti) in temps.iter().enumerate() {
-            let (y, eta) = (self.mat.yield_stress(ti), self.mat.viscosity(ti));
-            fric += y * wt.w[i];
-            visc += eta * wt.u[i];
-            heating.push(
-                (2.0 * y * a2v * wt.w[i] + 12.0 * eta * a2v * a2v * wt.u[i]) * rc
-                    / self.cells.dm[i],
-            );
-            if let FieldNoise::DraftFd { .. } = self.noise {
-                fd += 2.0 * ti * eta * (wt.r_edge[i + 1] - wt.r_edge[i]);
+        let draft = matches!(self.noise, FieldNoise::DraftFd { .. });
+        // Edge radii only for the draft's strength, which integrates over r.
+        let mut r_lo = if draft { cbrt(a3) } else { 0.0 };
+        heating.clear();
+        // The log and exp kernels cost the same for four lanes as for one:
+        // cells go through them four at a time.
+        let n = temps.len();
+        for c in (0..n).step_by(WIDTH) {
+            let k = WIDTH.min(n - c);
+            let (mut dm, mut lo, mut tt) = ([0.0; WIDTH], [1.0; WIDTH], [self.mat.tm; WIDTH]);
+            for j in 0..k {
+                dm[j] = self.cells.dm[c + j];
+                lo[j] = a3 + self.cells.edges[c + j];
+                tt[j] = temps[c + j];
             }
-            eta_u += eta * wt.u[i];
+            // ln(hi/lo) = ln(1 + dm/lo): exact for thin cells too.
+            let w = Real::ln_1p(Lanes::new(dm) / Lanes::new(lo)).to_array();
+            let eta = self.mat.viscosity_lanes(Lanes::new(tt)).to_array();
+            for j in 0..k {
+                let hi = lo[j] + dm[j];
+                let u = dm[j] / (lo[j] * hi);
+                let y = self.mat.yield_stress(tt[j]);
+                fric += y * w[j];
+                visc += eta[j] * u;
+                heating.push((2.0 * y * a2v * w[j] + 12.0 * eta[j] * a2v * a2v * u) * rc / dm[j]);
+                if draft {
+                    let r_hi = cbrt(hi);
+                    fd += 2.0 * tt[j] * eta[j] * (r_hi - r_lo);
+                    r_lo = r_hi;
+                }
+            }
         }
         let shell = self.bare.shell(a);
         let base = self.bare.forces(a, v, p);
@@ -282,21 +284,19 @@ impl PoreThermal {
                 white,
             } => structure(
                 white,
-                (c_fd * fd + sigma_m * sigma_m).sqrt(),
+                Real::sqrt(c_fd * fd + sigma_m * sigma_m),
                 a,
                 shell.ln_ba,
             ),
-            FieldNoise::Fdt { theta } => (2.0 * theta * eta_u / std::f64::consts::PI).sqrt(),
+            // gamma / (16 pi a^4) = sum eta_i u_i
+            FieldNoise::Fdt { theta } => Real::sqrt(2.0 * theta * visc / std::f64::consts::PI),
         };
-        Rates {
-            forces: Forces {
-                accel: base.accel,
-                // 4 a^2 v sum eta_i u_i over rho a (1 - a/b)
-                damping: 4.0 * a * a * visc * shell.inv_m,
-                friction: (2.0 / 3.0) * fric * shell.inv_m,
-                noise: -gain * shell.inv_m,
-            },
-            heating,
+        Forces {
+            accel: base.accel,
+            // 4 a^2 v sum eta_i u_i over rho a (1 - a/b)
+            damping: 4.0 * a * a * visc * shell.inv_m,
+            friction: (2.0 / 3.0) * fric * shell.inv_m,
+            noise: -gain * shell.inv_m,
         }
     }
 
@@ -330,16 +330,23 @@ impl PoreThermal {
     /// `a` itself when no material is that hot.
     pub fn hotspot_radius(&self, a: f64, temps: &[f64], hot: f64) -> f64 {
         let a3 = a * a * a;
-        let r = |i: usize| (a3 + self.cells.centres[i]).cbrt();
+        let r = |i: usize| cbrt(a3 + self.cells.centres[i]);
         let Some(i) = temps.iter().rposition(|&t| t >= hot) else {
             return a;
         };
         if i + 1 == temps.len() {
-            return (a3 + self.vol).cbrt();
+            return cbrt(a3 + self.vol);
         }
         let f = (temps[i] - hot) / (temps[i] - temps[i + 1]);
         r(i) + f * (r(i + 1) - r(i))
     }
+}
+
+/// x^(1/3) with the crate's kernel (the same bits on every machine).
+#[inline]
+pub fn cbrt(x: f64) -> f64 {
+    let r = Real::inv_cbrt(x);
+    x * r * r
 }
 
 /// 2 pi rho a^3 (1 - a/b) v^2 (J), from the cancellation-free geometry.
@@ -378,7 +385,7 @@ mod tests {
         );
         let temps = vec![300.0; 48];
         for (a, v, p) in [(1e-6, -20.0, 1e9), (3e-7, -300.0, 2e9), (2e-8, -1e3, 1e9)] {
-            let f = m.rates(a, v, p, &temps).forces;
+            let f = m.rates(a, v, p, &temps, &mut Vec::new());
             let g = iso.forces(a, v, p);
             for (x, y, what) in [
                 (f.accel, g.accel, "accel"),
@@ -401,16 +408,16 @@ mod tests {
         let m = PoreThermal::new(hmx(), 300.0, vol, a0, 1e-8, 32, FieldNoise::None);
         let temps: Vec<f64> = (0..32).map(|i| 300.0 + 400.0 / (1.0 + i as f64)).collect();
         let (a, v) = (4e-7, -150.0);
-        let r = m.rates(a, v, 0.0, &temps);
-        let heat_rate: f64 = r
-            .heating
+        let mut heating = Vec::new();
+        let forces = m.rates(a, v, 0.0, &temps, &mut heating);
+        let heat_rate: f64 = heating
             .iter()
             .zip(&m.cells.dm)
             .map(|(h, dm)| m.mat.rho * m.mat.cv * h * dm / 3.0)
             .sum();
         // the stress integral from the forces: friction and damping times the mass
         let mass = 1.0 / m.bare.shell(a).inv_m;
-        let stress = (r.forces.friction + r.forces.damping * v.abs()) * mass;
+        let stress = (forces.friction + forces.damping * v.abs()) * mass;
         let power = a * a * v.abs() * stress;
         assert!(
             (heat_rate - power).abs() <= 1e-12 * power,
