@@ -3,6 +3,8 @@
 //! function of (seed, path index, step time) alone, whatever thread or chunk
 //! simulates the path.
 
+pub mod tree;
+
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};

@@ -1,0 +1,261 @@
+//! One Brownian path per (seed, path, segment) at any dyadic resolution: a
+//! bisection tree of increments W and space-time Levy areas
+//! H = (1/h) int_s^u (W_r - W_s) dr - W/2 (s^0.5), which order-1.5 schemes
+//! need as Delta Z = int (W_r - W_s) dr = h (H + W/2).
+//!
+//! A node of length h with (W, H) splits into halves (W1, H1), (W2, H2):
+//!   W1 = W/2 + d,  W2 = W/2 - d,  H1 = e + f,  H2 = e - f,
+//!   d = 3H/2 + (sqrt(h)/4) Z1,  e = H/4 - (sqrt(h)/8) Z1,  f = sqrt(h/48) Z2,
+//! the Gaussian conditional law given W = W1 + W2 and
+//! H = (H1 + H2)/2 + (W1 - W2)/4 (both halves N(0, h/2) and N(0, h/24),
+//! independent). Refining a grid (more levels) refines the same path: a coarse
+//! leaf is exactly the parent of its two fine leaves.
+//!
+//! Random numbers: ChaCha8 keyed by the seed on stream `path`; the split of
+//! heap node n (root 1, children 2n and 2n + 1) reads 4 words at a fixed word
+//! position of its segment, so a node's draws depend on nothing but (seed,
+//! path, segment, n). Each level reads its nodes in time order through its
+//! own generator, so a sweep over the leaves costs two normals per leaf.
+//! Normals are Box-Muller on the crate's log and wide's sin/cos: the same bits
+//! on every machine.
+
+use crate::lanes::{Lanes, Real};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Deepest tree: 2^MAX_DEPTH leaves per segment.
+pub const MAX_DEPTH: u32 = 40;
+
+/// Brownian increment and space-time Levy area of one interval.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Increment {
+    /// W(u) - W(s) (s^0.5).
+    pub dw: f64,
+    /// H (s^0.5): Delta Z = h (H + dW / 2).
+    pub area: f64,
+}
+
+/// The leaves of one segment's tree at a fixed depth, in time order.
+pub struct SegmentTree {
+    seed: u64,
+    path: u64,
+    base: u128,
+    /// Segment length (s).
+    length: f64,
+    depth: u32,
+    /// Generators of the splits at each level, created on first use.
+    levels: Vec<Option<ChaCha8Rng>>,
+    /// (W, H) of the current node at each level 0..=depth.
+    node: Vec<Increment>,
+    /// The right half waiting at each level 1..=depth.
+    right: Vec<Increment>,
+    next: u64,
+}
+
+/// Segments a plan may have (ChaCha8 counts 2^68 words per stream).
+pub const MAX_SEGMENTS: u64 = 1 << 17;
+
+/// Word position of heap node n's draws in segment `segment` (4 words each;
+/// node 0 is the root's own (W, H)). Each segment owns 2^50 words, and the
+/// sequential stream of `PathNoise` stays below the first.
+fn word_pos(segment: u64, node: u64) -> u128 {
+    ((segment as u128 + 1) << 50) + 4 * node as u128
+}
+
+/// Two standard normals from two 64-bit words (Box-Muller).
+fn normals(rng: &mut ChaCha8Rng) -> (f64, f64) {
+    const SCALE: f64 = 1.0 / (1u64 << 53) as f64;
+    let u1 = ((rng.next_u64() >> 11) as f64 + 0.5) * SCALE;
+    let u2 = ((rng.next_u64() >> 11) as f64 + 0.5) * SCALE;
+    let r = (-2.0 * Real::ln(u1)).sqrt();
+    let (s, c) = Lanes::splat(std::f64::consts::TAU * u2).sin_cos();
+    (r * c.to_array()[0], r * s.to_array()[0])
+}
+
+/// The halves of a node of length h (s) with increment and area `n`.
+#[inline]
+pub fn split(n: Increment, h: f64, z1: f64, z2: f64) -> (Increment, Increment) {
+    let sh = h.sqrt();
+    let d = 1.5 * n.area + 0.25 * sh * z1;
+    let e = 0.25 * n.area - 0.125 * sh * z1;
+    let f = (h / 48.0).sqrt() * z2;
+    (
+        Increment {
+            dw: 0.5 * n.dw + d,
+            area: e + f,
+        },
+        Increment {
+            dw: 0.5 * n.dw - d,
+            area: e - f,
+        },
+    )
+}
+
+impl SegmentTree {
+    /// Segment `segment` (its index in the plan's grid) of length `length` (s),
+    /// cut into 2^depth leaves.
+    pub fn new(seed: u64, path: u64, segment: u64, length: f64, depth: u32) -> Self {
+        assert!(depth <= MAX_DEPTH, "tree depth {depth} > {MAX_DEPTH}");
+        assert!(segment < MAX_SEGMENTS, "segment {segment} >= {MAX_SEGMENTS}");
+        let base = word_pos(segment, 0);
+        let mut rng = Self::generator(seed, path, base);
+        let (z1, z2) = normals(&mut rng);
+        let root = Increment {
+            dw: length.sqrt() * z1,
+            area: (length / 12.0).sqrt() * z2,
+        };
+        let d = depth as usize;
+        SegmentTree {
+            seed,
+            path,
+            base,
+            length,
+            depth,
+            levels: (0..d).map(|_| None).collect(),
+            node: std::iter::once(root)
+                .chain(std::iter::repeat_n(root, d))
+                .collect(),
+            right: vec![root; d + 1],
+            next: 0,
+        }
+    }
+
+    fn generator(seed: u64, path: u64, pos: u128) -> ChaCha8Rng {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(path);
+        rng.set_word_pos(pos);
+        rng
+    }
+
+    /// The whole segment's (W, H).
+    pub fn root(&self) -> Increment {
+        self.node[0]
+    }
+
+    /// Leaf length (s).
+    pub fn leaf_length(&self) -> f64 {
+        self.length / (1u64 << self.depth) as f64
+    }
+
+    /// The next leaf in time order; None after the last.
+    pub fn next_leaf(&mut self) -> Option<Increment> {
+        let k = self.next;
+        let j = self.depth;
+        if k >= 1u64 << j {
+            return None;
+        }
+        self.next += 1;
+        // Levels below the deepest common ancestor of leaves k - 1 and k change.
+        let first = if k == 0 { 1 } else { j - k.trailing_zeros() };
+        for level in first..=j {
+            let l = level as usize;
+            if (k >> (j - level)) & 1 == 1 {
+                self.node[l] = self.right[l];
+                continue;
+            }
+            let parent = self.node[l - 1];
+            let h = self.length / (1u64 << (level - 1)) as f64;
+            // Parent index within its level: the leading bits of k.
+            let index = k >> (j - level + 1);
+            let heap = (1u64 << (level - 1)) + index;
+            let (seed, path, base) = (self.seed, self.path, self.base);
+            let rng = self.levels[l - 1]
+                .get_or_insert_with(|| Self::generator(seed, path, base + 4 * heap as u128));
+            let (z1, z2) = normals(rng);
+            let (left, right) = split(parent, h, z1, z2);
+            self.node[l] = left;
+            self.right[l] = right;
+        }
+        Some(self.node[j as usize])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn leaves(seed: u64, path: u64, seg: u64, len: f64, depth: u32) -> Vec<Increment> {
+        let mut t = SegmentTree::new(seed, path, seg, len, depth);
+        std::iter::from_fn(|| t.next_leaf()).collect()
+    }
+
+    #[test]
+    fn refining_keeps_the_path() {
+        // A coarse leaf is the parent of its two fine leaves: W adds up and
+        // H = (H1 + H2)/2 + (W1 - W2)/4, to rounding.
+        let len = 3e-9;
+        for depth in 0..7 {
+            let coarse = leaves(7, 11, 2, len, depth);
+            let fine = leaves(7, 11, 2, len, depth + 1);
+            assert_eq!(coarse.len() * 2, fine.len());
+            for (c, f) in coarse.iter().zip(fine.chunks(2)) {
+                let w = f[0].dw + f[1].dw;
+                let h = 0.5 * (f[0].area + f[1].area) + 0.25 * (f[0].dw - f[1].dw);
+                assert!((w - c.dw).abs() <= 1e-15 * len.sqrt(), "{depth}: W {w} vs {}", c.dw);
+                assert!((h - c.area).abs() <= 1e-15 * len.sqrt(), "{depth}: H {h} vs {}", c.area);
+            }
+        }
+    }
+
+    #[test]
+    fn the_space_time_area_is_the_integral_of_the_path() {
+        // Rebuild the root's H from 256 leaves: int_0^S (W_r - W_0) dr is the
+        // sum over leaves of h (W at the leaf start + H_leaf + dW_leaf / 2).
+        let (len, depth) = (2.0, 8);
+        let mut t = SegmentTree::new(1, 5, 0, len, depth);
+        let h = t.leaf_length();
+        let (mut w, mut integral) = (0.0, 0.0);
+        while let Some(l) = t.next_leaf() {
+            integral += h * (w + l.area + 0.5 * l.dw);
+            w += l.dw;
+        }
+        let root = t.root();
+        assert!((w - root.dw).abs() < 1e-12);
+        assert!((integral / len - 0.5 * root.dw - root.area).abs() < 1e-12);
+    }
+
+    #[test]
+    fn leaves_and_bridges_have_the_brownian_law() {
+        // Over many paths: leaves N(0, h) and H N(0, h/12), uncorrelated; the
+        // midpoint bridge W(S/2) - W(S)/2 has variance S/4 whatever H is.
+        let (len, depth, n) = (4.0, 3, 40_000);
+        let h = len / 8.0;
+        let (mut s_w, mut s_ww, mut s_hh, mut s_wh, mut s_lag, mut s_b) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for p in 0..n {
+            let l = leaves(3, p, 0, len, depth);
+            for (i, x) in l.iter().enumerate() {
+                s_w += x.dw;
+                s_ww += x.dw * x.dw;
+                s_hh += x.area * x.area;
+                s_wh += x.dw * x.area;
+                if i > 0 {
+                    s_lag += x.dw * l[i - 1].dw;
+                }
+            }
+            let half: f64 = l[..4].iter().map(|x| x.dw).sum();
+            let all: f64 = l.iter().map(|x| x.dw).sum();
+            let b = half - 0.5 * all;
+            s_b += b * b;
+        }
+        let m = (n * 8) as f64;
+        // 5 standard errors of each estimate (Gaussian fourth moments).
+        let tol = |var: f64, count: f64| 5.0 * var * (2.0 / count).sqrt();
+        assert!((s_w / m).abs() < 5.0 * (h / m).sqrt());
+        assert!((s_ww / m - h).abs() < tol(h, m), "var W {}", s_ww / m);
+        assert!((s_hh / m - h / 12.0).abs() < tol(h / 12.0, m), "var H {}", s_hh / m);
+        assert!((s_wh / m).abs() < 5.0 * (h * h / 12.0 / m).sqrt(), "cov W H");
+        let lags = (n * 7) as f64;
+        assert!((s_lag / lags).abs() < 5.0 * h / lags.sqrt(), "lag covariance");
+        let bv = s_b / n as f64;
+        assert!((bv - len / 4.0).abs() < tol(len / 4.0, n as f64), "bridge var {bv}");
+    }
+
+    #[test]
+    fn draws_depend_only_on_seed_path_and_segment() {
+        let a = leaves(9, 4, 3, 1.0, 5);
+        assert_eq!(a, leaves(9, 4, 3, 1.0, 5));
+        assert_ne!(a, leaves(9, 5, 3, 1.0, 5));
+        assert_ne!(a, leaves(9, 4, 4, 1.0, 5));
+        assert_ne!(a, leaves(10, 4, 3, 1.0, 5));
+    }
+}
