@@ -44,8 +44,7 @@ def _require_dask() -> Any:
 
 
 def _task(toml: str, setup: bytes, first: int, count: int, paths: int | None,
-          seed: int | None,
-          threads: int) -> bytes:
+          seed: int | None, threads: int) -> bytes:
     """Run on a worker: paths [first, first + count) as chunk-accumulator bytes."""
     scene = _native.NativeScene.from_toml(toml, "<dask task>")
     return _native.run_range(scene, setup, first, count, paths=paths, seed=seed,
@@ -99,6 +98,10 @@ class Job:
         self.submitted = 0
         self._chunks: list[bytes] = []
         self._submit_until(self._batch_end(0))
+        if self.target is not None:
+            # One batch ahead, so that workers keep busy while the driver merges
+            # and checks; a batch past the stop is cancelled, never merged.
+            self._submit_until(self._batch_end(self.submitted))
 
     def _batch_end(self, start: int) -> int:
         if self.target is None:
@@ -127,17 +130,24 @@ class Job:
         """Wait for every range and merge in path order. With
         ``[ensemble.target_sem]``, batches are submitted one after another and the
         target is checked after each, at the same path counts as a local run."""
+        done = 0
         while True:
-            pending = self.futures[len(self._chunks):]
-            self._chunks.extend(self.client.gather(pending))
-            done = self.submitted
+            end = self._batch_end(done)
+            batch = [f for f, (first, _) in zip(self.futures, self.ranges, strict=True)
+                     if done <= first < end]
+            self._chunks.extend(self.client.gather(batch))
+            done = end
             raw = self._merge()
             if self.target is None or raw["stop"]["target_met"] or done >= self.paths:
                 break
-            self._submit_until(self._batch_end(done))
+            self._submit_until(self._batch_end(self.submitted))
+        extra = [f for f, (first, _) in zip(self.futures, self.ranges, strict=True)
+                 if first >= done]
+        if extra:
+            self.client.cancel(extra)
         # Report the plan as a local run would: with the requested cap of paths.
         raw["plan"] = self.scene.plan(paths=self.requested, seed=self.seed)
-        raw["plan"]["tasks"] = len(self.futures)
+        raw["plan"]["tasks"] = len(self._chunks)
         raw["plan"]["task_paths"] = self.chunk
         return Result(raw)
 
