@@ -49,8 +49,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import sparse
-from scipy.sparse import linalg as sparse_linalg
 
 from ._scene import Scene
 from .errors import SceneError
@@ -202,6 +200,12 @@ def solve(
     """The density at `times` (s, ascending, from 0): `cells` finite volumes on
     [a_min, a_max] and about `steps` backward-Euler steps up to the last time
     (each output interval split evenly, so the output times are hit)."""
+    try:
+        from scipy import sparse  # type: ignore[import-untyped]
+        from scipy.sparse import linalg as sparse_linalg  # type: ignore[import-untyped]
+    except ImportError as e:
+        raise ImportError("stochpore.fokker_planck.solve needs scipy: "
+                          "pip install .[fokker-planck] (or pip install scipy)") from e
     times = np.asarray(times, float)
     if times.ndim != 1 or times.size == 0 or times[0] < 0 or np.any(np.diff(times) < 0):
         raise ValueError("times: need ascending output times >= 0 (s)")

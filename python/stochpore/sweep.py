@@ -117,14 +117,13 @@ def sweep(
         finally:
             if owned:
                 c.close()
-    frames = []
+    frames: list[pl.DataFrame] = []
     keys = list(points[0][0])
     for (point, _), res in zip(points, results, strict=True):
         df: pl.DataFrame = getattr(res, table)
-        lead = pl.DataFrame({k: [point[k]] * df.height for k in keys},
-                            strict=False) if df.height else None
-        frames.append(pl.concat([lead, df], how="horizontal") if lead is not None else None)
-    frames = [f for f in frames if f is not None]
+        if df.height:
+            lead = pl.DataFrame({k: [point[k]] * df.height for k in keys}, strict=False)
+            frames.append(pl.concat([lead, df], how="horizontal"))
     if not frames:
         return pl.DataFrame()
     return pl.concat(frames, how="vertical_relaxed")
