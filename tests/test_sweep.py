@@ -120,13 +120,15 @@ def test_cli_sweep_writes_the_same_table(tmp_path, table, capfd) -> None:
         ("geometry.a0=-1", "geometry.a0"),
         ("loading.P", "--set"),
         ("loading.P=1e9,,2e9", "--set loading.P"),
+        (["loading.P=1e9", "loading.P=2e9"], "is given twice"),
     ],
 )
 def test_cli_bad_set_exits_2_naming_it(tmp_path, capfd, arg, match) -> None:
     scene_file = tmp_path / "s.toml"
     scene_file.write_text(small_scene().to_toml())
     capfd.readouterr()
-    code = stochpore._native.cli(["stochpore", "sweep", str(scene_file), "--set", arg,
+    sets = [a for x in ([arg] if isinstance(arg, str) else arg) for a in ("--set", x)]
+    code = stochpore._native.cli(["stochpore", "sweep", str(scene_file), *sets,
                                   "--paths", "64", "-q"])
     assert code == 2
     assert match in capfd.readouterr().err

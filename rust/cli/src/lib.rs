@@ -253,6 +253,15 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
                 .iter()
                 .map(|s| sweep::parse_axis(s))
                 .collect::<stochpore_core::Result<Vec<_>>>()?;
+            for (i, a) in axes.iter().enumerate() {
+                if axes[..i].iter().any(|b| b.key == a.key) {
+                    return Err(Error::invalid(
+                        format!("--set {}", a.key),
+                        &set[i],
+                        "is given twice; list all its values in one --set",
+                    ));
+                }
+            }
             let threads = threads_or_default(threads);
             let points = sweep::points(&axes);
             // Every point is checked before any runs: a bad value fails fast.

@@ -148,6 +148,17 @@ pub fn run(
     let resume = if o.resume {
         Some(load(&o.path, plan)?)
     } else {
+        // Fail now, not after the first wave, if the file cannot be written.
+        let dir = o.path.parent().filter(|d| !d.as_os_str().is_empty());
+        if let Some(d) = dir.filter(|d| !d.is_dir()) {
+            return Err(io(
+                &o.path,
+                std::io::Error::new(
+                    std::io::ErrorKind::NotFound,
+                    format!("no directory {} for the checkpoint", d.display()),
+                ),
+            ));
+        }
         None
     };
     let mut saver = Saver::new(o.path.clone(), plan, o.every);
