@@ -69,9 +69,11 @@ def test_target_sem_stops_where_a_local_run_stops(client) -> None:
     assert_bitwise(dist.target, ref.target)
 
 
-def test_bad_task_size_and_client() -> None:
+def test_bad_task_size_threads_and_client(client) -> None:
     with pytest.raises(stochpore.SceneError, match="chunk = 0"):
-        stochpore.distributed._leaf_multiple("chunk", 0)
+        stochpore.distributed.run(small_scene(), client, paths=64, chunk=0)
+    with pytest.raises(stochpore.SceneError, match="threads = 0"):
+        stochpore.distributed.run(small_scene(), client, paths=64, threads=0)
     with pytest.raises(TypeError, match="tcp://10.0.0.5:8786"):
         stochpore.distributed.run(small_scene(), object(), paths=64)  # type: ignore[arg-type]
 

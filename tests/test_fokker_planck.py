@@ -89,7 +89,7 @@ class OU:
         return np.full_like(a, self.sigma)
 
 
-def test_ornstein_uhlenbeck_density_first_order_convergence() -> None:
+def test_ornstein_uhlenbeck_density_and_its_convergence() -> None:
     m = OU()
     t = [0.0, 0.2, 1.0]
     errs = []
