@@ -71,7 +71,9 @@ def test_ctrl_c_keeps_the_last_checkpoint_and_resume_completes_it(tmp_path) -> N
             assert proc.poll() is None, proc.communicate()
             assert time.monotonic() < deadline
             time.sleep(0.02)
-        time.sleep(0.3)
+        # The first save comes after one wave (~1000 paths of 60000): interrupt soon
+        # after it, long before the run could end even on a fast machine.
+        time.sleep(0.05)
         assert proc.poll() is None, "the run ended before the interrupt"
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=30)

@@ -112,12 +112,12 @@ def test_without_dask_the_error_names_the_extra(monkeypatch) -> None:
 
 @pytest.mark.slow
 def test_a_worker_killed_mid_run_is_retried_and_the_table_is_unchanged() -> None:
-    # Long enough tasks (1.2 ns, 16 ranges of 128 paths) that the kill lands mid-run.
-    sc = small_scene(output={"t_end": 1.2e-9})
+    # 16 ranges of 2048 paths x 1500 steps (tens of ms each): the kill lands mid-run.
+    sc = small_scene(output={"t_end": 1.5e-9})
     with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
                                   dashboard_address=":0") as cluster, \
             distributed.Client(cluster) as c:
-        job = stochpore.distributed.submit(sc, c, paths=2048, seed=9, chunk=128)
+        job = stochpore.distributed.submit(sc, c, paths=32768, seed=9, chunk=2048)
         deadline = time.monotonic() + 60
         while not any(f.done() for f in job.futures):
             assert time.monotonic() < deadline
@@ -132,7 +132,7 @@ def test_a_worker_killed_mid_run_is_retried_and_the_table_is_unchanged() -> None
         assert pending_at_kill > 0
         # The nanny started a fresh worker process in its place.
         assert pid not in c.run(os.getpid).values()
-    assert_same_result(res, local(sc, paths=2048, seed=9))
+    assert_same_result(res, local(sc, paths=32768, seed=9))
 
 
 def test_quasi_static_and_thermal_variants(client) -> None:
