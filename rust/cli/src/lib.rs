@@ -286,7 +286,11 @@ pub fn describe(plan: &Plan, info: &stochpore_core::scene::plan::PlanInfo) -> St
     line("noise", describe_noise(&info.noise));
     line(
         "solver",
-        format!("{:?} (strong order {})", info.solver, info.strong_order).to_lowercase(),
+        format!(
+            "{:?} (strong order {}, weak order {}, {}); brownian {:?}",
+            info.solver, info.strong_order, info.weak_order, info.calculus, info.brownian
+        )
+        .to_lowercase(),
     );
     line("dt", format!("{:e} s (largest step)", info.dt_max));
     line(

@@ -13,6 +13,52 @@ pub struct PathNoise {
     rng: ChaCha8Rng,
 }
 
+/// The Wiener increments of one path on the plan's grid, from the scene's
+/// source: the sequential stream, or the segment trees.
+pub struct PathBrownian {
+    seed: u64,
+    path: u64,
+    stream: PathNoise,
+    tree: Option<tree::SegmentTree>,
+    kind: crate::scene::BrownianKind,
+}
+
+impl PathBrownian {
+    pub fn new(kind: crate::scene::BrownianKind, seed: u64, path: u64) -> Self {
+        PathBrownian {
+            seed,
+            path,
+            stream: PathNoise::new(seed, path),
+            tree: None,
+            kind,
+        }
+    }
+
+    /// Start grid segment `index` of `length` (s) in `steps` equal steps (a
+    /// power of 2 for the tree).
+    pub fn start_segment(&mut self, index: usize, length: f64, steps: u64) {
+        if self.kind == crate::scene::BrownianKind::Tree {
+            debug_assert!(steps.is_power_of_two());
+            self.tree = Some(tree::SegmentTree::new(
+                self.seed,
+                self.path,
+                index as u64,
+                length,
+                steps.trailing_zeros(),
+            ));
+        }
+    }
+
+    /// The next step's increment W(t + h) - W(t) (s^0.5), given sqrt(h).
+    #[inline(always)]
+    pub fn increment(&mut self, sqrt_h: f64) -> f64 {
+        match &mut self.tree {
+            None => self.stream.increment(sqrt_h),
+            Some(t) => t.next_leaf().map_or(0.0, |l| l.dw),
+        }
+    }
+}
+
 impl PathNoise {
     pub fn new(seed: u64, path: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);

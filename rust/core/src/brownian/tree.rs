@@ -96,7 +96,10 @@ impl SegmentTree {
     /// cut into 2^depth leaves.
     pub fn new(seed: u64, path: u64, segment: u64, length: f64, depth: u32) -> Self {
         assert!(depth <= MAX_DEPTH, "tree depth {depth} > {MAX_DEPTH}");
-        assert!(segment < MAX_SEGMENTS, "segment {segment} >= {MAX_SEGMENTS}");
+        assert!(
+            segment < MAX_SEGMENTS,
+            "segment {segment} >= {MAX_SEGMENTS}"
+        );
         let base = word_pos(segment, 0);
         let mut rng = Self::generator(seed, path, base);
         let (z1, z2) = normals(&mut rng);
@@ -191,8 +194,16 @@ mod tests {
             for (c, f) in coarse.iter().zip(fine.chunks(2)) {
                 let w = f[0].dw + f[1].dw;
                 let h = 0.5 * (f[0].area + f[1].area) + 0.25 * (f[0].dw - f[1].dw);
-                assert!((w - c.dw).abs() <= 1e-15 * len.sqrt(), "{depth}: W {w} vs {}", c.dw);
-                assert!((h - c.area).abs() <= 1e-15 * len.sqrt(), "{depth}: H {h} vs {}", c.area);
+                assert!(
+                    (w - c.dw).abs() <= 1e-15 * len.sqrt(),
+                    "{depth}: W {w} vs {}",
+                    c.dw
+                );
+                assert!(
+                    (h - c.area).abs() <= 1e-15 * len.sqrt(),
+                    "{depth}: H {h} vs {}",
+                    c.area
+                );
             }
         }
     }
@@ -220,7 +231,8 @@ mod tests {
         // midpoint bridge W(S/2) - W(S)/2 has variance S/4 whatever H is.
         let (len, depth, n) = (4.0, 3, 40_000);
         let h = len / 8.0;
-        let (mut s_w, mut s_ww, mut s_hh, mut s_wh, mut s_lag, mut s_b) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let (mut s_w, mut s_ww, mut s_hh, mut s_wh, mut s_lag, mut s_b) =
+            (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
         for p in 0..n {
             let l = leaves(3, p, 0, len, depth);
             for (i, x) in l.iter().enumerate() {
@@ -242,12 +254,25 @@ mod tests {
         let tol = |var: f64, count: f64| 5.0 * var * (2.0 / count).sqrt();
         assert!((s_w / m).abs() < 5.0 * (h / m).sqrt());
         assert!((s_ww / m - h).abs() < tol(h, m), "var W {}", s_ww / m);
-        assert!((s_hh / m - h / 12.0).abs() < tol(h / 12.0, m), "var H {}", s_hh / m);
-        assert!((s_wh / m).abs() < 5.0 * (h * h / 12.0 / m).sqrt(), "cov W H");
+        assert!(
+            (s_hh / m - h / 12.0).abs() < tol(h / 12.0, m),
+            "var H {}",
+            s_hh / m
+        );
+        assert!(
+            (s_wh / m).abs() < 5.0 * (h * h / 12.0 / m).sqrt(),
+            "cov W H"
+        );
         let lags = (n * 7) as f64;
-        assert!((s_lag / lags).abs() < 5.0 * h / lags.sqrt(), "lag covariance");
+        assert!(
+            (s_lag / lags).abs() < 5.0 * h / lags.sqrt(),
+            "lag covariance"
+        );
         let bv = s_b / n as f64;
-        assert!((bv - len / 4.0).abs() < tol(len / 4.0, n as f64), "bridge var {bv}");
+        assert!(
+            (bv - len / 4.0).abs() < tol(len / 4.0, n as f64),
+            "bridge var {bv}"
+        );
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! `LANES` paths in lock step, `WIDTH` at a time in SIMD lanes.
 
 use super::sampler::{Layout, Recorder, Sampler};
-use crate::brownian::PathNoise;
+use crate::brownian::PathBrownian;
 use crate::error::{Error, Result};
 use crate::lanes::{Lanes, WIDTH};
 use crate::models::SecondOrder;
@@ -101,8 +101,9 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
     let a0 = plan.model.a0;
     let a_min = model.collapse_radius();
     let stochastic = !plan.model.noise.is_none();
-    let mut noise: Vec<PathNoise> = (0..lanes)
-        .map(|l| PathNoise::new(plan.seed, first + l as u64))
+    let source = plan.scene.solver.brownian;
+    let mut noise: Vec<PathBrownian> = (0..lanes)
+        .map(|l| PathBrownian::new(source, plan.seed, first + l as u64))
         .collect();
     let mut g = Group {
         first,
@@ -117,8 +118,13 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
     if plan.grid.record_initial {
         record(plan, model, &g, 0, rec)?;
     }
-    for seg in &plan.grid.segments {
+    for (si, seg) in plan.grid.segments.iter().enumerate() {
         rec.check_cancel()?;
+        if stochastic {
+            for n in noise.iter_mut() {
+                n.start_segment(si, seg.h * seg.steps as f64, seg.steps);
+            }
+        }
         for j in 0..seg.steps {
             let t = seg.t0 + j as f64 * seg.h;
             for (q, open_q) in open.iter_mut().enumerate() {

@@ -3,7 +3,7 @@
 //! quasi-static SDE. Each path's state is (a, v, T_1..T_N, work, heat).
 
 use super::sampler::{Layout, Recorder, Sampler};
-use crate::brownian::PathNoise;
+use crate::brownian::PathBrownian;
 use crate::error::{Error, Result};
 use crate::lanes::Real;
 use crate::models::pore_quasi::PoreQuasi;
@@ -316,7 +316,7 @@ impl<'p> PorePath<'p> {
         let plan = self.plan;
         let a_min = plan.model.a_min;
         let stochastic = plan.paths > 1 || !plan.noise_free();
-        let mut noise = PathNoise::new(plan.seed, path);
+        let mut noise = PathBrownian::new(plan.scene.solver.brownian, plan.seed, path);
         let n = self.thermal().map_or(0, |t| t.cells.len());
         let mut s = PathState {
             a: plan.model.a0,
@@ -334,8 +334,11 @@ impl<'p> PorePath<'p> {
         if plan.grid.record_initial {
             self.record(path, &s, 0, rec)?;
         }
-        for seg in &plan.grid.segments {
+        for (si, seg) in plan.grid.segments.iter().enumerate() {
             rec.check_cancel()?;
+            if stochastic {
+                noise.start_segment(si, seg.h * seg.steps as f64, seg.steps);
+            }
             for j in 0..seg.steps {
                 if !s.alive {
                     break;

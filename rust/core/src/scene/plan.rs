@@ -4,7 +4,7 @@
 //! loading breakpoint is a step boundary.
 
 use super::material::IsothermalMaterial;
-use super::schema::{Collapsed, Inertia, Method, Noise, Scene, Times, Var};
+use super::schema::{BrownianKind, Collapsed, Inertia, Method, Noise, Scene, Times, Var};
 use super::validate::validate;
 use crate::ensemble::LEAF;
 use crate::ensemble::pore_path::PathModel;
@@ -122,6 +122,10 @@ pub struct PlanInfo {
     pub state: String,
     pub solver: Method,
     pub strong_order: f64,
+    pub weak_order: f64,
+    /// The stochastic integral the scheme converges to.
+    pub calculus: &'static str,
+    pub brownian: BrownianKind,
     pub dt_max: f64,
     pub steps: u64,
     pub output_times: usize,
@@ -187,7 +191,11 @@ fn grid(s: &Scene, history: &PressureHistory) -> Grid {
         }
         let span = tk - t;
         // A relative slack keeps dt that divides the span exactly from adding a step.
-        let steps = ((span / dt) * (1.0 - 1e-12)).ceil().max(1.0) as u64;
+        let mut steps = ((span / dt) * (1.0 - 1e-12)).ceil().max(1.0) as u64;
+        if s.solver.brownian == BrownianKind::Tree {
+            // A segment's tree halves its steps level by level.
+            steps = steps.next_power_of_two();
+        }
         let h = span / steps as f64;
         segments.push(Segment {
             t0: t,
@@ -474,6 +482,20 @@ impl Plan {
         );
         let history = PressureHistory::new(&super::resolve::loading(&scene.loading)?);
         let grid = grid(&scene, &history);
+        if scene.solver.brownian == BrownianKind::Tree
+            && grid.segments.len() as u64 > crate::brownian::tree::MAX_SEGMENTS
+        {
+            return Err(Error::invalid(
+                "solver.brownian",
+                "tree",
+                format!(
+                    "the grid has {} segments (output times and loading breakpoints); a tree \
+                     path supports {}",
+                    grid.segments.len(),
+                    crate::brownian::tree::MAX_SEGMENTS
+                ),
+            ));
+        }
         let choice = choose_variant(&scene, &model, &noise_spec, &grid)?;
         let variant = choice.variant;
         let rate_a0 = model.viscous_rate(g.a0);
@@ -603,6 +625,29 @@ impl Plan {
         })
     }
 
+    /// (strong order, weak order, calculus) of the plan's scheme. The noise
+    /// enters v only and depends on a only, so Ito and Stratonovich agree for
+    /// the inertial variants; the quasi-static SDE is Ito.
+    pub fn orders(&self) -> (f64, f64, &'static str) {
+        use crate::solvers::{Euler, Heun, Implicit, Scheme};
+        if self.variant == Variant::QuasiStatic {
+            // Multiplicative noise in a: Euler-Maruyama is strong order 1/2.
+            return match self.method {
+                Method::Heun => (2.0, 2.0, "deterministic"),
+                _ => (0.5, 1.0, "ito"),
+            };
+        }
+        match self.method {
+            Method::Euler => (Euler::STRONG_ORDER, Euler::WEAK_ORDER, Euler::CALCULUS),
+            Method::Heun => (Heun::STRONG_ORDER, Heun::WEAK_ORDER, Heun::CALCULUS),
+            Method::Implicit => (
+                Implicit::STRONG_ORDER,
+                Implicit::WEAK_ORDER,
+                Implicit::CALCULUS,
+            ),
+        }
+    }
+
     /// Shells of a thermal plan (0 otherwise).
     pub fn cells(&self) -> usize {
         match &self.path_model {
@@ -704,13 +749,10 @@ impl Plan {
                 _ => "a (m), v (m/s)".into(),
             },
             solver: self.method,
-            strong_order: match self.method {
-                Method::Euler => <crate::solvers::Euler as crate::solvers::Scheme>::STRONG_ORDER,
-                Method::Heun => <crate::solvers::Heun as crate::solvers::Scheme>::STRONG_ORDER,
-                Method::Implicit => {
-                    <crate::solvers::Implicit as crate::solvers::Scheme>::STRONG_ORDER
-                }
-            },
+            strong_order: self.orders().0,
+            weak_order: self.orders().1,
+            calculus: self.orders().2,
+            brownian: self.scene.solver.brownian,
             dt_max: self.scene.solver.dt,
             steps: self.grid.total_steps,
             output_times: self.grid.times.len(),

@@ -339,6 +339,26 @@ pub struct Solver {
     pub method: Method,
     /// Largest step (s); each interval between output times is split evenly.
     pub dt: f64,
+    /// Where the Wiener increments come from.
+    #[serde(default, skip_serializing_if = "BrownianKind::is_stream")]
+    pub brownian: BrownianKind,
+}
+
+/// `stream`: one normal per step in step order (fastest; changing dt draws
+/// a new path). `tree`: a bisection tree per segment between output times, so
+/// halving dt refines the same path (steps per segment become powers of 2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BrownianKind {
+    #[default]
+    Stream,
+    Tree,
+}
+
+impl BrownianKind {
+    pub fn is_stream(&self) -> bool {
+        *self == BrownianKind::Stream
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -12,6 +12,7 @@ impl Scheme for Euler {
     const NAME: &'static str = "euler";
     const STRONG_ORDER: f64 = 1.0;
     const WEAK_ORDER: f64 = 1.0;
+    const CALCULUS: &'static str = "ito";
     const DETERMINISTIC_ORDER: f64 = 1.0;
     const STAGES: usize = 1;
 

@@ -14,6 +14,7 @@ impl Scheme for Heun {
     const NAME: &'static str = "heun";
     const STRONG_ORDER: f64 = 1.0;
     const WEAK_ORDER: f64 = 1.0;
+    const CALCULUS: &'static str = "stratonovich";
     const DETERMINISTIC_ORDER: f64 = 2.0;
     const STAGES: usize = 2;
 

@@ -27,6 +27,7 @@ impl Scheme for Implicit {
     const NAME: &'static str = "implicit";
     const STRONG_ORDER: f64 = 1.0;
     const WEAK_ORDER: f64 = 1.0;
+    const CALCULUS: &'static str = "ito";
     const DETERMINISTIC_ORDER: f64 = 1.0;
     const STAGES: usize = 1;
 

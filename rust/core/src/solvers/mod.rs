@@ -27,6 +27,9 @@ pub trait Scheme: Copy + Send + Sync + 'static {
     /// Strong order for additive noise.
     const STRONG_ORDER: f64;
     const WEAK_ORDER: f64;
+    /// The stochastic integral it converges to: "ito" or "stratonovich"
+    /// (the same here: g depends on a only and a carries no noise).
+    const CALCULUS: &'static str;
     /// Order on deterministic (noise-free) problems.
     const DETERMINISTIC_ORDER: f64;
     /// Drift evaluations per step.
