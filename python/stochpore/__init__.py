@@ -16,6 +16,7 @@ from ._result import Result
 from ._run import run
 from ._scene import Scene
 from .errors import SceneError, SimulationError, StochporeError
+from .work_precision import work_precision
 
 __version__: str = _native.__version__
 
@@ -40,5 +41,6 @@ __all__ = [
     "builtin_scenes",
     "materials",
     "run",
+    "work_precision",
     "__version__",
 ]
