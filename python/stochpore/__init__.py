@@ -17,6 +17,7 @@ from ._run import run
 from ._scene import Scene
 from .errors import SceneError, SimulationError, StochporeError
 from .sweep import sweep
+from .work_precision import work_precision
 
 __version__: str = _native.__version__
 
@@ -44,5 +45,6 @@ __all__ = [
     "distributed",
     "run",
     "sweep",
+    "work_precision",
     "__version__",
 ]
