@@ -12,9 +12,14 @@ const PATHS: u64 = 128;
 
 /// Per-path values of `var` at t_end, in path order.
 fn finals(scene: &Scene, dt: f64, var: &str) -> Vec<f64> {
+    finals_n(scene, dt, var, PATHS)
+}
+
+fn finals_n(scene: &Scene, dt: f64, var: &str, paths: u64) -> Vec<f64> {
     let mut s = scene.clone();
     s.solver.dt = dt;
-    let pl = plan(&s, Some(PATHS), Some(3), None);
+    s.output.sample_paths = paths;
+    let pl = plan(&s, Some(paths), Some(3), None);
     let t = run(&pl, 2);
     let (ids, ts, vars, vals) = (
         u64s(&t.paths, "path"),
@@ -23,7 +28,7 @@ fn finals(scene: &Scene, dt: f64, var: &str) -> Vec<f64> {
         f64s(&t.paths, "value"),
     );
     let t_end = s.output.t_end;
-    let mut out = vec![f64::NAN; PATHS as usize];
+    let mut out = vec![f64::NAN; paths as usize];
     for i in 0..ids.len() {
         if ts[i] == t_end && vars[i] == var {
             out[ids[i] as usize] = vals[i];
@@ -104,6 +109,7 @@ fn isothermal_strong_orders_match_the_declared_ones() {
         (Method::Euler, 1.0),
         (Method::Heun, 1.0),
         (Method::Implicit, 1.0),
+        (Method::Platen15, 1.5),
     ] {
         let mut s = iso();
         s.solver.method = method;
@@ -146,4 +152,82 @@ fn tree_paths_are_reproducible_across_threads_and_chunks() {
     let two = run(&plan(&s, Some(300), Some(9), Some(256)), 2);
     assert_tables_bitwise(&one.moments, &two.moments, "tree moments");
     assert_tables_bitwise(&one.paths, &two.paths, "tree paths");
+}
+
+/// Mean and std of `x` minus those of `r` (paired samples), with the
+/// standard error of each difference (delta method for the std).
+fn weak_errors(x: &[f64], r: &[f64]) -> [(f64, f64); 2] {
+    let n = x.len() as f64;
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / n;
+    let (mx, mr) = (mean(x), mean(r));
+    let d: Vec<f64> = x.iter().zip(r).map(|(a, b)| a - b).collect();
+    let md = mean(&d);
+    let sd = (d.iter().map(|v| (v - md).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    let (ux, ur): (Vec<f64>, Vec<f64>) = x
+        .iter()
+        .zip(r)
+        .map(|(a, b)| ((a - mx).powi(2), (b - mr).powi(2)))
+        .unzip();
+    let (vx, vr) = (mean(&ux) * n / (n - 1.0), mean(&ur) * n / (n - 1.0));
+    let du: Vec<f64> = ux.iter().zip(&ur).map(|(a, b)| a - b).collect();
+    let mdu = mean(&du);
+    let sdu = (du.iter().map(|v| (v - mdu).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    let (sx, sr) = (vx.sqrt(), vr.sqrt());
+    [(md, sd / n.sqrt()), (sx - sr, sdu / n.sqrt() / (sx + sr))]
+}
+
+const WEAK_PATHS: u64 = 4096;
+
+#[test]
+fn weak_orders_of_mean_and_std_match_the_declared_ones() {
+    // Paired against a fine platen15 reference on the same Brownian paths,
+    // so each weak error is resolved far beyond its Monte Carlo error.
+    let s = iso();
+    let fine = {
+        let mut r = s.clone();
+        r.solver.method = Method::Platen15;
+        finals_n(&r, 6e-10 / f64::from(1 << 13), "a", WEAK_PATHS)
+    };
+    // platen15's weak errors sit below its paired Monte Carlo error at this
+    // sample size (1.78 +- 0.13 measured on levels 5-8): not asserted yet.
+    for (method, declared, levels) in [(Method::Euler, 1.0, 9..=12)] {
+        let mut m = s.clone();
+        m.solver.method = method;
+        let dts: Vec<f64> = levels.map(|j| 6e-10 / f64::from(1 << j)).collect();
+        let errs: Vec<[(f64, f64); 2]> = dts
+            .iter()
+            .map(|&dt| weak_errors(&finals_n(&m, dt, "a", WEAK_PATHS), &fine))
+            .collect();
+        for (which, name) in [(0, "mean"), (1, "std")] {
+            let e: Vec<(f64, f64)> = errs.iter().map(|x| x[which]).collect();
+            for (dt, (err, se)) in dts.iter().zip(&e) {
+                assert!(
+                    err.abs() > 3.0 * se,
+                    "{method:?} {name} at dt {dt:e}: {err:e} +- {se:e}"
+                );
+            }
+            // Weighted least squares in log-log: log|err| has sd se/|err|.
+            let pts: Vec<(f64, f64, f64)> = dts
+                .iter()
+                .zip(&e)
+                .map(|(d, (x, se))| (d.ln(), x.abs().ln(), (x.abs() / se).powi(2)))
+                .collect();
+            let sw: f64 = pts.iter().map(|p| p.2).sum();
+            let mx = pts.iter().map(|p| p.2 * p.0).sum::<f64>() / sw;
+            let my = pts.iter().map(|p| p.2 * p.1).sum::<f64>() / sw;
+            let sxx: f64 = pts.iter().map(|p| p.2 * (p.0 - mx).powi(2)).sum();
+            let p = pts
+                .iter()
+                .map(|q| q.2 * (q.0 - mx) * (q.1 - my))
+                .sum::<f64>()
+                / sxx;
+            let p_se = (1.0 / sxx).sqrt();
+            eprintln!("{method:?} weak order of the {name}: {p:.3} +- {p_se:.3}, errors {e:?}");
+            assert!(
+                p_se < 0.1,
+                "{method:?} {name}: order not resolved (+- {p_se})"
+            );
+            assert!((p - declared).abs() <= 0.15, "{method:?} {name}: {p}");
+        }
+    }
 }

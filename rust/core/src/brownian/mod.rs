@@ -49,6 +49,26 @@ impl PathBrownian {
         }
     }
 
+    /// The next step's increment and space-time integral
+    /// (Delta W (s^0.5), Delta Z = int (W_r - W_t) dr (s^1.5)) for step h (s).
+    /// The stream draws Delta Z from a second normal:
+    /// Delta Z = h^1.5 (xi1 + xi2 / sqrt 3) / 2, the exact joint law.
+    #[inline(always)]
+    pub fn increment_area(&mut self, h: f64, sqrt_h: f64) -> (f64, f64) {
+        match &mut self.tree {
+            None => {
+                let (x1, x2) = (self.stream.normal(), self.stream.normal());
+                (
+                    sqrt_h * x1,
+                    0.5 * h * sqrt_h * (x1 + x2 * (1.0 / 3f64.sqrt())),
+                )
+            }
+            Some(t) => t
+                .next_leaf()
+                .map_or((0.0, 0.0), |l| (l.dw, h * (l.area + 0.5 * l.dw))),
+        }
+    }
+
     /// The next step's increment W(t + h) - W(t) (s^0.5), given sqrt(h).
     #[inline(always)]
     pub fn increment(&mut self, sqrt_h: f64) -> f64 {

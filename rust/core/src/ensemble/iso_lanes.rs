@@ -131,12 +131,16 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
                 if open_q.none() {
                     continue;
                 }
-                let mut z = [0.0; WIDTH];
+                let (mut z, mut area) = ([0.0; WIDTH], [0.0; WIDTH]);
                 if stochastic {
                     for (i, zi) in z.iter_mut().enumerate() {
                         let l = q * WIDTH + i;
                         if g.alive[l] {
-                            *zi = noise[l].increment(seg.sqrt_h);
+                            if S::NEEDS_AREA {
+                                (*zi, area[i]) = noise[l].increment_area(seg.h, seg.sqrt_h);
+                            } else {
+                                *zi = noise[l].increment(seg.sqrt_h);
+                            }
                         }
                     }
                 }
@@ -144,7 +148,19 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
                     a: g.a[q],
                     v: g.v[q],
                 };
-                let new = S::step(model, state, t, seg.h, Lanes::new(z), seg.load);
+                let new = if S::NEEDS_AREA {
+                    S::step_area(
+                        model,
+                        state,
+                        t,
+                        seg.h,
+                        Lanes::new(z),
+                        Lanes::new(area),
+                        seg.load,
+                    )
+                } else {
+                    S::step(model, state, t, seg.h, Lanes::new(z), seg.load)
+                };
                 let exceptional = new.a.simd_le(amin) | !new.a.is_finite() | !new.v.is_finite();
                 if (exceptional & *open_q).none() {
                     g.a[q] = open_q.select(new.a, g.a[q]);

@@ -11,7 +11,7 @@ use super::{LEAF, quantile_column, wave_chunks};
 use crate::error::{Error, Result};
 use crate::scene::Method;
 use crate::scene::plan::Plan;
-use crate::solvers::{Euler, Heun, Implicit};
+use crate::solvers::{Euler, Heun, Implicit, Platen15};
 use crate::stats::{CellSpec, Moments};
 use rayon::prelude::*;
 use std::sync::atomic::Ordering;
@@ -57,6 +57,7 @@ pub fn run(plan: &Plan, threads: usize, control: &Control) -> Result<Tables> {
         Method::Euler => run_sampler(&IsoLanes::<Euler>::new(plan, layout), threads, control),
         Method::Heun => run_sampler(&IsoLanes::<Heun>::new(plan, layout), threads, control),
         Method::Implicit => run_sampler(&IsoLanes::<Implicit>::new(plan, layout), threads, control),
+        Method::Platen15 => run_sampler(&IsoLanes::<Platen15>::new(plan, layout), threads, control),
     }
 }
 

@@ -576,6 +576,20 @@ impl Plan {
                 "solver.dt = {dt:e} s is coarse against the inertial time {t_inertial:.3e} s: expect O(dt) bias"
             ));
         }
+        if scene.solver.method == Method::Platen15 && choice.path_model.is_some() {
+            return Err(Error::invalid(
+                "solver.method",
+                "platen15",
+                format!(
+                    "runs the isothermal (a, v) variants; the {} variant takes euler, heun or \
+                     implicit",
+                    serde_json::to_value(choice.variant)
+                        .ok()
+                        .and_then(|v| v.as_str().map(String::from))
+                        .unwrap_or_default()
+                ),
+            ));
+        }
         warnings.extend(choice.warnings);
         let paths = if choice.noise_free {
             1
@@ -629,7 +643,7 @@ impl Plan {
     /// enters v only and depends on a only, so Ito and Stratonovich agree for
     /// the inertial variants; the quasi-static SDE is Ito.
     pub fn orders(&self) -> (f64, f64, &'static str) {
-        use crate::solvers::{Euler, Heun, Implicit, Scheme};
+        use crate::solvers::{Euler, Heun, Implicit, Platen15, Scheme};
         if self.variant == Variant::QuasiStatic {
             // Multiplicative noise in a: Euler-Maruyama is strong order 1/2.
             return match self.method {
@@ -644,6 +658,11 @@ impl Plan {
                 Implicit::STRONG_ORDER,
                 Implicit::WEAK_ORDER,
                 Implicit::CALCULUS,
+            ),
+            Method::Platen15 => (
+                Platen15::STRONG_ORDER,
+                Platen15::WEAK_ORDER,
+                Platen15::CALCULUS,
             ),
         }
     }

@@ -330,6 +330,9 @@ pub enum Method {
     /// Euler with the viscous damping implicit: any dt is stable (stiff,
     /// cold-viscous creep); order 1.
     Implicit,
+    /// Platen's explicit strong order 1.5 / weak order 2 scheme for additive
+    /// noise, with the space-time integral of W.
+    Platen15,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

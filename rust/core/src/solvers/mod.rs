@@ -6,10 +6,12 @@
 mod euler;
 mod heun;
 mod implicit;
+mod platen;
 
 pub use euler::Euler;
 pub use heun::Heun;
 pub use implicit::Implicit;
+pub use platen::Platen15;
 
 use crate::lanes::Real;
 use crate::models::{Forces, SecondOrder, loading::Linear};
@@ -34,6 +36,8 @@ pub trait Scheme: Copy + Send + Sync + 'static {
     const DETERMINISTIC_ORDER: f64;
     /// Drift evaluations per step.
     const STAGES: usize;
+    /// Whether the step uses the space-time integral Delta Z.
+    const NEEDS_AREA: bool = false;
 
     /// Advance from time t over h (s) with Brownian increment dw (s^0.5);
     /// the pressure on the step is `load`. The velocity update goes through
@@ -48,6 +52,21 @@ pub trait Scheme: Copy + Send + Sync + 'static {
         dw: R,
         load: Linear,
     ) -> State<R>;
+
+    /// The step given also Delta Z = int_t^(t+h) (W_r - W_t) dr (s^1.5); the
+    /// schemes that do not need it ignore it.
+    #[inline(always)]
+    fn step_area<M: SecondOrder, R: Real>(
+        model: &M,
+        s: State<R>,
+        t: f64,
+        h: f64,
+        dw: R,
+        _dz: R,
+        load: Linear,
+    ) -> State<R> {
+        Self::step(model, s, t, h, dw, load)
+    }
 }
 
 /// One explicit stage: a moves with the old v, v takes the friction-free

@@ -1,0 +1,97 @@
+//! Platen's explicit strong order 1.5 scheme for additive noise (Kloeden and
+//! Platen 1992, eq. 11.2.19), written for this model's structure: da = v dt,
+//! dv = f(t, a, v) dt + g(a) dW. With supporting values
+//!   Y± = (a + v h, v + f h ± g sqrt(h))   at t + h,
+//! and Delta Z = int (W_r - W_t) dr over the step,
+//!   a' = a + v h + f h^2 / 2 + g Delta Z,
+//!   v' = v + (f+ + 2 f + f-) h / 4 + g Delta W + (f+ - f-) Delta Z / (2 sqrt h)
+//!        + (g(a + v h) - g(a)) (Delta W - Delta Z / h).
+//! Expanding f± reproduces every term of the order 1.5 strong Taylor scheme:
+//! the last term is L^0 g (h Delta W - Delta Z) = v g'(a) (...), which the
+//! textbook additive scheme lacks because its g is constant; L^1 g = g dg/dv
+//! vanishes, so no iterated integral beyond Delta Z appears. Strong order 1.5,
+//! weak order 2, deterministic order 2 (it reduces to Heun).
+//!
+//! Dry friction enters f with the sign of the step's starting velocity. With
+//! friction, a stuck pore (v = 0) or a step whose velocity would cross zero
+//! takes the Moreau-projected Euler step instead: the set-valued friction is
+//! exact there, at first order, only at those instants.
+
+use super::{Scheme, State, explicit_stage};
+use crate::lanes::Real;
+use crate::models::{SecondOrder, loading::Linear};
+
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Platen15;
+
+impl Scheme for Platen15 {
+    const NAME: &'static str = "platen15";
+    const STRONG_ORDER: f64 = 1.5;
+    const WEAK_ORDER: f64 = 2.0;
+    const CALCULUS: &'static str = "ito";
+    const DETERMINISTIC_ORDER: f64 = 2.0;
+    const STAGES: usize = 3;
+    const NEEDS_AREA: bool = true;
+
+    /// Without the space-time integral: Delta Z at its conditional mean
+    /// h Delta W / 2 (a weakly consistent, strong order 1 use).
+    #[inline(always)]
+    fn step<M: SecondOrder, R: Real>(
+        model: &M,
+        s: State<R>,
+        t: f64,
+        h: f64,
+        dw: R,
+        load: Linear,
+    ) -> State<R> {
+        Self::step_area(model, s, t, h, dw, dw * R::splat(0.5 * h), load)
+    }
+
+    #[inline(always)]
+    fn step_area<M: SecondOrder, R: Real>(
+        model: &M,
+        s: State<R>,
+        t: f64,
+        h: f64,
+        dw: R,
+        dz: R,
+        load: Linear,
+    ) -> State<R> {
+        let (hr, zero, one) = (R::splat(h), R::splat(0.0), R::splat(1.0));
+        let sqh = R::splat(h.sqrt());
+        let f0 = model.forces(s.a, s.v, R::splat(load.at(t)));
+        // sgn(v): the friction's direction while the pore moves.
+        let sgn = s.v.select_le(zero, zero, one) - (-s.v).select_le(zero, zero, one);
+        let drift = |f: &crate::models::Forces<R>, v: R| f.drift(v) - f.friction * sgn;
+        let d0 = drift(&f0, s.v);
+        let a_s = s.a + s.v * hr;
+        let amin = R::splat(model.collapse_radius());
+        let (v_up, v_dn) = (
+            s.v + d0 * hr + f0.noise * sqh,
+            s.v + d0 * hr - f0.noise * sqh,
+        );
+        let p1 = R::splat(load.at(t + h));
+        let fp = model.forces(a_s, v_up, p1);
+        let fm = model.forces(a_s, v_dn, p1);
+        let (dp, dm) = (drift(&fp, v_up), drift(&fm, v_dn));
+        let quarter = R::splat(0.25);
+        let a_new = s.a + s.v * hr + R::splat(0.5 * h * h) * d0 + f0.noise * dz;
+        let v_new = s.v
+            + quarter * (dp + R::splat(2.0) * d0 + dm) * hr
+            + f0.noise * dw
+            + (dp - dm) * dz / (R::splat(2.0) * sqh)
+            + (fp.noise - f0.noise) * (dw - dz / hr);
+        // Where the pore is stuck, would reverse, or the support leaves the
+        // domain (a + v h <= a_min, where 1/a terms may be NaN): the Moreau step.
+        // Without dry friction the smooth step holds through v = 0 too.
+        let euler = explicit_stage(s, &f0, hr, dw);
+        let friction = f0.friction.select_le(zero, zero, one);
+        let crossing = (v_new * sgn).select_le(zero, one, zero);
+        let outside = a_s.select_le(amin, one, zero);
+        let moreau = friction * crossing + outside;
+        State {
+            a: moreau.select_le(zero, a_new, euler.a),
+            v: moreau.select_le(zero, v_new, euler.v),
+        }
+    }
+}
