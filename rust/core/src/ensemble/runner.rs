@@ -12,7 +12,7 @@ use super::{LEAF, quantile_column, wave_chunks};
 use crate::error::{Error, Result};
 use crate::scene::Method;
 use crate::scene::plan::{Plan, SemBound, Target};
-use crate::solvers::{Euler, Heun, Implicit};
+use crate::solvers::{Euler, Heun, Implicit, Platen15};
 use crate::stats::{CellSpec, Moments};
 use rayon::prelude::*;
 use std::sync::atomic::Ordering;
@@ -33,6 +33,7 @@ pub fn with_sampler<T>(plan: &Plan, f: impl FnOnce(&dyn Sampler) -> T) -> T {
         Method::Euler => f(&IsoLanes::<Euler>::new(plan, layout)),
         Method::Heun => f(&IsoLanes::<Heun>::new(plan, layout)),
         Method::Implicit => f(&IsoLanes::<Implicit>::new(plan, layout)),
+        Method::Platen15 => f(&IsoLanes::<Platen15>::new(plan, layout)),
     }
 }
 
