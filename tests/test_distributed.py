@@ -143,10 +143,12 @@ def test_quasi_static_and_thermal_variants(client) -> None:
     assert qs.plan()["variant"] == "quasi-static"
     assert_same_result(stochpore.distributed.run(qs, client, paths=300, seed=4, chunk=64),
                        local(qs, paths=300, seed=4))
-    # Brownian increments from the bisection tree instead of the stream.
-    tree = small_scene(solver={"brownian": "tree"})
-    assert_same_result(stochpore.distributed.run(tree, client, paths=200, seed=6, chunk=64),
-                       local(tree, paths=200, seed=6))
+    # Brownian increments from the bisection tree instead of the stream, and the
+    # order-1.5 scheme.
+    for solver in ({"brownian": "tree"}, {"method": "platen15"}):
+        sc = small_scene(solver=solver)
+        assert_same_result(stochpore.distributed.run(sc, client, paths=200, seed=6, chunk=64),
+                           local(sc, paths=200, seed=6))
     th = stochpore.Scene.builtin("hmx-hotspot").replace(
         physics={"shells": 8}, output={"t_end": 2e-9, "times": 3})
     dist = stochpore.distributed.run(th, client, paths=130, seed=2, chunk=64)
