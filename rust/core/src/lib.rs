@@ -6,6 +6,7 @@
 pub mod brownian;
 pub mod ensemble;
 pub mod error;
+pub mod flow;
 pub mod lanes;
 pub mod models;
 pub mod noise;

@@ -1,0 +1,12 @@
+//! The tensor stochastic flow rule (MODEL.md section 2): J2 and
+//! Drucker-Prager yield, Perzyna viscoplasticity, associated or
+//! non-associated flow, tensor noise, stress / strain / triaxial loading,
+//! and plastic-work statistics, on the generic ensemble runner.
+
+pub mod loading;
+pub mod noise;
+pub mod perzyna;
+pub mod potential;
+pub mod solver;
+pub mod tensor;
+pub mod yield_surface;

@@ -1,0 +1,336 @@
+//! One step of the stochastic flow rule
+//!     d eps_p = lambda dg/dtau dt + sigma_xi gate dW,  d kappa = lambda sqrt(2/3) |dg/dtau| dt,
+//! under the three controls, by two schemes:
+//!
+//! - `euler`: Euler-Maruyama, everything at the start of the step. Exact in
+//!   distribution under constant stress without hardening (the drift is then
+//!   constant), any dt; unstable for dt above 2 / (stiffness rate).
+//! - `implicit`: the drift at the end of the step (backward Euler), the noise
+//!   explicit (strength, gate and structure at the start). The end stress is
+//!   the trial stress minus Delta_gamma B, B the stress response to a unit
+//!   plastic multiplier along dg/dtau; the scalar equation
+//!   Delta_gamma = h lambda(tau(Delta_gamma), kappa + c Delta_gamma) is
+//!   monotone and bracketed by [0, h lambda(trial)], and is solved to rounding.
+//!   For eta_v -> 0 it is the radial return mapping of rate-independent
+//!   plasticity, stable at any dt.
+//!
+//! The mixed (triaxial) control is solved exactly each step: shear stresses
+//! stay 0 (the shear strains follow the plastic ones), the lateral stresses
+//! stay -p_c (the lateral elastic strains are -nu times the axial one), and
+//! sigma_zz changes by E (d eps_zz - d eps_p_zz).
+//!
+//! The plastic work is the left-point (Ito) sum W_p = sum tau_n : d eps_p.
+
+use super::loading::{Control, Elastic};
+use super::noise::FlowNoise;
+use super::perzyna::Perzyna;
+use super::potential::Potential;
+use super::tensor::{Sym, ddot, deviator, identity};
+use super::yield_surface::YieldSurface;
+use serde::Serialize;
+
+const SQRT_2_3: f64 = 0.816_496_580_927_726;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FlowMethod {
+    Euler,
+    Implicit,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlowModel {
+    pub yield_surface: YieldSurface,
+    pub potential: Potential,
+    pub perzyna: Perzyna,
+    pub noise: Option<FlowNoise>,
+    pub control: Control,
+}
+
+/// The state of one path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct State {
+    /// Plastic strain (dimensionless).
+    pub eps_p: Sym,
+    /// Total strain (dimensionless; stress control: C^-1 : tau + eps_p when
+    /// elastic constants are given, else eps_p).
+    pub eps: Sym,
+    /// Stress (Pa).
+    pub tau: Sym,
+    /// Hardening variable (equivalent plastic strain of the drift).
+    pub kappa: f64,
+    /// Plastic work per unit volume (J/m^3 = Pa).
+    pub w_p: f64,
+}
+
+/// What a step also reports (for outputs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepInfo {
+    /// The plastic increment of the step.
+    pub d_eps_p: Sym,
+}
+
+impl FlowModel {
+    pub fn initial(&self) -> State {
+        let tau = match &self.control {
+            Control::Stress(p) => p.at(0.0),
+            Control::Strain { path, elastic } => elastic.stress(&path.at(0.0)),
+            Control::Triaxial { confining, .. } => -confining * identity(),
+        };
+        let eps = match &self.control {
+            Control::Strain { path, .. } => path.at(0.0),
+            _ => Sym::zeros(),
+        };
+        State {
+            eps_p: Sym::zeros(),
+            eps,
+            tau,
+            kappa: 0.0,
+            w_p: 0.0,
+        }
+    }
+
+    #[inline]
+    pub fn f(&self, tau: &Sym, kappa: f64) -> f64 {
+        self.yield_surface.value(tau, kappa)
+    }
+
+    /// dg/dtau at tau.
+    #[inline]
+    pub fn normal(&self, tau: &Sym) -> Sym {
+        self.potential.gradient(&self.yield_surface, tau)
+    }
+
+    /// lambda (1/s) at (tau, kappa).
+    #[inline]
+    pub fn lambda(&self, tau: &Sym, kappa: f64) -> f64 {
+        self.perzyna.rate(self.f(tau, kappa))
+    }
+
+    /// The noise increment sigma_xi gate dW of a step from state `s` at t.
+    #[inline]
+    fn noise_increment(&self, s: &State, t: f64, sqrt_h: f64, z: &[f64; 6], n: &Sym) -> Sym {
+        match &self.noise {
+            None => Sym::zeros(),
+            Some(nz) => {
+                let f = self.f(&s.tau, s.kappa);
+                let g = nz.gate(f, self.perzyna.rate(f));
+                let sig = nz.strength(self.control.stress_rate(t)) * g;
+                if sig == 0.0 {
+                    Sym::zeros()
+                } else {
+                    sig * nz.increment(z, sqrt_h, n)
+                }
+            }
+        }
+    }
+
+    /// Advance `s` from t to t + h by Euler-Maruyama.
+    #[inline]
+    pub fn step_euler(&self, s: &mut State, t: f64, h: f64, sqrt_h: f64, z: &[f64; 6]) -> StepInfo {
+        let n = self.normal(&s.tau);
+        let lam = self.lambda(&s.tau, s.kappa);
+        let d = (lam * h) * n + self.noise_increment(s, t, sqrt_h, z, &n);
+        s.kappa += lam * h * SQRT_2_3 * n.norm();
+        self.apply(s, t + h, &d);
+        StepInfo { d_eps_p: d }
+    }
+
+    /// Update eps_p, W_p, tau and eps for a plastic increment d over a step
+    /// ending at t1, under the control (explicit in d).
+    #[inline]
+    fn apply(&self, s: &mut State, t1: f64, d: &Sym) {
+        s.w_p += ddot(&s.tau, d);
+        s.eps_p += d;
+        match &self.control {
+            Control::Stress(p) => {
+                s.tau = p.at(t1);
+                s.eps = s.eps_p;
+            }
+            Control::Strain { path, elastic } => {
+                s.eps = path.at(t1);
+                s.tau = elastic.stress(&(s.eps - s.eps_p));
+            }
+            Control::Triaxial { rate, elastic, .. } => {
+                let ez = -rate * t1;
+                let de_zz = (ez - s.eps[(2, 2)]) - d[(2, 2)];
+                triaxial_update(s, elastic, d, de_zz, ez);
+            }
+        }
+    }
+
+    /// Advance `s` from t to t + h by the drift-implicit scheme.
+    pub fn step_implicit(
+        &self,
+        s: &mut State,
+        t: f64,
+        h: f64,
+        sqrt_h: f64,
+        z: &[f64; 6],
+    ) -> StepInfo {
+        let n0 = self.normal(&s.tau);
+        let xi = self.noise_increment(s, t, sqrt_h, z, &n0);
+        let t1 = t + h;
+        // Trial stress (noise applied elastically) and the response B.
+        let (trial, elastic) = match &self.control {
+            Control::Stress(p) => (p.at(t1), None),
+            Control::Strain { path, elastic } => {
+                (elastic.stress(&(path.at(t1) - s.eps_p - xi)), Some(*elastic))
+            }
+            Control::Triaxial { rate, elastic, .. } => {
+                let mut tr = s.tau;
+                let de_zz = (-rate * t1 - s.eps[(2, 2)]) - xi[(2, 2)];
+                tr[(2, 2)] += elastic.young() * de_zz;
+                (tr, Some(*elastic))
+            }
+        };
+        let n = self.normal(&trial);
+        let b = match (&self.control, elastic) {
+            (Control::Strain { .. }, Some(el)) => el.stress(&n),
+            (Control::Triaxial { .. }, Some(el)) => {
+                let mut b = Sym::zeros();
+                b[(2, 2)] = el.young() * n[(2, 2)];
+                b
+            }
+            _ => Sym::zeros(),
+        };
+        let c = SQRT_2_3 * n.norm();
+        // Past the apex the deviator would reverse: the return stops at s = 0
+        // (dev B is parallel to the trial deviator for these surfaces).
+        let s_trial = deviator(&trial);
+        let along = ddot(&s_trial, &deviator(&b));
+        let dg_apex = if along > 0.0 {
+            ddot(&s_trial, &s_trial) / along
+        } else {
+            f64::INFINITY
+        };
+        let stress_at = |dg: f64| -> Sym { trial - dg.min(dg_apex) * b };
+        let resid = |dg: f64| dg - h * self.lambda(&stress_at(dg), s.kappa + c * dg);
+        let hi0 = h * self.lambda(&trial, s.kappa);
+        let dg = if hi0 <= 0.0 {
+            0.0
+        } else {
+            solve_bracketed(resid, 0.0, hi0)
+        };
+        let tau1 = stress_at(dg);
+        s.kappa += c * dg;
+        let tau0 = s.tau;
+        // The plastic increment consistent with the end stress.
+        let d = match (&self.control, elastic) {
+            (Control::Stress(_), _) => dg * n + xi,
+            (Control::Strain { path, .. }, Some(el)) => {
+                let eps1 = path.at(t1);
+                eps1 - el.strain(&tau1) - s.eps_p
+            }
+            (Control::Triaxial { rate, .. }, Some(el)) => {
+                let mut d = dg * n + xi;
+                let d_eps_zz = -rate * t1 - s.eps[(2, 2)];
+                d[(2, 2)] = d_eps_zz - (tau1[(2, 2)] - tau0[(2, 2)]) / el.young();
+                d
+            }
+            _ => dg * n + xi,
+        };
+        s.w_p += ddot(&tau0, &d);
+        s.eps_p += d;
+        match &self.control {
+            Control::Stress(_) => {
+                s.tau = tau1;
+                s.eps = s.eps_p;
+            }
+            Control::Strain { path, .. } => {
+                s.eps = path.at(t1);
+                s.tau = tau1;
+            }
+            Control::Triaxial { rate, elastic, .. } => {
+                let de_zz = (tau1[(2, 2)] - tau0[(2, 2)]) / elastic.young();
+                triaxial_update(s, elastic, &d, de_zz, -rate * t1);
+            }
+        }
+        StepInfo { d_eps_p: d }
+    }
+
+    /// The stiffness rate of the explicit scheme (1/s) at overstress f (Pa):
+    /// d lambda/d f times the rate at which plastic flow lowers f (the
+    /// elastic response plus hardening). Euler is stable for h < 2 / rate.
+    pub fn stiffness_rate(&self, f: f64) -> f64 {
+        // A representative state off the apex: triaxial compression for the
+        // triaxial test, pure shear otherwise (the J2 and Drucker-Prager
+        // families give the same value on every meridian off the apex).
+        let tau = match &self.control {
+            Control::Triaxial { .. } => {
+                let mut t = -identity();
+                t[(2, 2)] = -2.0;
+                t
+            }
+            _ => {
+                let mut t = Sym::zeros();
+                t[(0, 1)] = 1.0;
+                t[(1, 0)] = 1.0;
+                t
+            }
+        };
+        let n = self.normal(&tau);
+        let df = self.yield_surface.gradient(&tau);
+        let elastic = match &self.control {
+            Control::Stress(_) => 0.0,
+            Control::Strain { elastic, .. } => ddot(&df, &elastic.stress(&n)),
+            Control::Triaxial { elastic, .. } => df[(2, 2)] * elastic.young() * n[(2, 2)],
+        };
+        let hard = self.yield_surface.hardening() * SQRT_2_3 * n.norm();
+        self.perzyna.slope(f) * (elastic + hard).max(0.0)
+    }
+}
+
+/// Triaxial update for plastic increment d and axial elastic strain
+/// increment de_zz: stresses, then strains (the lateral elastic strain is
+/// -nu de_zz, the shear strains follow the plastic ones).
+#[inline]
+fn triaxial_update(s: &mut State, el: &Elastic, d: &Sym, de_zz: f64, ez: f64) {
+    s.tau[(2, 2)] += el.young() * de_zz;
+    let nu = el.poisson();
+    let mut de = *d;
+    de[(0, 0)] += -nu * de_zz;
+    de[(1, 1)] += -nu * de_zz;
+    s.eps += de;
+    s.eps[(2, 2)] = ez;
+}
+
+/// The root of an increasing function r on [lo, hi] with r(lo) <= 0 <= r(hi)
+/// (Illinois regula falsi; exact in one step for an affine r).
+fn solve_bracketed(r: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
+    let (mut rlo, mut rhi) = (r(lo), r(hi));
+    if rlo >= 0.0 {
+        return lo;
+    }
+    if rhi <= 0.0 {
+        return hi;
+    }
+    let mut side = 0;
+    for _ in 0..200 {
+        let x = (lo * rhi - hi * rlo) / (rhi - rlo);
+        let x = if x > lo && x < hi { x } else { 0.5 * (lo + hi) };
+        let rx = r(x);
+        if rx == 0.0 || (hi - lo) <= 4.0 * f64::EPSILON * hi.abs() {
+            return x;
+        }
+        if rx < 0.0 {
+            lo = x;
+            rlo = rx;
+            if side == -1 {
+                rhi *= 0.5;
+            }
+            side = -1;
+        } else {
+            hi = x;
+            rhi = rx;
+            if side == 1 {
+                rlo *= 0.5;
+            }
+            side = 1;
+        }
+        if rx.abs() <= 1e-15 * hi.abs() {
+            return x;
+        }
+    }
+    0.5 * (lo + hi)
+}
