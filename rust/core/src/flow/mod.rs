@@ -4,6 +4,10 @@
 //! and plastic-work statistics, on the generic ensemble runner.
 
 pub mod loading;
+pub mod plan;
+pub mod sampler;
+pub mod scene;
+pub mod validate;
 pub mod noise;
 pub mod perzyna;
 pub mod potential;

@@ -1,0 +1,407 @@
+//! Flow scene -> plan: the model, the step grid (every output time, loading
+//! breakpoint and work-window start is a step boundary), the recorded
+//! variables, and the explicit stability estimate.
+
+use super::scene::FlowScene;
+use super::solver::{FlowMethod, FlowModel};
+use super::tensor::COMPONENTS;
+use super::validate::resolve;
+use crate::ensemble::LEAF;
+use crate::error::{Error, Result};
+use crate::scene::Times;
+use crate::scene::plan::Overrides;
+use crate::scene::validate::num;
+use serde::Serialize;
+
+/// A recorded quantity of one path at an output time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FlowVar {
+    EpsP(usize),
+    Eps(usize),
+    Sigma(usize),
+    EpsPV,
+    EpsPEq,
+    EpsV,
+    Kappa,
+    P,
+    Q,
+    F,
+    Lambda,
+    Wp,
+    Angle,
+    /// W_p(t) - W_p(t - w) for window i (Pa).
+    WorkOver(usize),
+    /// 1 if the plastic work over window i is negative, else 0.
+    NegWork(usize),
+}
+
+impl FlowVar {
+    pub fn parse(name: &str) -> Option<FlowVar> {
+        for (i, c) in COMPONENTS.iter().enumerate() {
+            if name.strip_prefix("eps_p_") == Some(c) {
+                return Some(FlowVar::EpsP(i));
+            }
+            if name.strip_prefix("eps_") == Some(c) {
+                return Some(FlowVar::Eps(i));
+            }
+            if name.strip_prefix("sigma_") == Some(c) {
+                return Some(FlowVar::Sigma(i));
+            }
+        }
+        Some(match name {
+            "eps_p_v" => FlowVar::EpsPV,
+            "eps_p_eq" => FlowVar::EpsPEq,
+            "eps_v" => FlowVar::EpsV,
+            "kappa" => FlowVar::Kappa,
+            "p" => FlowVar::P,
+            "q" => FlowVar::Q,
+            "f" => FlowVar::F,
+            "lambda" => FlowVar::Lambda,
+            "W_p" => FlowVar::Wp,
+            "angle" => FlowVar::Angle,
+            _ => return None,
+        })
+    }
+}
+
+/// Column names of the window variables.
+pub fn work_name(w: f64) -> String {
+    format!("dW_p[{}]", num(w))
+}
+pub fn neg_work_name(w: f64) -> String {
+    format!("neg_W_p[{}]", num(w))
+}
+
+/// Equal steps from the previous knot to knot `knot`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlowSegment {
+    pub t0: f64,
+    pub steps: u64,
+    pub h: f64,
+    pub sqrt_h: f64,
+    /// Index of the knot at the end of the segment.
+    pub knot: usize,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FlowStability {
+    /// Linearised relaxation rate of the explicit scheme (1/s), at f = f_ref for m != 1.
+    pub stiffness_rate: f64,
+    /// 2 / stiffness_rate (s); infinite without stiffness.
+    pub dt_limit: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct FlowPlan {
+    pub scene: FlowScene,
+    pub model: FlowModel,
+    pub method: FlowMethod,
+    /// Knot times (s), ascending, starting after 0; `knot_output[i]` is the
+    /// output recorded at knot i, if any.
+    pub knots: Vec<f64>,
+    pub knot_output: Vec<Option<usize>>,
+    pub segments: Vec<FlowSegment>,
+    pub times: Vec<f64>,
+    pub record_initial: bool,
+    pub total_steps: u64,
+    pub vars: Vec<FlowVar>,
+    pub var_names: Vec<String>,
+    pub windows: Vec<f64>,
+    /// For window i and output k: the knot index of t_k - w (None: t_k < w;
+    /// Some(usize::MAX): t_k - w = 0, the start).
+    pub window_start: Vec<Vec<Option<usize>>>,
+    pub paths: u64,
+    pub paths_requested: u64,
+    pub seed: u64,
+    pub chunk: u64,
+    pub stability: FlowStability,
+    pub warnings: Vec<String>,
+    pub refusal: Option<String>,
+}
+
+/// The start of the path (time 0) as a knot marker.
+pub const START: usize = usize::MAX;
+
+#[derive(Debug, Clone, Serialize)]
+pub struct FlowPlanInfo {
+    pub model: &'static str,
+    pub variant: &'static str,
+    pub state_size: usize,
+    pub state: &'static str,
+    pub solver: FlowMethod,
+    pub strong_order: f64,
+    pub dt_max: f64,
+    pub steps: u64,
+    pub output_times: usize,
+    pub paths: u64,
+    pub paths_requested: u64,
+    pub seed: u64,
+    pub chunk: u64,
+    pub yield_surface: super::yield_surface::YieldSurface,
+    pub potential: super::potential::Potential,
+    pub perzyna: super::perzyna::Perzyna,
+    pub noise: Option<super::noise::FlowNoise>,
+    pub elastic: Option<super::loading::Elastic>,
+    pub control: &'static str,
+    pub stability: FlowStability,
+    pub variables: Vec<String>,
+    pub work_windows: Vec<f64>,
+    pub memory_bytes: u64,
+    pub warnings: Vec<String>,
+}
+
+fn time_list(s: &FlowScene) -> Vec<f64> {
+    let t_end = s.output.t_end;
+    match &s.output.times {
+        Times::Count(n) => {
+            let n = *n as usize;
+            (0..n)
+                .map(|i| {
+                    if i + 1 == n {
+                        t_end
+                    } else {
+                        t_end * i as f64 / (n - 1) as f64
+                    }
+                })
+                .collect()
+        }
+        Times::List(v) => v.clone(),
+    }
+}
+
+impl FlowPlan {
+    pub fn new(scene: &FlowScene, ov: &Overrides) -> Result<FlowPlan> {
+        let model = resolve(scene)?;
+        let mut scene = scene.clone();
+        if let Some(p) = ov.paths {
+            scene.ensemble.paths = p;
+        }
+        if let Some(s) = ov.seed {
+            scene.ensemble.seed = s;
+        }
+        if let Some(c) = ov.chunk {
+            scene.ensemble.chunk = c;
+        }
+        if scene.ensemble.paths == 0 {
+            return Err(Error::invalid("paths", 0, "must be >= 1"));
+        }
+        if scene.ensemble.chunk == 0 {
+            return Err(Error::invalid("chunk", 0, "must be >= 1"));
+        }
+        let times = time_list(&scene);
+        let last = times[times.len() - 1];
+        let tol = 1e-12 * last.max(f64::MIN_POSITIVE);
+        let windows = scene.output.work_windows.clone();
+        // Knots: outputs, loading breakpoints and window starts, in (0, last].
+        let mut cand: Vec<(f64, Option<usize>)> = times
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| **t > 0.0)
+            .map(|(i, &t)| (t, Some(i)))
+            .collect();
+        for b in model.control.breakpoints() {
+            if b > 0.0 && b < last {
+                cand.push((b, None));
+            }
+        }
+        for &w in &windows {
+            for &t in &times {
+                if t - w > tol {
+                    cand.push((t - w, None));
+                }
+            }
+        }
+        cand.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.is_some().cmp(&a.1.is_some())));
+        let mut knots: Vec<f64> = Vec::new();
+        let mut knot_output: Vec<Option<usize>> = Vec::new();
+        for (t, out) in cand {
+            match knots.last() {
+                Some(&prev) if (t - prev).abs() <= tol => {
+                    let last_out = knot_output.len() - 1;
+                    if knot_output[last_out].is_none() {
+                        knot_output[last_out] = out;
+                        if out.is_some() {
+                            let i = knots.len() - 1;
+                            knots[i] = t;
+                        }
+                    }
+                }
+                _ => {
+                    knots.push(t);
+                    knot_output.push(out);
+                }
+            }
+        }
+        let dt = scene.solver.dt;
+        let mut segments = Vec::with_capacity(knots.len());
+        let mut t = 0.0;
+        for (i, &tk) in knots.iter().enumerate() {
+            let span = tk - t;
+            // The relative slack keeps a dt that divides the span from adding a step.
+            let steps = ((span / dt) * (1.0 - 1e-12)).ceil().max(1.0) as u64;
+            let h = span / steps as f64;
+            segments.push(FlowSegment {
+                t0: t,
+                steps,
+                h,
+                sqrt_h: h.sqrt(),
+                knot: i,
+            });
+            t = tk;
+        }
+        let total_steps = segments.iter().map(|s| s.steps).sum();
+        let window_start = windows
+            .iter()
+            .map(|&w| {
+                times
+                    .iter()
+                    .map(|&tk| {
+                        let t0 = tk - w;
+                        if t0 < -tol {
+                            None
+                        } else if t0.abs() <= tol {
+                            Some(START)
+                        } else {
+                            knots.iter().position(|&k| (k - t0).abs() <= tol)
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut vars = Vec::new();
+        let mut var_names = Vec::new();
+        for v in &scene.output.variables {
+            vars.push(FlowVar::parse(v).ok_or_else(|| {
+                Error::invalid("output.variables", v, "unknown variable")
+            })?);
+            var_names.push(v.clone());
+        }
+        for (i, &w) in windows.iter().enumerate() {
+            vars.push(FlowVar::WorkOver(i));
+            var_names.push(work_name(w));
+            vars.push(FlowVar::NegWork(i));
+            var_names.push(neg_work_name(w));
+        }
+        let stochastic = model.noise.is_some();
+        let paths_requested = scene.ensemble.paths;
+        let paths = if stochastic { paths_requested } else { 1 };
+        let chunk = scene.ensemble.chunk.div_ceil(LEAF) * LEAF;
+        let rate = model.stiffness_rate(model.perzyna.f_ref);
+        let stability = FlowStability {
+            stiffness_rate: rate,
+            dt_limit: if rate > 0.0 { 2.0 / rate } else { f64::INFINITY },
+        };
+        let method = scene.solver.method;
+        let mut warnings = Vec::new();
+        let refusal = (method == FlowMethod::Euler && dt > stability.dt_limit).then(|| {
+            format!(
+                "exceeds the explicit stability limit {:.3e} s of the Perzyna relaxation \
+                 (rate {:.3e} 1/s = d lambda/d f times the elastic and hardening stiffness{}); \
+                 explicit Euler would oscillate and blow up. Use dt <= {:.3e} s, or \
+                 method = \"implicit\" (drift-implicit, return-mapping-like, any dt)",
+                stability.dt_limit,
+                rate,
+                if model.perzyna.m != 1.0 {
+                    ", at f = f_ref"
+                } else {
+                    ""
+                },
+                stability.dt_limit
+            )
+        });
+        if let Some(r) = &refusal {
+            warnings.push(format!("solver.dt = {dt:e} {r}; `run` refuses this scene"));
+        }
+        if !stochastic && paths_requested > 1 {
+            warnings.push(format!(
+                "the scene has no noise: one deterministic path stands for the {paths_requested} requested"
+            ));
+        }
+        Ok(FlowPlan {
+            record_initial: times[0] == 0.0,
+            scene,
+            model,
+            method,
+            knots,
+            knot_output,
+            segments,
+            times,
+            total_steps,
+            vars,
+            var_names,
+            windows,
+            window_start,
+            paths,
+            paths_requested,
+            seed: 0,
+            chunk,
+            stability,
+            warnings,
+            refusal,
+        }
+        .with_seed())
+    }
+
+    fn with_seed(mut self) -> Self {
+        self.seed = self.scene.ensemble.seed;
+        self
+    }
+
+    pub fn check_runnable(&self) -> Result<()> {
+        match &self.refusal {
+            None => Ok(()),
+            Some(r) => Err(Error::invalid(
+                "solver.dt",
+                format!("{:e}", self.scene.solver.dt),
+                r.clone(),
+            )),
+        }
+    }
+
+    pub fn info(&self, threads: usize) -> FlowPlanInfo {
+        let cells = (self.times.len() * self.vars.len()) as u64;
+        let per_cell = 96 + 8 * self.scene.output.quantiles.len() as u64 * 64;
+        FlowPlanInfo {
+            model: "flow",
+            variant: if self.model.noise.is_some() {
+                "flow-stochastic"
+            } else {
+                "flow-deterministic"
+            },
+            state_size: 15,
+            state: "eps_p (6), eps (6), kappa, W_p, and the stress (6) from the control",
+            solver: self.method,
+            // Additive noise (constant strength, always on, fixed covariance)
+            // keeps Euler-Maruyama at strong order 1; state-dependent noise 0.5.
+            strong_order: match self.model.noise {
+                None => 1.0,
+                Some(n) if n.gating == super::noise::Gating::Always
+                    && matches!(n.strength, super::noise::Strength::Constant { .. })
+                    && n.structure != super::noise::Structure::NormalPlane => 1.0,
+                Some(_) => 0.5,
+            },
+            dt_max: self.scene.solver.dt,
+            steps: self.total_steps,
+            output_times: self.times.len(),
+            paths: self.paths,
+            paths_requested: self.paths_requested,
+            seed: self.seed,
+            chunk: self.chunk,
+            yield_surface: self.model.yield_surface,
+            potential: self.model.potential,
+            perzyna: self.model.perzyna,
+            noise: self.model.noise,
+            elastic: self.model.control.elastic(),
+            control: match self.model.control {
+                super::loading::Control::Stress(_) => "stress",
+                super::loading::Control::Strain { .. } => "strain",
+                super::loading::Control::Triaxial { .. } => "triaxial",
+            },
+            stability: self.stability,
+            variables: self.var_names.clone(),
+            work_windows: self.windows.clone(),
+            memory_bytes: cells * per_cell * (threads as u64 * 4 + 1),
+            warnings: self.warnings.clone(),
+        }
+    }
+}

@@ -1,0 +1,115 @@
+//! One path of the flow model on the plan's grid, and the ensemble sampler.
+//!
+//! A path draws six standard normals per step from its own stream
+//! `PathNoise::new(seed, path)` whenever the scene has noise (gated or not),
+//! so its Brownian path depends on (seed, path, grid) only.
+
+use super::plan::{FlowPlan, FlowVar, START};
+use super::solver::{FlowMethod, State};
+use super::tensor::{Sym, VOIGT, angle, equivalent_strain, mean, trace, von_mises};
+use crate::brownian::PathNoise;
+use crate::error::{Error, Result};
+
+/// Event index of the first yield (f >= 0).
+pub const EVENT_YIELD: usize = 0;
+
+fn value(plan: &FlowPlan, var: FlowVar, s: &State, k: usize, prev: &Sym, wk: &[f64]) -> Option<f64> {
+    let m = &plan.model;
+    Some(match var {
+        FlowVar::EpsP(c) => s.eps_p[VOIGT[c]],
+        FlowVar::Eps(c) => s.eps[VOIGT[c]],
+        FlowVar::Sigma(c) => s.tau[VOIGT[c]],
+        FlowVar::EpsPV => trace(&s.eps_p),
+        FlowVar::EpsPEq => equivalent_strain(&s.eps_p),
+        FlowVar::EpsV => trace(&s.eps),
+        FlowVar::Kappa => s.kappa,
+        FlowVar::P => mean(&s.tau),
+        FlowVar::Q => von_mises(&s.tau),
+        FlowVar::F => m.f(&s.tau, s.kappa),
+        FlowVar::Lambda => m.lambda(&s.tau, s.kappa),
+        FlowVar::Wp => s.w_p,
+        FlowVar::Angle => angle(&(s.eps_p - prev), &m.normal(&s.tau)),
+        FlowVar::WorkOver(i) | FlowVar::NegWork(i) => {
+            let w0 = match plan.window_start[i][k]? {
+                START => 0.0,
+                j => wk[j],
+            };
+            let d = s.w_p - w0;
+            if matches!(var, FlowVar::WorkOver(_)) {
+                d
+            } else if d < 0.0 {
+                1.0
+            } else {
+                0.0
+            }
+        }
+    })
+}
+
+fn finite_state(s: &State) -> bool {
+    s.eps_p.iter().chain(s.tau.iter()).all(|x| x.is_finite()) && s.w_p.is_finite()
+}
+
+/// Simulate one path; `rec(k, var, x)` per recorded cell in (k, var) order,
+/// `event(e, t)` once per event reached.
+pub fn simulate_path(
+    plan: &FlowPlan,
+    path: u64,
+    rec: &mut dyn FnMut(usize, usize, f64),
+    event: &mut dyn FnMut(usize, f64),
+) -> Result<()> {
+    let m = &plan.model;
+    let mut s = m.initial();
+    let mut noise = m.noise.map(|_| PathNoise::new(plan.seed, path));
+    let mut wk = vec![0.0; if plan.windows.is_empty() { 0 } else { plan.knots.len() }];
+    let mut prev = Sym::zeros();
+    let mut yielded = m.f(&s.tau, s.kappa) >= 0.0;
+    if yielded {
+        event(EVENT_YIELD, 0.0);
+    }
+    let mut emit = |k: usize, s: &State, prev: &mut Sym, wk: &[f64]| {
+        for (vi, &var) in plan.vars.iter().enumerate() {
+            if let Some(x) = value(plan, var, s, k, prev, wk) {
+                rec(k, vi, x);
+            }
+        }
+        *prev = s.eps_p;
+    };
+    if plan.record_initial {
+        emit(0, &s, &mut prev, &wk);
+    }
+    let mut z = [0.0; 6];
+    for seg in &plan.segments {
+        for i in 0..seg.steps {
+            let t = seg.t0 + i as f64 * seg.h;
+            if let Some(n) = noise.as_mut() {
+                for zi in z.iter_mut() {
+                    *zi = n.normal();
+                }
+            }
+            match plan.method {
+                FlowMethod::Euler => m.step_euler(&mut s, t, seg.h, seg.sqrt_h, &z),
+                FlowMethod::Implicit => m.step_implicit(&mut s, t, seg.h, seg.sqrt_h, &z),
+            };
+            if !yielded && m.f(&s.tau, s.kappa) >= 0.0 {
+                yielded = true;
+                event(EVENT_YIELD, t + seg.h);
+            }
+        }
+        if !wk.is_empty() {
+            wk[seg.knot] = s.w_p;
+        }
+        if let Some(k) = plan.knot_output[seg.knot] {
+            if !finite_state(&s) {
+                return Err(Error::NonFinite {
+                    path,
+                    t: plan.times[k],
+                    what: "plastic strain or stress".to_string(),
+                    limit: plan.stability.dt_limit,
+                });
+            }
+            emit(k, &s, &mut prev, &wk);
+        }
+    }
+    Ok(())
+}
