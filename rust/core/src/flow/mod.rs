@@ -8,6 +8,7 @@ pub mod plan;
 pub mod sampler;
 pub mod scene;
 pub mod validate;
+pub mod work;
 pub mod noise;
 pub mod perzyna;
 pub mod potential;

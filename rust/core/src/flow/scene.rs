@@ -294,3 +294,48 @@ fn default_quantiles() -> Vec<f64> {
 fn default_quantile_accuracy() -> f64 {
     0.005
 }
+
+impl FlowScene {
+    /// Parse and validate TOML text; `origin` prefixes parse errors.
+    pub fn from_toml(text: &str, origin: &str) -> crate::Result<FlowScene> {
+        let de = toml::Deserializer::parse(text)
+            .map_err(|e| crate::Error::Parse(format!("{origin}: {e}")))?;
+        let s = Self::from_deserializer(de).map_err(|e| match e {
+            crate::Error::Parse(m) => crate::Error::Parse(format!("{origin}: {m}")),
+            other => other,
+        })?;
+        super::validate::resolve(&s)?;
+        Ok(s)
+    }
+
+    /// Deserialize (not validate) from any serde source, naming the key path.
+    pub fn from_deserializer<'de, D>(de: D) -> crate::Result<FlowScene>
+    where
+        D: serde::Deserializer<'de>,
+        D::Error: std::fmt::Display,
+    {
+        serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner().to_string();
+            let inner = inner.trim_end();
+            if path == "." || path.is_empty() {
+                crate::Error::Parse(format!("scene: {inner}"))
+            } else {
+                crate::Error::Parse(format!("scene key `{path}`: {inner}"))
+            }
+        })
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# cannot serialize scene: {e}\n"))
+    }
+}
+
+/// Whether TOML text declares `model = "flow"` (anything else, including
+/// text that does not parse, goes to the pore model's parser and its errors).
+pub fn declares_flow(text: &str) -> bool {
+    toml::from_str::<toml::Table>(text)
+        .ok()
+        .and_then(|t| t.get("model").and_then(|v| v.as_str().map(|s| s == "flow")))
+        .unwrap_or(false)
+}

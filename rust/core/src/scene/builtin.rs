@@ -22,6 +22,16 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         summary: "HMX at 300 K (isothermal Y, eta), 2 GPa step: cold, stiff viscous creep",
         toml: include_str!("../../scenes/hmx-step.toml"),
     },
+    BuiltinScene {
+        name: "j2-creep",
+        summary: "flow model: J2 Perzyna creep under constant shear stress, deviatoric noise",
+        toml: include_str!("../../scenes/j2-creep.toml"),
+    },
+    BuiltinScene {
+        name: "dp-triaxial",
+        summary: "flow model: dense sand, Drucker-Prager 35 deg / dilatancy 10 deg, triaxial test",
+        toml: include_str!("../../scenes/dp-triaxial.toml"),
+    },
 ];
 
 pub fn builtin_toml(name: &str) -> Result<&'static str> {

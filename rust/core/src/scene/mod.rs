@@ -47,3 +47,44 @@ impl Scene {
         parse::to_toml(self)
     }
 }
+
+/// A scene of either model, chosen by its `model` key.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(untagged)]
+pub enum AnyScene {
+    Pore(Scene),
+    Flow(crate::flow::scene::FlowScene),
+}
+
+impl AnyScene {
+    pub fn from_toml(text: &str, origin: &str) -> Result<AnyScene> {
+        if crate::flow::scene::declares_flow(text) {
+            crate::flow::scene::FlowScene::from_toml(text, origin).map(AnyScene::Flow)
+        } else {
+            Scene::from_toml(text, origin).map(AnyScene::Pore)
+        }
+    }
+
+    /// As `Scene::load`, for either model.
+    pub fn load(spec: &str) -> Result<AnyScene> {
+        let path = Path::new(spec);
+        if path.exists() {
+            let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
+            AnyScene::from_toml(&text, spec)
+        } else if spec.ends_with(".toml") || spec.contains('/') {
+            Scene::load(spec).map(AnyScene::Pore)
+        } else {
+            AnyScene::from_toml(builtin::builtin_toml(spec)?, spec)
+        }
+    }
+
+    pub fn to_toml(&self) -> String {
+        match self {
+            AnyScene::Pore(s) => s.to_toml(),
+            AnyScene::Flow(s) => s.to_toml(),
+        }
+    }
+}
