@@ -1,0 +1,70 @@
+//! Helpers of the flow tests: scenes from TOML pieces, per-path samples, and
+//! the normal CDF.
+#![allow(dead_code)]
+
+use stochpore_core::Overrides;
+use stochpore_core::flow::plan::FlowPlan;
+use stochpore_core::flow::sampler::simulate_path;
+use stochpore_core::flow::scene::FlowScene;
+
+/// A flow scene from its sections (TOML text after `model = "flow"`).
+pub fn plan(body: &str) -> FlowPlan {
+    let text = format!("model = \"flow\"\n{body}");
+    let scene = FlowScene::from_toml(&text, "test").unwrap_or_else(|e| panic!("{e}\n{text}"));
+    FlowPlan::new(&scene, &Overrides::default()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// values[path][k][var] (NaN where a cell is not recorded).
+pub fn samples(p: &FlowPlan) -> Vec<Vec<Vec<f64>>> {
+    (0..p.paths)
+        .map(|path| {
+            let mut v = vec![vec![f64::NAN; p.vars.len()]; p.times.len()];
+            simulate_path(p, path, &mut |k, vi, x| v[k][vi] = x, &mut |_, _| {})
+                .unwrap_or_else(|e| panic!("{e}"));
+            v
+        })
+        .collect()
+}
+
+pub fn var(p: &FlowPlan, name: &str) -> usize {
+    p.var_names
+        .iter()
+        .position(|n| n == name)
+        .unwrap_or_else(|| panic!("no variable {name}"))
+}
+
+/// (mean, sample variance) of a column.
+pub fn mean_var(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    let v = x.iter().map(|y| (y - m).powi(2)).sum::<f64>() / (n - 1.0);
+    (m, v)
+}
+
+/// Sample covariance of two columns.
+pub fn cov(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum::<f64>() / (n - 1.0)
+}
+
+/// The standard normal CDF, through erfc (fractional error < 1.2e-7).
+pub fn phi(x: f64) -> f64 {
+    0.5 * erfc(-x / std::f64::consts::SQRT_2)
+}
+
+fn erfc(x: f64) -> f64 {
+    // Numerical Recipes' erfc via Chebyshev fit (fractional error < 1.2e-7).
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let r = t * (-z * z - 1.26551223
+        + t * (1.00002368
+            + t * (0.37409196
+                + t * (0.09678418
+                    + t * (-0.18628806
+                        + t * (0.27886807
+                            + t * (-1.13520398
+                                + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
+        .exp();
+    if x >= 0.0 { r } else { 2.0 - r }
+}
