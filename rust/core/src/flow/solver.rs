@@ -204,7 +204,13 @@ impl FlowModel {
         } else {
             f64::INFINITY
         };
-        let stress_at = |dg: f64| -> Sym { trial - dg.min(dg_apex) * b };
+        // Under strain control the volumetric return continues past the apex;
+        // under the triaxial control B acts on sigma_zz alone and stops there.
+        let (b_dev, b_vol) = match &self.control {
+            Control::Strain { .. } => (deviator(&b), b - deviator(&b)),
+            _ => (b, Sym::zeros()),
+        };
+        let stress_at = |dg: f64| -> Sym { trial - dg.min(dg_apex) * b_dev - dg * b_vol };
         let resid = |dg: f64| dg - h * self.lambda(&stress_at(dg), s.kappa + c * dg);
         let hi0 = h * self.lambda(&trial, s.kappa);
         let dg = if hi0 <= 0.0 {
@@ -218,6 +224,7 @@ impl FlowModel {
         // The plastic increment consistent with the end stress.
         let d = match (&self.control, elastic) {
             (Control::Stress(_), _) => dg * n + xi,
+            (Control::Strain { .. }, _) if dg == 0.0 => xi,
             (Control::Strain { path, .. }, Some(el)) => {
                 let eps1 = path.at(t1);
                 eps1 - el.strain(&tau1) - s.eps_p
