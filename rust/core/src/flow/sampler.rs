@@ -8,6 +8,7 @@ use super::plan::{FlowPlan, FlowVar, START};
 use super::solver::{FlowMethod, State};
 use super::tensor::{Sym, VOIGT, angle, equivalent_strain, mean, trace, von_mises};
 use crate::brownian::PathNoise;
+use crate::ensemble::{Control, Layout, LEAF, Recorder, Sampler, Table, Tables, ColumnData, run_sampler};
 use crate::error::{Error, Result};
 
 /// Event index of the first yield (f >= 0).
@@ -112,4 +113,138 @@ pub fn simulate_path(
         }
     }
     Ok(())
+}
+
+/// Bins of the work-window histograms when the scene asks for none.
+pub const WORK_BINS: u32 = 40;
+
+/// The flow model as an ensemble `Sampler`.
+pub struct FlowSampler<'a> {
+    pub plan: &'a FlowPlan,
+    layout: Layout,
+}
+
+impl<'a> FlowSampler<'a> {
+    /// The layout; work windows get histograms on a range symmetric about 0
+    /// (for the fluctuation-theorem fit) from a pilot of the first leaf.
+    pub fn new(plan: &'a FlowPlan) -> Result<FlowSampler<'a>> {
+        let o = &plan.scene.output;
+        let nv = plan.vars.len();
+        let mut range: Vec<Option<(f64, f64)>> = plan
+            .var_names
+            .iter()
+            .map(|n| o.histogram_range.get(n).map(|r| (r[0], r[1])))
+            .collect();
+        let mut bins = o.histogram_bins;
+        if !plan.windows.is_empty() {
+            if bins == 0 {
+                bins = WORK_BINS;
+            }
+            let mut reach = vec![0.0_f64; nv];
+            for path in 0..LEAF.min(plan.paths) {
+                simulate_path(
+                    plan,
+                    path,
+                    &mut |_, vi, x| reach[vi] = reach[vi].max(x.abs()),
+                    &mut |_, _| {},
+                )?;
+            }
+            for (vi, var) in plan.vars.iter().enumerate() {
+                match var {
+                    FlowVar::WorkOver(_) => {
+                        let r = if reach[vi] > 0.0 { 1.25 * reach[vi] } else { 1.0 };
+                        range[vi] = Some((-r, r));
+                    }
+                    FlowVar::NegWork(_) => range[vi] = Some((-0.5, 1.5)),
+                    _ => {}
+                }
+            }
+        }
+        let layout = Layout {
+            times: plan.times.clone(),
+            vars: plan.var_names.clone(),
+            events: vec!["yield".to_string()],
+            quantiles: o.quantiles.clone(),
+            quantile_accuracy: o.quantile_accuracy,
+            sample_paths: o.sample_paths.min(plan.paths),
+            histogram_bins: bins,
+            histogram_range: range,
+            paths: plan.paths,
+            chunk: plan.chunk,
+            seed: plan.seed,
+        };
+        Ok(FlowSampler { plan, layout })
+    }
+}
+
+impl Sampler for FlowSampler<'_> {
+    fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    fn atoms(&self, _k: usize, var: usize) -> Vec<f64> {
+        match self.plan.vars[var] {
+            FlowVar::NegWork(_) => vec![0.0, 1.0],
+            _ => Vec::new(),
+        }
+    }
+
+    fn simulate(&self, first: u64, count: u64, rec: &mut Recorder<'_>) -> Result<()> {
+        let mut events: Vec<(usize, f64)> = Vec::new();
+        for path in first..first + count {
+            rec.check_cancel()?;
+            events.clear();
+            simulate_path(
+                self.plan,
+                path,
+                &mut |k, vi, x| rec.value(path, k, vi, x),
+                &mut |e, t| events.push((e, t)),
+            )?;
+            for &(e, t) in &events {
+                rec.event(path, e, t);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Run a flow plan: the runner's tables, unfinished (see `finish`).
+pub fn run(plan: &FlowPlan, threads: usize, control: &Control) -> Result<Tables> {
+    plan.check_runnable()?;
+    let sampler = FlowSampler::new(plan)?;
+    run_sampler(&sampler, threads, control)
+}
+
+/// The work table from the tables of `run`, and the histograms the scene
+/// asked for (the indicator rows, and the variables' rows when
+/// `histogram_bins = 0`, go; the work-window histograms stay).
+pub fn finish(plan: &FlowPlan, mut tables: Tables) -> (Tables, Table) {
+    let work = super::work::work_table(&plan.windows, &tables);
+    let keep_user = plan.scene.output.histogram_bins > 0;
+    let keep: Vec<bool> = plan
+        .vars
+        .iter()
+        .map(|v| match v {
+            FlowVar::WorkOver(_) => true,
+            FlowVar::NegWork(_) => false,
+            _ => keep_user,
+        })
+        .collect();
+    if let Some(ColumnData::Str(names)) = tables.histograms.column("variable") {
+        let rows: Vec<usize> = names
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| {
+                plan.var_names
+                    .iter()
+                    .position(|v| v == *n)
+                    .is_some_and(|i| keep[i])
+            })
+            .map(|(i, _)| i)
+            .collect();
+        for c in &mut tables.histograms.columns {
+            c.data = c.data.take(&rows);
+        }
+    }
+    (tables, work)
 }
