@@ -2,6 +2,7 @@
 //! ship the same CLI as a console script. Exit codes: 0 ok, 2 bad input,
 //! 1 other failure, 130 interrupted.
 
+pub mod flow;
 pub mod write;
 
 use clap::{Parser, Subcommand};
@@ -13,7 +14,8 @@ use stochpore_core::ensemble::{ColumnData, Tables};
 use stochpore_core::error::Error;
 use stochpore_core::scene::builtin::{BUILTIN_SCENES, builtin_toml};
 use stochpore_core::scene::material::builtin_materials;
-use stochpore_core::{Overrides, Plan, Scene};
+use stochpore_core::scene::AnyScene;
+use stochpore_core::{Overrides, Plan};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -130,7 +132,18 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
             if let Some(p) = &out {
                 write::format_of(p)?;
             }
-            let scene = Scene::load(&scene)?;
+            let scene = match AnyScene::load(&scene)? {
+                AnyScene::Pore(s) => s,
+                AnyScene::Flow(f) => {
+                    let args = flow::RunArgs {
+                        overrides: Overrides { paths, seed, chunk },
+                        threads: threads_or_default(threads),
+                        out,
+                        quiet,
+                    };
+                    return flow::run(f, args, interrupted);
+                }
+            };
             let plan = Plan::new(&scene, &Overrides { paths, seed, chunk })?;
             plan.check_runnable()?;
             let threads = threads_or_default(threads);
@@ -169,7 +182,10 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
             threads,
             json,
         } => {
-            let scene = Scene::load(&scene)?;
+            let scene = match AnyScene::load(&scene)? {
+                AnyScene::Pore(s) => s,
+                AnyScene::Flow(f) => return flow::check(f, paths, threads_or_default(threads), json),
+            };
             let plan = Plan::new(
                 &scene,
                 &Overrides {

@@ -7,7 +7,9 @@ use pyo3::exceptions::{PyFileNotFoundError, PyKeyboardInterrupt, PyOSError, PyPe
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyType};
 use std::time::Duration;
-use stochpore_core::ensemble::monitor::run_polled;
+use stochpore_core::ensemble::monitor::{run_job_polled, run_polled};
+use stochpore_core::flow::plan::FlowPlan;
+use stochpore_core::flow::scene::FlowScene;
 use stochpore_core::ensemble::{ColumnData, Table};
 use stochpore_core::scene::builtin::{BUILTIN_SCENES, builtin_toml};
 use stochpore_core::scene::material::builtin_materials;
@@ -181,6 +183,109 @@ fn run<'py>(
     Ok(out)
 }
 
+/// A validated `model = "flow"` scene (see `stochpore.Scene`).
+#[pyclass(name = "NativeFlowScene", frozen, module = "stochpore._native")]
+struct NativeFlowScene {
+    inner: FlowScene,
+}
+
+#[pymethods]
+impl NativeFlowScene {
+    #[staticmethod]
+    #[pyo3(signature = (text, origin = "<string>"))]
+    fn from_toml(py: Python<'_>, text: &str, origin: &str) -> PyResult<Self> {
+        FlowScene::from_toml(text, origin)
+            .map(|inner| NativeFlowScene { inner })
+            .map_err(|e| to_pyerr(py, e))
+    }
+
+    #[staticmethod]
+    fn from_dict(py: Python<'_>, d: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let mut de = pythonize::Depythonizer::from_object(d);
+        let scene = FlowScene::from_deserializer(&mut de).map_err(|e| to_pyerr(py, e))?;
+        stochpore_core::flow::validate::resolve(&scene).map_err(|e| to_pyerr(py, e))?;
+        Ok(NativeFlowScene { inner: scene })
+    }
+
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        Ok(pythonize::pythonize(py, &self.inner)?)
+    }
+
+    fn to_toml(&self) -> String {
+        self.inner.to_toml()
+    }
+
+    #[pyo3(signature = (paths = None, seed = None, threads = None, chunk = None))]
+    fn plan<'py>(
+        &self,
+        py: Python<'py>,
+        paths: Option<u64>,
+        seed: Option<u64>,
+        threads: Option<usize>,
+        chunk: Option<u64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let threads = threads_arg(py, threads)?;
+        let plan = FlowPlan::new(&self.inner, &overrides(paths, seed, chunk))
+            .map_err(|e| to_pyerr(py, e))?;
+        Ok(pythonize::pythonize(py, &plan.info(threads))?)
+    }
+
+    fn __eq__(&self, other: &Self) -> bool {
+        self.inner == other.inner
+    }
+}
+
+/// Whether TOML text declares `model = "flow"`.
+#[pyfunction]
+fn declares_flow(text: &str) -> bool {
+    stochpore_core::flow::scene::declares_flow(text)
+}
+
+/// Run a flow scene; as `run`, plus "work": the plastic-work window statistics.
+#[pyfunction]
+#[pyo3(signature = (scene, paths = None, seed = None, threads = None, chunk = None, progress = true))]
+fn run_flow<'py>(
+    py: Python<'py>,
+    scene: &NativeFlowScene,
+    paths: Option<u64>,
+    seed: Option<u64>,
+    threads: Option<usize>,
+    chunk: Option<u64>,
+    progress: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let threads = threads_arg(py, threads)?;
+    let plan = FlowPlan::new(&scene.inner, &overrides(paths, seed, chunk))
+        .map_err(|e| to_pyerr(py, e))?;
+    plan.check_runnable().map_err(|e| to_pyerr(py, e))?;
+    let info = pythonize::pythonize(py, &plan.info(threads))?;
+    let job = plan.clone();
+    let tables = run_job_polled(
+        plan.paths,
+        move |c| stochpore_core::flow::sampler::run(&job, threads, c),
+        progress,
+        |h| {
+            let r = py.detach(|| h.wait(Duration::from_millis(100)));
+            if r.is_none() {
+                py.check_signals().map_err(RunError::Py)?;
+            }
+            Ok(r)
+        },
+    )
+    .map_err(|e| match e {
+        RunError::Core(e) => to_pyerr(py, e),
+        RunError::Py(e) => e,
+    })?;
+    let (tables, work) = stochpore_core::flow::sampler::finish(&plan, tables);
+    let out = PyDict::new(py);
+    out.set_item("plan", info)?;
+    out.set_item("moments", table_dict(py, tables.moments)?)?;
+    out.set_item("events", table_dict(py, tables.events)?)?;
+    out.set_item("paths", table_dict(py, tables.paths)?)?;
+    out.set_item("histograms", table_dict(py, tables.histograms)?)?;
+    out.set_item("work", table_dict(py, work)?)?;
+    Ok(out)
+}
+
 /// [(name, summary)] of the built-in scenes.
 #[pyfunction]
 fn builtin_scenes() -> Vec<(&'static str, &'static str)> {
@@ -217,6 +322,9 @@ fn cli(py: Python<'_>, argv: Vec<String>) -> i32 {
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NativeScene>()?;
+    m.add_class::<NativeFlowScene>()?;
+    m.add_function(wrap_pyfunction!(declares_flow, m)?)?;
+    m.add_function(wrap_pyfunction!(run_flow, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(builtin_scenes, m)?)?;
     m.add_function(wrap_pyfunction!(builtin_scene_toml, m)?)?;

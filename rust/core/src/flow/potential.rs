@@ -9,7 +9,7 @@ use super::tensor::{Sym, identity};
 use super::yield_surface::{YieldSurface, d_sqrt_j2};
 
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-#[serde(tag = "kind", rename_all = "kebab-case")]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Potential {
     Associated,
     /// beta (dimensionless).

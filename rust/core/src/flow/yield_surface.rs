@@ -23,7 +23,7 @@ pub enum Cone {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-#[serde(tag = "kind", rename_all = "kebab-case")]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum YieldSurface {
     /// sigma_y (Pa), H (Pa).
     VonMises { sigma_y: f64, h: f64 },
