@@ -4,7 +4,10 @@ from typing import Any, final
 
 __all__ = [
     "NativeScene",
+    "NativeFlowScene",
+    "declares_flow",
     "run",
+    "run_flow",
     "builtin_scenes",
     "builtin_scene_toml",
     "materials",
@@ -33,6 +36,32 @@ class NativeScene:
     ) -> dict[str, Any]: ...
     def __eq__(self, value: object, /) -> bool: ...
 
+@final
+class NativeFlowScene:
+    @staticmethod
+    def from_toml(text: str, origin: str = "<string>") -> NativeFlowScene: ...
+    @staticmethod
+    def from_dict(d: dict[str, Any]) -> NativeFlowScene: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    def to_toml(self) -> str: ...
+    def plan(
+        self,
+        paths: int | None = None,
+        seed: int | None = None,
+        threads: int | None = None,
+        chunk: int | None = None,
+    ) -> dict[str, Any]: ...
+    def __eq__(self, value: object, /) -> bool: ...
+
+def declares_flow(text: str) -> bool: ...
+def run_flow(
+    scene: NativeFlowScene,
+    paths: int | None = None,
+    seed: int | None = None,
+    threads: int | None = None,
+    chunk: int | None = None,
+    progress: bool = True,
+) -> dict[str, Any]: ...
 def run(
     scene: NativeScene,
     paths: int | None = None,

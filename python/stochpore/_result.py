@@ -12,7 +12,10 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
 # Units of the output variables, for labels.
-UNITS = {"a": "m", "v": "m/s", "alpha": "-", "b": "m", "porosity": "-", "P": "Pa"}
+UNITS = {"a": "m", "v": "m/s", "alpha": "-", "b": "m", "porosity": "-", "P": "Pa",
+         # flow model (strains are dimensionless)
+         "p": "Pa", "q": "Pa", "f": "Pa", "W_p": "Pa", "lambda": "1/s", "angle": "rad",
+         **{f"sigma_{c}": "Pa" for c in ("xx", "yy", "zz", "yz", "xz", "xy")}}
 
 
 def _frame(columns: dict[str, Any], schema: dict[str, Any]) -> pl.DataFrame:
@@ -43,6 +46,14 @@ class Result:
         ``bin_lo, bin_hi`` (the variable's unit), ``count``, ``density`` (count/(n
         width), 1/unit) and its binomial ``sem``; plus a row below the range
         (bin_lo = -inf) and one above (bin_hi = inf) whose density is NaN.
+    work : polars.DataFrame
+        Flow scenes with ``[output] work_windows``: per window and output time t >= w,
+        ``t``, ``window`` (s), ``n``, ``p_neg`` (the fraction of paths whose plastic
+        work over the window is negative) and ``p_neg_sem``, the fluctuation-theorem
+        slope ln[p(W)/p(-W)]/W (1/Pa) fitted on mirror histogram bins (``ft_slope``,
+        ``ft_slope_sem``, ``ft_pairs``) and from the Gaussian moments
+        (``ft_slope_gauss``, ``ft_slope_gauss_sem``), and ``mean``/``std`` of the work
+        over the window (Pa). Empty otherwise.
     plan : dict
         What ran: variant, solver, steps, paths, seed, memory, stability limits.
     """
@@ -59,6 +70,7 @@ class Result:
             raw["paths"],
             {"path": pl.UInt64, "t": pl.Float64, "variable": pl.String, "value": pl.Float64},
         )
+        self.work: pl.DataFrame = _frame(raw.get("work", {}), {"t": pl.Float64})
         self.histograms: pl.DataFrame = _frame(
             raw["histograms"],
             {"t": pl.Float64, "variable": pl.String, "bin_lo": pl.Float64,

@@ -35,6 +35,11 @@ def run(
         # As in the CLI: an existing path, or anything that looks like one, is a file.
         looks_like_file = os.path.exists(spec) or spec.endswith(".toml") or os.sep in spec
         scene = Scene.load(spec) if looks_like_file else Scene.builtin(spec)
-    raw = _native.run(scene._native, paths=paths, seed=seed, threads=threads, chunk=chunk,
-                      progress=progress)
+    native = scene._native
+    if isinstance(native, _native.NativeFlowScene):
+        raw = _native.run_flow(native, paths=paths, seed=seed, threads=threads, chunk=chunk,
+                               progress=progress)
+    else:
+        raw = _native.run(native, paths=paths, seed=seed, threads=threads, chunk=chunk,
+                          progress=progress)
     return Result(raw)

@@ -8,6 +8,15 @@ from typing import Any
 
 from . import _native
 
+_Native = _native.NativeScene | _native.NativeFlowScene
+
+
+def _from_toml(text: str, origin: str) -> _Native:
+    """The native scene of either model, by the text's `model` key."""
+    if _native.declares_flow(text):
+        return _native.NativeFlowScene.from_toml(text, origin)
+    return _native.NativeScene.from_toml(text, origin)
+
 
 class Scene:
     """A validated scene. Build one with :meth:`load`, :meth:`builtin`,
@@ -16,7 +25,7 @@ class Scene:
 
     __slots__ = ("_native",)
 
-    def __init__(self, native: _native.NativeScene) -> None:
+    def __init__(self, native: _Native) -> None:
         self._native = native
 
     @classmethod
@@ -26,22 +35,24 @@ class Scene:
         if not os.path.exists(p):
             raise FileNotFoundError(f"{p}: no such scene file")
         with open(p, encoding="utf-8") as f:
-            return cls(_native.NativeScene.from_toml(f.read(), p))
+            return cls(_from_toml(f.read(), p))
 
     @classmethod
     def builtin(cls, name: str) -> Scene:
         """A scene shipped with the package (see :func:`stochpore.builtin_scenes`)."""
-        return cls(_native.NativeScene.from_toml(_native.builtin_scene_toml(name), name))
+        return cls(_from_toml(_native.builtin_scene_toml(name), name))
 
     @classmethod
     def from_toml(cls, text: str) -> Scene:
-        return cls(_native.NativeScene.from_toml(text, "<string>"))
+        return cls(_from_toml(text, "<string>"))
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Scene:
         """A scene from a nested dict with the TOML file's layout."""
         if not isinstance(d, dict):
             raise TypeError(f"Scene.from_dict needs a dict, got {type(d).__name__}")
+        if d.get("model") == "flow":
+            return cls(_native.NativeFlowScene.from_dict(d))
         return cls(_native.NativeScene.from_dict(d))
 
     def to_dict(self) -> dict[str, Any]:
@@ -80,7 +91,11 @@ class Scene:
         return Scene.from_dict(d)
 
     def __eq__(self, other: object) -> bool:
-        return isinstance(other, Scene) and self._native == other._native
+        return (
+            isinstance(other, Scene)
+            and type(self._native) is type(other._native)
+            and self._native == other._native
+        )
 
     def __repr__(self) -> str:
         d = self.to_dict()
