@@ -51,8 +51,12 @@ fn need(key: &str, x: Option<f64>, why: &str) -> Result<f64> {
 fn absent<T: std::fmt::Debug>(key: &str, x: &Option<T>, why: &str) -> Result<()> {
     match x {
         None => Ok(()),
-        Some(v) => Err(Error::invalid(key, format!("{v:?}"), why.to_string())),
+        Some(v) => Err(Error::invalid(key, format!("{v:?}").to_lowercase(), why.to_string())),
     }
+}
+
+fn opt(x: Option<f64>) -> String {
+    x.map_or("(none)".to_string(), num)
 }
 
 fn list(v: &[f64]) -> String {
@@ -136,7 +140,13 @@ fn elastic(e: &ElasticitySpec) -> Result<Elastic> {
         }),
         _ => Err(Error::invalid(
             "elasticity",
-            format!("{e:?}"),
+            format!(
+                "E = {}, nu = {}, G = {}, K = {}",
+                opt(e.e),
+                opt(e.nu),
+                opt(e.g),
+                opt(e.k)
+            ),
             "give E (Pa) and nu, or G and K (Pa)",
         )),
     }
@@ -192,8 +202,11 @@ fn yield_surface(y: &YieldSpec) -> Result<YieldSurface> {
                 _ => Err(Error::invalid(
                     "yield",
                     format!(
-                        "alpha = {:?}, k = {:?}, friction_angle = {:?}, cohesion = {:?}",
-                        y.alpha, y.k, y.friction_angle, y.cohesion
+                        "alpha = {}, k = {}, friction_angle = {}, cohesion = {}",
+                        opt(y.alpha),
+                        opt(y.k),
+                        opt(y.friction_angle),
+                        opt(y.cohesion)
                     ),
                     "drucker_prager takes alpha and k, or friction_angle (degrees) and cohesion (Pa)",
                 )),
@@ -232,7 +245,7 @@ fn potential(f: &FlowSpec, y: &YieldSpec) -> Result<Potential> {
             }
             _ => Err(Error::invalid(
                 "flow",
-                format!("beta = {:?}, dilatancy_angle = {:?}", f.beta, f.dilatancy_angle),
+                format!("beta = {}, dilatancy_angle = {}", opt(f.beta), opt(f.dilatancy_angle)),
                 "a drucker_prager potential takes beta or dilatancy_angle (degrees), one of them",
             )),
         },
