@@ -118,7 +118,7 @@ def test_builtin_scenes() -> None:
     assert {"iso-bench", "hmx-step"} <= set(listed)
     for name, summary in listed.items():
         assert summary.strip()
-        assert Scene.builtin(name).to_dict()["model"] == "pore"
+        assert Scene.builtin(name).to_dict()["model"] in ("pore", "flow")
     with pytest.raises(SceneError, match="iso-bench"):
         Scene.builtin("no-such-scene")
 

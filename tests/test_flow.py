@@ -90,7 +90,8 @@ def test_constant_stress_mean_and_variance_at_coarse_dt(structure):
     for name, v, mu in zip(("eps_p_xy", "eps_p_xx", "eps_p_v"), var, means, strict=True):
         r = row(res, name, t)
         want_var = sigma**2 * v * t
-        assert abs(r["mean"] - mu) <= 5 * math.sqrt(want_var / n) + 1e-12 * abs(mu) + 1e-15, (name, r)
+        tol = 5 * math.sqrt(want_var / n) + 1e-12 * abs(mu) + 1e-15
+        assert abs(r["mean"] - mu) <= tol, (name, r)
         if want_var == 0:
             assert r["std"] < 1e-12 * mu + 1e-15
         else:

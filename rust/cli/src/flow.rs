@@ -108,7 +108,10 @@ pub fn check(scene: FlowScene, paths: Option<u64>, threads: usize, json: bool) -
     )?;
     let info = plan.info(threads);
     if json {
-        println!("{}", serde_json::to_string_pretty(&info).unwrap_or_default());
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&info).unwrap_or_default()
+        );
         return Ok(());
     }
     let mut s = String::new();
@@ -144,7 +147,10 @@ pub fn check(scene: FlowScene, paths: Option<u64>, threads: usize, json: bool) -
     line("dt", format!("{:e} s (largest step)", info.dt_max));
     line(
         "steps",
-        format!("{} per path over {} output times", info.steps, info.output_times),
+        format!(
+            "{} per path over {} output times",
+            info.steps, info.output_times
+        ),
     );
     line(
         "paths",
@@ -208,12 +214,19 @@ fn summary(plan: &FlowPlan, t: &Tables, work: &Table, threads: usize, secs: f64)
             "\n{:>10} {:>10} {:>9} {:>9} {:>12} {:>11}\n",
             "t", "window", "p_neg", "sem", "ft_slope", "sem"
         ));
-        let cols = ["t", "window", "p_neg", "p_neg_sem", "ft_slope", "ft_slope_sem"];
+        let cols = [
+            "t",
+            "window",
+            "p_neg",
+            "p_neg_sem",
+            "ft_slope",
+            "ft_slope_sem",
+        ];
         let c: Vec<&[f64]> = cols.iter().map(|n| f64s(work, n)).collect();
-        for i in 0..work.rows() {
+        for (i, t) in c[0].iter().enumerate() {
             s.push_str(&format!(
                 "{:>10.4e} {:>10.4e} {:>9.4} {:>9.2e} {:>12.4e} {:>11.2e}\n",
-                c[0][i], c[1][i], c[2][i], c[3][i], c[4][i], c[5][i]
+                t, c[1][i], c[2][i], c[3][i], c[4][i], c[5][i]
             ));
         }
     }

@@ -12,9 +12,9 @@ use std::time::Duration;
 use stochpore_core::ensemble::monitor::run_polled;
 use stochpore_core::ensemble::{ColumnData, Tables};
 use stochpore_core::error::Error;
+use stochpore_core::scene::AnyScene;
 use stochpore_core::scene::builtin::{BUILTIN_SCENES, builtin_toml};
 use stochpore_core::scene::material::builtin_materials;
-use stochpore_core::scene::AnyScene;
 use stochpore_core::{Overrides, Plan};
 
 #[derive(Parser, Debug)]
@@ -184,7 +184,9 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
         } => {
             let scene = match AnyScene::load(&scene)? {
                 AnyScene::Pore(s) => s,
-                AnyScene::Flow(f) => return flow::check(f, paths, threads_or_default(threads), json),
+                AnyScene::Flow(f) => {
+                    return flow::check(f, paths, threads_or_default(threads), json);
+                }
             };
             let plan = Plan::new(
                 &scene,

@@ -75,10 +75,16 @@ fn drucker_postulate_holds_for_associated_flow_only() {
         }
         if beta.is_none() {
             assert!(min_inc >= 0.0, "associated: Drucker increment {min_inc}");
-            assert!(min_work >= 0.0, "associated: plastic work increment {min_work}");
+            assert!(
+                min_work >= 0.0,
+                "associated: plastic work increment {min_work}"
+            );
             assert!(total > 0.0);
         } else {
-            assert!(min_inc < 0.0 && total < 0.0, "non-associated: {min_inc}, {total}");
+            assert!(
+                min_inc < 0.0 && total < 0.0,
+                "non-associated: {min_inc}, {total}"
+            );
         }
         totals.push(total);
     }
@@ -93,7 +99,10 @@ fn non_associated_plastic_work_sign_follows_the_dilatancy_threshold() {
     let i1 = -3.0 * pm;
     let sj2 = 1.2 * (K - 0.2 * i1); // 20 % over the yield shear strength
     let shear = sj2; // pure shear: sqrt(J2) = |tau_xy|
-    let path = format!("kind = \"constant\"\nvalue = [{}, {}, {}, 0.0, 0.0, {shear:e}]", -pm, -pm, -pm);
+    let path = format!(
+        "kind = \"constant\"\nvalue = [{}, {}, {}, 0.0, 0.0, {shear:e}]",
+        -pm, -pm, -pm
+    );
     let threshold = 0.2 + K / i1.abs();
     // At the yield surface the threshold is beta* = alpha + k/|I1|; here
     // the state is 20 % over it, so the sign changes at sqrt(J2)/|I1|.
@@ -202,7 +211,10 @@ variables = ["sigma_xx", "sigma_xy", "p", "q", "f", "eps_p_v", "eps_p_xy"]
 /// the apex f ~ 0, finite, with tiny eta_v.
 #[test]
 fn implicit_return_to_the_apex() {
-    for strain in ["[1e-3, 1e-3, 1e-3, 0.0, 0.0, 0.0]", "[1e-3, 1e-3, 1e-3, 0.0, 0.0, 1e-7]"] {
+    for strain in [
+        "[1e-3, 1e-3, 1e-3, 0.0, 0.0, 0.0]",
+        "[1e-3, 1e-3, 1e-3, 0.0, 0.0, 1e-7]",
+    ] {
         let p = plan(&strain_scene("implicit", 1e-9, strain));
         let v = &samples(&p)[0];
         assert!(v.iter().flatten().all(|x| x.is_finite()), "{v:?}");
@@ -282,6 +294,9 @@ fn tiny_eta_v_refused_by_euler_solved_by_implicit() {
     assert!((last[var(&p, "eps_p_xy")] - want).abs() < 1e-12, "{last:?}");
 }
 
+/// Variance per sigma^2 / 2 at time t (s).
+type VarFactor<'a> = Box<dyn Fn(f64) -> f64 + 'a>;
+
 fn onset_scene(noise: &str) -> String {
     // Pure shear ramp to q = 1.6 sigma_y over 1 s, then held: yield at t = 0.625 s.
     let s_end = 1.6e8 / 3f64.sqrt();
@@ -329,11 +344,13 @@ fn yield_onset_under_noise_for_each_gating() {
     let h = 0.01;
     let lam = |t: f64| ((1.6 * t.min(1.0) - 1.0) * 1e8).max(0.0) / (1e8 * 2.0);
     let left_sum = |f: &dyn Fn(f64) -> f64, t_end: f64| {
-        (0..(t_end / h).round() as usize).map(|n| f(n as f64 * h) * h).sum::<f64>()
+        (0..(t_end / h).round() as usize)
+            .map(|n| f(n as f64 * h) * h)
+            .sum::<f64>()
     };
     let rate_ref = 1.0e8;
     let tau_rate = 1.6e8 / 3f64.sqrt() * 2f64.sqrt(); // |d tau/dt| (Pa/s), Frobenius
-    let cases: Vec<(&str, Box<dyn Fn(f64) -> f64>)> = vec![
+    let cases: Vec<(&str, VarFactor<'_>)> = vec![
         ("sigma = 0.02\ngating = \"always\"", Box::new(|t| t)),
         (
             "sigma = 0.02\ngating = \"yielding\"",
@@ -381,13 +398,22 @@ fn yield_onset_under_noise_for_each_gating() {
             // Drift: lambda N_xy with N_xy = sqrt(3)/2, summed at left points.
             let m_want = left_sum(&lam, t) * 3f64.sqrt() / 2.0;
             let se_m = (v_want / n).sqrt();
-            assert!((m - m_want).abs() <= 5.0 * se_m + 1e-12, "{noise} t={t}: mean {m} vs {m_want}");
+            assert!(
+                (m - m_want).abs() <= 5.0 * se_m + 1e-12,
+                "{noise} t={t}: mean {m} vs {m_want}"
+            );
             if v_want == 0.0 {
                 assert!(v == 0.0, "{noise} t={t}: var {v}");
-                assert!(vals[k].iter().all(|&x| x == 0.0), "{noise}: flow before yield");
+                assert!(
+                    vals[k].iter().all(|&x| x == 0.0),
+                    "{noise}: flow before yield"
+                );
             } else {
                 let se = v_want * (2.0 / (n - 1.0)).sqrt();
-                assert!((v - v_want).abs() < 5.0 * se, "{noise} t={t}: var {v} vs {v_want}");
+                assert!(
+                    (v - v_want).abs() < 5.0 * se,
+                    "{noise} t={t}: var {v} vs {v_want}"
+                );
             }
         }
     }

@@ -6,7 +6,7 @@ mod flow_util;
 
 use flow_util::{cov, mean_var, phi, plan, samples, var};
 use stochpore_core::flow::noise::FlowNoise;
-use stochpore_core::flow::tensor::{COMPONENTS, VOIGT, Sym, ddot, deviator, from_voigt, von_mises};
+use stochpore_core::flow::tensor::{COMPONENTS, Sym, VOIGT, ddot, deviator, from_voigt, von_mises};
 use stochpore_core::flow::work::{ft_slope_gaussian, ft_slope_histogram};
 
 const SIGMA_Y: f64 = 1.0e8; // Pa
@@ -111,7 +111,12 @@ fn constant_stress_gaussian_for_each_structure_and_dt() {
 /// normal-plane one has no component along dg/dtau: checked path by path.
 #[test]
 fn structures_constrain_every_path() {
-    let p = plan(&constant_stress_scene("deviatoric", "potential = \"associated\"", 0.5, 0.05));
+    let p = plan(&constant_stress_scene(
+        "deviatoric",
+        "potential = \"associated\"",
+        0.5,
+        0.05,
+    ));
     for v in samples(&p) {
         let tr = v[2][0] + v[2][1] + v[2][2];
         assert!(tr.abs() < 1e-15, "trace {tr}");
@@ -193,10 +198,19 @@ fn negative_work_probability_and_ft_slope() {
             );
             let (m, v) = mean_var(&dw);
             let (m_want, v_want) = (lam * q * w, sigma * sigma * 2.0 / 3.0 * q * q * w);
-            assert!((m - m_want).abs() < 5.0 * (v_want / n).sqrt(), "mean {m} vs {m_want}");
-            assert!((v - v_want).abs() < 5.0 * v_want * (2.0 / n).sqrt(), "var {v} vs {v_want}");
+            assert!(
+                (m - m_want).abs() < 5.0 * (v_want / n).sqrt(),
+                "mean {m} vs {m_want}"
+            );
+            assert!(
+                (v - v_want).abs() < 5.0 * v_want * (2.0 / n).sqrt(),
+                "var {v} vs {v_want}"
+            );
             let (g, gse) = ft_slope_gaussian(m, v.sqrt(), n as u64);
-            assert!((g - slope).abs() < 5.0 * gse, "gaussian slope {g} vs {slope} (se {gse})");
+            assert!(
+                (g - slope).abs() < 5.0 * gse,
+                "gaussian slope {g} vs {slope} (se {gse})"
+            );
             // Histogram estimate on a symmetric range.
             let r = dw.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
             let nb = 40;
@@ -274,7 +288,10 @@ fn strain_controlled_ornstein_uhlenbeck() {
             let v_want = (e * sigma).powi(2) * (1.0 - (-2.0 * theta * t).exp()) / (2.0 * theta);
             // 5 SE plus the scheme's O(theta h / 2) = 0.5 % variance bias.
             let tol = 5.0 * v_want * (2.0 / n).sqrt() + 0.006 * v_want;
-            assert!((v - v_want).abs() < tol, "{method} t={t}: var {v} vs {v_want}");
+            assert!(
+                (v - v_want).abs() < tol,
+                "{method} t={t}: var {v} vs {v_want}"
+            );
             // The mixed control holds exactly: lateral and shear stresses stay 0.
             for x in xs.iter() {
                 assert_eq!(x[k][var(&p, "sigma_xx")], 0.0);
@@ -289,7 +306,10 @@ fn strain_controlled_ornstein_uhlenbeck() {
         if *t >= 20.0 {
             // Stationary: both schemes have the exact fixed point.
             assert!((me - want).abs() < 5.0 * se_e, "euler mean {me} vs {want}");
-            assert!((mi - want).abs() < 5.0 * se_i, "implicit mean {mi} vs {want}");
+            assert!(
+                (mi - want).abs() < 5.0 * se_i,
+                "implicit mean {mi} vs {want}"
+            );
         } else {
             // (1 - theta h)^n < e^(-theta t) < (1 + theta h)^-n: the exact mean
             // lies between the implicit and the explicit one.
@@ -297,7 +317,10 @@ fn strain_controlled_ornstein_uhlenbeck() {
                 mi - 5.0 * se_i < want && want < me + 5.0 * se_e,
                 "t={t}: implicit {mi} <= exact {want} <= euler {me}"
             );
-            assert!((me - want).abs() < 0.01 * want, "t={t}: euler {me} vs {want}");
+            assert!(
+                (me - want).abs() < 0.01 * want,
+                "t={t}: euler {me} vs {want}"
+            );
         }
     }
 }
@@ -336,7 +359,9 @@ t_end = 1.0
     let k = SIGMA_Y / 3f64.sqrt();
     let mut state = 12345u64;
     let mut rnd = || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 3.0e8
     };
     for _ in 0..200 {

@@ -39,7 +39,8 @@ fn same(a: &Table, b: &Table) -> bool {
             x.name == y.name
                 && match (&x.data, &y.data) {
                     (ColumnData::F64(u), ColumnData::F64(v)) => {
-                        u.len() == v.len() && u.iter().zip(v).all(|(p, q)| p.to_bits() == q.to_bits())
+                        u.len() == v.len()
+                            && u.iter().zip(v).all(|(p, q)| p.to_bits() == q.to_bits())
                     }
                     (u, v) => u == v,
                 }
@@ -76,14 +77,30 @@ fn work_table_matches_the_oracles() {
     let (w, t) = (f64s(&work, "window"), f64s(&work, "t"));
     let (p, psem) = (f64s(&work, "p_neg"), f64s(&work, "p_neg_sem"));
     let (s, ssem) = (f64s(&work, "ft_slope"), f64s(&work, "ft_slope_sem"));
-    let (g, gsem) = (f64s(&work, "ft_slope_gauss"), f64s(&work, "ft_slope_gauss_sem"));
+    let (g, gsem) = (
+        f64s(&work, "ft_slope_gauss"),
+        f64s(&work, "ft_slope_gauss_sem"),
+    );
     assert!(work.rows() >= 30);
     for i in 0..work.rows() {
         assert!(t[i] >= w[i]);
         let want = phi(-(lam / sigma) * (1.5 * w[i]).sqrt());
-        assert!((p[i] - want).abs() < 5.0 * psem[i], "row {i}: {} vs {want}", p[i]);
-        assert!((s[i] - slope).abs() < 5.0 * ssem[i], "row {i}: slope {} vs {slope} ({})", s[i], ssem[i]);
-        assert!((g[i] - slope).abs() < 5.0 * gsem[i], "row {i}: gauss {} vs {slope}", g[i]);
+        assert!(
+            (p[i] - want).abs() < 5.0 * psem[i],
+            "row {i}: {} vs {want}",
+            p[i]
+        );
+        assert!(
+            (s[i] - slope).abs() < 5.0 * ssem[i],
+            "row {i}: slope {} vs {slope} ({})",
+            s[i],
+            ssem[i]
+        );
+        assert!(
+            (g[i] - slope).abs() < 5.0 * gsem[i],
+            "row {i}: gauss {} vs {slope}",
+            g[i]
+        );
         // The histogram fit is a real estimate: its SE is a fraction of the slope.
         assert!(ssem[i] < 0.3 * slope);
     }

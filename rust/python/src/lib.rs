@@ -8,9 +8,9 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyType};
 use std::time::Duration;
 use stochpore_core::ensemble::monitor::{run_job_polled, run_polled};
+use stochpore_core::ensemble::{ColumnData, Table};
 use stochpore_core::flow::plan::FlowPlan;
 use stochpore_core::flow::scene::FlowScene;
-use stochpore_core::ensemble::{ColumnData, Table};
 use stochpore_core::scene::builtin::{BUILTIN_SCENES, builtin_toml};
 use stochpore_core::scene::material::builtin_materials;
 use stochpore_core::{Error, Overrides, Plan, Scene};
@@ -254,8 +254,8 @@ fn run_flow<'py>(
     progress: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let threads = threads_arg(py, threads)?;
-    let plan = FlowPlan::new(&scene.inner, &overrides(paths, seed, chunk))
-        .map_err(|e| to_pyerr(py, e))?;
+    let plan =
+        FlowPlan::new(&scene.inner, &overrides(paths, seed, chunk)).map_err(|e| to_pyerr(py, e))?;
     plan.check_runnable().map_err(|e| to_pyerr(py, e))?;
     let info = pythonize::pythonize(py, &plan.info(threads))?;
     let job = plan.clone();

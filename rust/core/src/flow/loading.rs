@@ -38,7 +38,9 @@ impl TensorPath {
         let half = 0.5 * period;
         let n = (t_end / half).ceil().max(1.0) as usize;
         let times = (0..=n).map(|i| i as f64 * half).collect();
-        let values = (0..=n).map(|i| if i % 2 == 0 { from } else { to }).collect();
+        let values = (0..=n)
+            .map(|i| if i % 2 == 0 { from } else { to })
+            .collect();
         TensorPath { times, values }
     }
 
@@ -68,9 +70,7 @@ impl TensorPath {
     /// d/dt on the piece that starts at or contains t (per second).
     pub fn rate(&self, t: f64) -> Sym {
         match self.segment(t) {
-            Some(i) => {
-                (self.values[i + 1] - self.values[i]) / (self.times[i + 1] - self.times[i])
-            }
+            Some(i) => (self.values[i + 1] - self.values[i]) / (self.times[i + 1] - self.times[i]),
             None => Sym::zeros(),
         }
     }

@@ -4,14 +4,14 @@
 //! and plastic-work statistics, on the generic ensemble runner.
 
 pub mod loading;
-pub mod plan;
-pub mod sampler;
-pub mod scene;
-pub mod validate;
-pub mod work;
 pub mod noise;
 pub mod perzyna;
+pub mod plan;
 pub mod potential;
+pub mod sampler;
+pub mod scene;
 pub mod solver;
 pub mod tensor;
+pub mod validate;
+pub mod work;
 pub mod yield_surface;

@@ -2,13 +2,13 @@
 //! symmetric-tensor Wiener increment. Six standard normals z per step make
 //! one increment; the structure decides its covariance (all per unit time):
 //!
-//! - isotropic:    <dW_ij dW_kl> = (d_ik d_jl + d_il d_jk)/2 dt (diagonal
-//!                 variance dt, off-diagonal dt/2);
-//! - deviatoric:   P^dev_ijkl dt = [(d_ik d_jl + d_il d_jk)/2 - d_ij d_kl/3] dt
-//!                 (trace free: plastic incompressibility kept);
+//! - isotropic: <dW_ij dW_kl> = (d_ik d_jl + d_il d_jk)/2 dt (diagonal
+//!   variance dt, off-diagonal dt/2);
+//! - deviatoric: P^dev_ijkl dt = [(d_ik d_jl + d_il d_jk)/2 - d_ij d_kl/3] dt
+//!   (trace free: plastic incompressibility kept);
 //! - normal_plane: (I^sym - n (x) n) dt with n = (dg/dtau)/|dg/dtau|: no
-//!                 component along the flow direction, so it tilts the
-//!                 direction only (isotropic where dg/dtau = 0).
+//!   component along the flow direction, so it tilts the direction only
+//!   (isotropic where dg/dtau = 0).
 //!
 //! The strength sigma_xi (s^-1/2) is constant, or sigma0 (|stress rate| /
 //! rate_ref)^m; the gate multiplies it by 1 (always), by 1 where f >= 0 and 0
@@ -32,7 +32,9 @@ pub enum Gating {
     Always,
     Yielding,
     /// lambda_ref (1/s).
-    Rate { lambda_ref: f64 },
+    Rate {
+        lambda_ref: f64,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -271,9 +271,10 @@ impl FlowPlan {
         let mut vars = Vec::new();
         let mut var_names = Vec::new();
         for v in &scene.output.variables {
-            vars.push(FlowVar::parse(v).ok_or_else(|| {
-                Error::invalid("output.variables", v, "unknown variable")
-            })?);
+            vars.push(
+                FlowVar::parse(v)
+                    .ok_or_else(|| Error::invalid("output.variables", v, "unknown variable"))?,
+            );
             var_names.push(v.clone());
         }
         for (i, &w) in windows.iter().enumerate() {
@@ -289,7 +290,11 @@ impl FlowPlan {
         let rate = model.stiffness_rate(model.perzyna.f_ref);
         let stability = FlowStability {
             stiffness_rate: rate,
-            dt_limit: if rate > 0.0 { 2.0 / rate } else { f64::INFINITY },
+            dt_limit: if rate > 0.0 {
+                2.0 / rate
+            } else {
+                f64::INFINITY
+            },
         };
         let method = scene.solver.method;
         let mut warnings = Vec::new();
@@ -375,9 +380,13 @@ impl FlowPlan {
             // keeps Euler-Maruyama at strong order 1; state-dependent noise 0.5.
             strong_order: match self.model.noise {
                 None => 1.0,
-                Some(n) if n.gating == super::noise::Gating::Always
-                    && matches!(n.strength, super::noise::Strength::Constant { .. })
-                    && n.structure != super::noise::Structure::NormalPlane => 1.0,
+                Some(n)
+                    if n.gating == super::noise::Gating::Always
+                        && matches!(n.strength, super::noise::Strength::Constant { .. })
+                        && n.structure != super::noise::Structure::NormalPlane =>
+                {
+                    1.0
+                }
                 Some(_) => 0.5,
             },
             dt_max: self.scene.solver.dt,

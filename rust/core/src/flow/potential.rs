@@ -13,7 +13,9 @@ use super::yield_surface::{YieldSurface, d_sqrt_j2};
 pub enum Potential {
     Associated,
     /// beta (dimensionless).
-    DruckerPrager { beta: f64 },
+    DruckerPrager {
+        beta: f64,
+    },
 }
 
 impl Potential {

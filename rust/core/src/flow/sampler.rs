@@ -8,13 +8,22 @@ use super::plan::{FlowPlan, FlowVar, START};
 use super::solver::{FlowMethod, State};
 use super::tensor::{Sym, VOIGT, angle, equivalent_strain, mean, trace, von_mises};
 use crate::brownian::PathNoise;
-use crate::ensemble::{Control, Layout, LEAF, Recorder, Sampler, Table, Tables, ColumnData, run_sampler};
+use crate::ensemble::{
+    ColumnData, Control, LEAF, Layout, Recorder, Sampler, Table, Tables, run_sampler,
+};
 use crate::error::{Error, Result};
 
 /// Event index of the first yield (f >= 0).
 pub const EVENT_YIELD: usize = 0;
 
-fn value(plan: &FlowPlan, var: FlowVar, s: &State, k: usize, prev: &Sym, wk: &[f64]) -> Option<f64> {
+fn value(
+    plan: &FlowPlan,
+    var: FlowVar,
+    s: &State,
+    k: usize,
+    prev: &Sym,
+    wk: &[f64],
+) -> Option<f64> {
     let m = &plan.model;
     Some(match var {
         FlowVar::EpsP(c) => s.eps_p[VOIGT[c]],
@@ -62,7 +71,14 @@ pub fn simulate_path(
     let m = &plan.model;
     let mut s = m.initial();
     let mut noise = m.noise.map(|_| PathNoise::new(plan.seed, path));
-    let mut wk = vec![0.0; if plan.windows.is_empty() { 0 } else { plan.knots.len() }];
+    let mut wk = vec![
+        0.0;
+        if plan.windows.is_empty() {
+            0
+        } else {
+            plan.knots.len()
+        }
+    ];
     let mut prev = Sym::zeros();
     let mut yielded = m.f(&s.tau, s.kappa) >= 0.0;
     if yielded {
@@ -152,7 +168,11 @@ impl<'a> FlowSampler<'a> {
             for (vi, var) in plan.vars.iter().enumerate() {
                 match var {
                     FlowVar::WorkOver(_) => {
-                        let r = if reach[vi] > 0.0 { 1.25 * reach[vi] } else { 1.0 };
+                        let r = if reach[vi] > 0.0 {
+                            1.25 * reach[vi]
+                        } else {
+                            1.0
+                        };
                         range[vi] = Some((-r, r));
                     }
                     FlowVar::NegWork(_) => range[vi] = Some((-0.5, 1.5)),

@@ -174,9 +174,10 @@ impl FlowModel {
         // Trial stress (noise applied elastically) and the response B.
         let (trial, elastic) = match &self.control {
             Control::Stress(p) => (p.at(t1), None),
-            Control::Strain { path, elastic } => {
-                (elastic.stress(&(path.at(t1) - s.eps_p - xi)), Some(*elastic))
-            }
+            Control::Strain { path, elastic } => (
+                elastic.stress(&(path.at(t1) - s.eps_p - xi)),
+                Some(*elastic),
+            ),
             Control::Triaxial { rate, elastic, .. } => {
                 let mut tr = s.tau;
                 let de_zz = (-rate * t1 - s.eps[(2, 2)]) - xi[(2, 2)];

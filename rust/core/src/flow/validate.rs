@@ -40,7 +40,11 @@ fn non_negative(key: &str, x: f64, unit: &str) -> Result<f64> {
     if x >= 0.0 {
         Ok(x)
     } else {
-        Err(Error::invalid(key, num(x), format!("must be >= 0 ({unit})")))
+        Err(Error::invalid(
+            key,
+            num(x),
+            format!("must be >= 0 ({unit})"),
+        ))
     }
 }
 
@@ -51,7 +55,11 @@ fn need(key: &str, x: Option<f64>, why: &str) -> Result<f64> {
 fn absent<T: std::fmt::Debug>(key: &str, x: &Option<T>, why: &str) -> Result<()> {
     match x {
         None => Ok(()),
-        Some(v) => Err(Error::invalid(key, format!("{v:?}").to_lowercase(), why.to_string())),
+        Some(v) => Err(Error::invalid(
+            key,
+            format!("{v:?}").to_lowercase(),
+            why.to_string(),
+        )),
     }
 }
 
@@ -100,9 +108,9 @@ pub fn tensor(key: &str, t: &TensorSpec) -> Result<Sym> {
     };
     if asymmetry(&rows) > SYMMETRY_TOL {
         let (mut bi, mut bj, mut d) = (0, 1, -1.0);
-        for i in 0..3 {
-            for j in 0..3 {
-                let e = (rows[i][j] - rows[j][i]).abs();
+        for (i, row) in rows.iter().enumerate() {
+            for (j, x) in row.iter().enumerate() {
+                let e = (x - rows[j][i]).abs();
                 if e > d {
                     (bi, bj, d) = (i, j, e);
                 }
@@ -165,7 +173,11 @@ fn yield_surface(y: &YieldSpec) -> Result<YieldSurface> {
                 ("yield.friction_angle", y.friction_angle),
                 ("yield.cohesion", y.cohesion),
             ] {
-                absent(key, &v, "is a Drucker-Prager key; von_mises takes sigma_y and H")?;
+                absent(
+                    key,
+                    &v,
+                    "is a Drucker-Prager key; von_mises takes sigma_y and H",
+                )?;
             }
             absent("yield.cone", &y.cone, "is a Drucker-Prager key")?;
             let sy = need("yield.sigma_y", y.sigma_y, "von_mises needs sigma_y (Pa)")?;
@@ -178,7 +190,11 @@ fn yield_surface(y: &YieldSpec) -> Result<YieldSurface> {
             absent("yield.sigma_y", &y.sigma_y, "is a von_mises key")?;
             match (y.alpha, y.k, y.friction_angle, y.cohesion) {
                 (Some(a), Some(k), None, None) => {
-                    absent("yield.cone", &y.cone, "applies to friction_angle and cohesion")?;
+                    absent(
+                        "yield.cone",
+                        &y.cone,
+                        "applies to friction_angle and cohesion",
+                    )?;
                     Ok(YieldSurface::DruckerPrager {
                         alpha: non_negative("yield.alpha", a, "dimensionless")?,
                         k: non_negative("yield.k", k, "Pa")?,
@@ -245,7 +261,11 @@ fn potential(f: &FlowSpec, y: &YieldSpec) -> Result<Potential> {
             }
             _ => Err(Error::invalid(
                 "flow",
-                format!("beta = {}, dilatancy_angle = {}", opt(f.beta), opt(f.dilatancy_angle)),
+                format!(
+                    "beta = {}, dilatancy_angle = {}",
+                    opt(f.beta),
+                    opt(f.dilatancy_angle)
+                ),
                 "a drucker_prager potential takes beta or dilatancy_angle (degrees), one of them",
             )),
         },
@@ -255,7 +275,11 @@ fn potential(f: &FlowSpec, y: &YieldSpec) -> Result<Potential> {
 fn viscosity(v: &ViscositySpec, y: &YieldSurface, pot: &Potential) -> Result<Perzyna> {
     match v.law {
         ViscosityLaw::Perzyna => {
-            absent("viscosity.eta", &v.eta, "is the j2_draft law's key; perzyna takes eta_v")?;
+            absent(
+                "viscosity.eta",
+                &v.eta,
+                "is the j2_draft law's key; perzyna takes eta_v",
+            )?;
             let eta_v = need("viscosity.eta_v", v.eta_v, "perzyna needs eta_v (s)")?;
             let m = v.m.unwrap_or(1.0);
             let f_ref = match v.f_ref {
@@ -379,10 +403,18 @@ fn history(l: &FlowLoadingSpec, t_end: f64) -> Result<TensorPath> {
             not("rise", has_rise)?;
             not("period", has_per)?;
             let times = l.times.as_ref().ok_or_else(|| {
-                Error::invalid("loading.times", "missing", "a path needs times (s) and values")
+                Error::invalid(
+                    "loading.times",
+                    "missing",
+                    "a path needs times (s) and values",
+                )
             })?;
             let values = l.values.as_ref().ok_or_else(|| {
-                Error::invalid("loading.values", "missing", "a path needs times (s) and values")
+                Error::invalid(
+                    "loading.values",
+                    "missing",
+                    "a path needs times (s) and values",
+                )
             })?;
             if times.is_empty() || times.len() != values.len() {
                 return Err(Error::invalid(
@@ -398,7 +430,10 @@ fn history(l: &FlowLoadingSpec, t_end: f64) -> Result<TensorPath> {
                     return Err(Error::invalid(
                         key,
                         num(*t),
-                        format!("times must increase strictly (previous {})", num(times[i - 1])),
+                        format!(
+                            "times must increase strictly (previous {})",
+                            num(times[i - 1])
+                        ),
                     ));
                 }
             }
@@ -445,7 +480,11 @@ fn control(s: &FlowScene) -> Result<Control> {
             }
         }
         ControlKind::Triaxial => {
-            absent("loading.kind", &l.kind, "the triaxial test takes confining and axial_rate")?;
+            absent(
+                "loading.kind",
+                &l.kind,
+                "the triaxial test takes confining and axial_rate",
+            )?;
             for (key, present) in [
                 ("loading.value", l.value.is_some()),
                 ("loading.from", l.from.is_some()),
@@ -463,7 +502,11 @@ fn control(s: &FlowScene) -> Result<Control> {
                     ));
                 }
             }
-            let pc = need("loading.confining", l.confining, "triaxial needs confining (Pa)")?;
+            let pc = need(
+                "loading.confining",
+                l.confining,
+                "triaxial needs confining (Pa)",
+            )?;
             let rate = need(
                 "loading.axial_rate",
                 l.axial_rate,
@@ -495,7 +538,11 @@ fn noise(n: &FlowNoiseSpec) -> Result<Option<FlowNoise>> {
                 ("noise.m", n.m),
                 ("noise.lambda_ref", n.lambda_ref),
             ] {
-                absent(key, &x, "needs a noise structure (isotropic, deviatoric, normal_plane)")?;
+                absent(
+                    key,
+                    &x,
+                    "needs a noise structure (isotropic, deviatoric, normal_plane)",
+                )?;
             }
             return Ok(None);
         }
@@ -503,11 +550,19 @@ fn noise(n: &FlowNoiseSpec) -> Result<Option<FlowNoise>> {
         StructureSpec::Deviatoric => Structure::Deviatoric,
         StructureSpec::NormalPlane => Structure::NormalPlane,
     };
-    let sigma = need("noise.sigma", n.sigma, "a noise structure needs sigma (s^-1/2)")?;
+    let sigma = need(
+        "noise.sigma",
+        n.sigma,
+        "a noise structure needs sigma (s^-1/2)",
+    )?;
     let sigma = non_negative("noise.sigma", sigma, "s^-1/2")?;
     let strength = match n.strength {
         StrengthSpec::Constant => {
-            absent("noise.rate_ref", &n.rate_ref, "needs strength = \"stress_rate\"")?;
+            absent(
+                "noise.rate_ref",
+                &n.rate_ref,
+                "needs strength = \"stress_rate\"",
+            )?;
             absent("noise.m", &n.m, "needs strength = \"stress_rate\"")?;
             Strength::Constant { sigma }
         }
@@ -619,7 +674,11 @@ fn output(s: &FlowScene) -> Result<()> {
     }
     let known = known_variables();
     if o.variables.is_empty() {
-        return Err(Error::invalid("output.variables", "[]", "name at least one variable"));
+        return Err(Error::invalid(
+            "output.variables",
+            "[]",
+            "name at least one variable",
+        ));
     }
     let strain_free = s.loading.control == ControlKind::Stress;
     for (i, v) in o.variables.iter().enumerate() {
@@ -647,14 +706,22 @@ fn output(s: &FlowScene) -> Result<()> {
         let key = format!("output.quantiles[{i}]");
         finite(&key, *q)?;
         if !(*q > 0.0 && *q < 1.0) {
-            return Err(Error::invalid(key, num(*q), "a quantile must lie strictly between 0 and 1"));
+            return Err(Error::invalid(
+                key,
+                num(*q),
+                "a quantile must lie strictly between 0 and 1",
+            ));
         }
         let name = crate::ensemble::quantile_column(*q);
         if o.quantiles[..i]
             .iter()
             .any(|p| crate::ensemble::quantile_column(*p) == name)
         {
-            return Err(Error::invalid(key, num(*q), format!("duplicates column {name}")));
+            return Err(Error::invalid(
+                key,
+                num(*q),
+                format!("duplicates column {name}"),
+            ));
         }
     }
     finite("output.quantile_accuracy", o.quantile_accuracy)?;
@@ -675,17 +742,29 @@ fn output(s: &FlowScene) -> Result<()> {
     for (name, [lo, hi]) in &o.histogram_range {
         let key = format!("output.histogram_range.{name}");
         if !o.variables.contains(name) {
-            return Err(Error::invalid(key, format!("[{}, {}]", num(*lo), num(*hi)), "names a variable that is not recorded"));
+            return Err(Error::invalid(
+                key,
+                format!("[{}, {}]", num(*lo), num(*hi)),
+                "names a variable that is not recorded",
+            ));
         }
         if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-            return Err(Error::invalid(key, format!("[{}, {}]", num(*lo), num(*hi)), "needs finite lo < hi"));
+            return Err(Error::invalid(
+                key,
+                format!("[{}, {}]", num(*lo), num(*hi)),
+                "needs finite lo < hi",
+            ));
         }
     }
     for (i, w) in o.work_windows.iter().enumerate() {
         let key = format!("output.work_windows[{i}]");
         positive(&key, *w, "s")?;
         if *w > o.t_end {
-            return Err(Error::invalid(key, num(*w), format!("is longer than output.t_end = {}", num(o.t_end))));
+            return Err(Error::invalid(
+                key,
+                num(*w),
+                format!("is longer than output.t_end = {}", num(o.t_end)),
+            ));
         }
         if o.work_windows[..i].contains(w) {
             return Err(Error::invalid(key, num(*w), "listed twice"));

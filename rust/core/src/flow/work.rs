@@ -66,7 +66,7 @@ pub fn ft_slope_histogram(lo: &[f64], hi: &[f64], counts: &[u64]) -> FtSlope {
 pub fn ft_slope_gaussian(mean: f64, std: f64, n: u64) -> (f64, f64) {
     let v = std * std;
     let nf = n as f64;
-    if !(v > 0.0) || n < 2 {
+    if v.is_nan() || v <= 0.0 || n < 2 {
         return (f64::NAN, f64::NAN);
     }
     (
@@ -89,7 +89,7 @@ fn u64s<'a>(t: &'a Table, name: &str) -> &'a [u64] {
     }
 }
 
-fn strs<'a>(t: &'a Table, name: &str) -> Vec<String> {
+fn strs(t: &Table, name: &str) -> Vec<String> {
     match t.column(name) {
         Some(ColumnData::Str(v)) => v.iter().map(|s| s.to_string()).collect(),
         _ => Vec::new(),
@@ -123,7 +123,9 @@ pub fn work_table(windows: &[f64], tables: &Tables) -> Table {
             });
             // Interior bins of this (t, variable), without the out-of-range rows.
             let rows: Vec<usize> = (0..ht.len())
-                .filter(|&i| hv[i] == wname && ht[i] == t && hlo[i].is_finite() && hhi[i].is_finite())
+                .filter(|&i| {
+                    hv[i] == wname && ht[i] == t && hlo[i].is_finite() && hhi[i].is_finite()
+                })
                 .collect();
             let ft = ft_slope_histogram(
                 &rows.iter().map(|&i| hlo[i]).collect::<Vec<_>>(),
