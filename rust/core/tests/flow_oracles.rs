@@ -378,3 +378,81 @@ t_end = 1.0
         }
     }
 }
+
+/// Strain control in pure shear with linear Perzyna on a von Mises surface of
+/// zero initial strength (f = q >= 0 keeps the stress "above yield" exactly):
+/// lambda dq/dtau = 3 s / (2 f_ref eta_v) is linear, so the shear stress is an
+/// Ornstein-Uhlenbeck process, d s_xy = 2 G (gamma' - theta s_xy / (2 G)) dt
+/// - 2 G sigma dW_xy, theta = 3 G / (f_ref eta_v): mean 2 G gamma' (1 - e^-theta t)
+/// / theta, variance (2 G sigma)^2 (1/2) (1 - e^-2 theta t) / (2 theta)
+/// (deviatoric noise: <dW_xy dW_xy> = dt / 2).
+#[test]
+fn strain_controlled_ou_in_pure_shear() {
+    let (g, sigma, rate): (f64, f64, f64) = (1.0e8 / 2.6, 1.0e-5, 0.01);
+    let (f_ref, eta_v): (f64, f64) = (1.0e6, 3.0 * g / 1.0e6);
+    let theta = 3.0 * g / (f_ref * eta_v);
+    assert!((theta - 1.0).abs() < 1e-12);
+    for method in ["euler", "implicit"] {
+        let body = format!(
+            r#"
+[elasticity]
+E = 1.0e8
+nu = 0.3
+[yield]
+kind = "von_mises"
+sigma_y = 0.0
+[viscosity]
+law = "perzyna"
+eta_v = {eta_v:e}
+f_ref = {f_ref:e}
+[loading]
+control = "strain"
+kind = "ramp"
+from = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+to = [0.0, 0.0, 0.0, 0.0, 0.0, {}]
+rise = 20.0
+[noise]
+structure = "deviatoric"
+sigma = {sigma:e}
+[solver]
+method = "{method}"
+dt = 0.01
+[ensemble]
+paths = 1000
+seed = 4
+[output]
+t_end = 20.0
+times = [0.0, 1.0, 20.0]
+variables = ["sigma_xy", "sigma_xx"]
+"#,
+            rate * 20.0
+        );
+        let p = plan(&body);
+        let xs = samples(&p);
+        let n = xs.len() as f64;
+        let ixy = var(&p, "sigma_xy");
+        for (k, &t) in p.times.iter().enumerate().skip(1) {
+            let s: Vec<f64> = xs.iter().map(|v| v[k][ixy]).collect();
+            let (m, v) = mean_var(&s);
+            let v_want =
+                (2.0 * g * sigma).powi(2) * 0.5 * (1.0 - (-2.0 * theta * t).exp()) / (2.0 * theta);
+            let tol = 5.0 * v_want * (2.0 / n).sqrt() + 0.006 * v_want;
+            assert!(
+                (v - v_want).abs() < tol,
+                "{method} t={t}: var {v} vs {v_want}"
+            );
+            let m_want = 2.0 * g * rate * (1.0 - (-theta * t).exp()) / theta;
+            // Stationary mean: the schemes' fixed point is exact; at t = 1 the
+            // transient differs by O(theta h) = 1 %.
+            let tol = if t >= 20.0 {
+                5.0 * (v / n).sqrt()
+            } else {
+                0.01 * m_want
+            };
+            assert!(
+                (m - m_want).abs() < tol,
+                "{method} t={t}: mean {m} vs {m_want}"
+            );
+        }
+    }
+}
