@@ -6,7 +6,7 @@
 //! non-associated.
 
 use super::tensor::{Sym, identity};
-use super::yield_surface::{YieldSurface, d_sqrt_j2};
+use super::yield_surface::{Invariants, YieldSurface};
 
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -23,9 +23,15 @@ impl Potential {
     /// least-norm subgradient 0, so the direction is beta I (or 0).
     #[inline]
     pub fn gradient(&self, y: &YieldSurface, tau: &Sym) -> Sym {
+        self.gradient_of(y, &Invariants::of(tau))
+    }
+
+    /// dg/dtau from precomputed invariants.
+    #[inline]
+    pub fn gradient_of(&self, y: &YieldSurface, inv: &Invariants) -> Sym {
         match *self {
-            Potential::Associated => y.gradient(tau),
-            Potential::DruckerPrager { beta } => d_sqrt_j2(tau) + beta * identity(),
+            Potential::Associated => y.gradient_of(inv),
+            Potential::DruckerPrager { beta } => inv.d_sqrt_j2() + beta * identity(),
         }
     }
 

@@ -22,11 +22,11 @@
 //! The plastic work is the left-point (Ito) sum W_p = sum tau_n : d eps_p.
 
 use super::loading::{Control, Elastic};
-use super::noise::FlowNoise;
+use super::noise::{FlowNoise, Strength};
 use super::perzyna::Perzyna;
 use super::potential::Potential;
 use super::tensor::{Sym, ddot, deviator, identity};
-use super::yield_surface::YieldSurface;
+use super::yield_surface::{Invariants, YieldSurface};
 use serde::Serialize;
 
 const SQRT_2_3: f64 = 0.816_496_580_927_726;
@@ -107,15 +107,27 @@ impl FlowModel {
         self.perzyna.rate(self.f(tau, kappa))
     }
 
-    /// The noise increment sigma_xi gate dW of a step from state `s` at t.
+    /// (f, lambda, dg/dtau) at (tau, kappa), from one set of invariants.
     #[inline]
-    fn noise_increment(&self, s: &State, t: f64, sqrt_h: f64, z: &[f64; 6], n: &Sym) -> Sym {
+    pub fn drift(&self, tau: &Sym, kappa: f64) -> (f64, f64, Sym) {
+        let inv = Invariants::of(tau);
+        let f = self.yield_surface.value_of(&inv, kappa);
+        let n = self.potential.gradient_of(&self.yield_surface, &inv);
+        (f, self.perzyna.rate(f), n)
+    }
+
+    /// The noise increment sigma_xi gate dW of a step at t from a state with
+    /// yield function f and rate lambda.
+    #[inline]
+    fn noise_increment(&self, f: f64, lam: f64, t: f64, sqrt_h: f64, z: &[f64; 6], n: &Sym) -> Sym {
         match &self.noise {
             None => Sym::zeros(),
             Some(nz) => {
-                let f = self.f(&s.tau, s.kappa);
-                let g = nz.gate(f, self.perzyna.rate(f));
-                let sig = nz.strength(self.control.stress_rate(t)) * g;
+                let strength = match nz.strength {
+                    Strength::Constant { sigma } => sigma,
+                    Strength::StressRate { .. } => nz.strength(self.control.stress_rate(t)),
+                };
+                let sig = strength * nz.gate(f, lam);
                 if sig == 0.0 {
                     Sym::zeros()
                 } else {
@@ -128,10 +140,12 @@ impl FlowModel {
     /// Advance `s` from t to t + h by Euler-Maruyama.
     #[inline]
     pub fn step_euler(&self, s: &mut State, t: f64, h: f64, sqrt_h: f64, z: &[f64; 6]) -> StepInfo {
-        let n = self.normal(&s.tau);
-        let lam = self.lambda(&s.tau, s.kappa);
-        let d = (lam * h) * n + self.noise_increment(s, t, sqrt_h, z, &n);
-        s.kappa += lam * h * SQRT_2_3 * n.norm();
+        let (f, lam, n) = self.drift(&s.tau, s.kappa);
+        let mut d = self.noise_increment(f, lam, t, sqrt_h, z, &n);
+        if lam > 0.0 {
+            d += (lam * h) * n;
+            s.kappa += lam * h * SQRT_2_3 * n.norm();
+        }
         self.apply(s, t + h, &d);
         StepInfo { d_eps_p: d }
     }
@@ -168,8 +182,8 @@ impl FlowModel {
         sqrt_h: f64,
         z: &[f64; 6],
     ) -> StepInfo {
-        let n0 = self.normal(&s.tau);
-        let xi = self.noise_increment(s, t, sqrt_h, z, &n0);
+        let (f0, lam0, n0) = self.drift(&s.tau, s.kappa);
+        let xi = self.noise_increment(f0, lam0, t, sqrt_h, z, &n0);
         let t1 = t + h;
         // Trial stress (noise applied elastically) and the response B.
         let (trial, elastic) = match &self.control {

@@ -7,7 +7,7 @@
 //!
 //! kappa is the equivalent plastic strain driven by the drift (dimensionless).
 
-use super::tensor::{Sym, deviator, identity, j2, trace};
+use super::tensor::{Sym, identity, trace};
 
 /// sqrt(J2) below this fraction of |tau| counts as s = 0 (the cone apex,
 /// where d sqrt(J2)/d tau = s / (2 sqrt(J2)) is undefined).
@@ -44,46 +44,93 @@ pub fn mohr_coulomb_match(phi: f64, c: f64, cone: Cone) -> (f64, f64) {
     (2.0 * s / d, 6.0 * c * phi.cos() / d)
 }
 
+/// The invariants a step needs, computed once per state.
+#[derive(Debug, Clone, Copy)]
+pub struct Invariants {
+    /// Deviator s (Pa).
+    pub s: Sym,
+    pub sqrt_j2: f64,
+    pub i1: f64,
+    /// s = 0 to rounding: sqrt(J2) <= APEX_TOL |tau|.
+    pub apex: bool,
+}
+
+impl Invariants {
+    #[inline]
+    pub fn of(tau: &Sym) -> Invariants {
+        let i1 = trace(tau);
+        let mut s = *tau;
+        let m = i1 / 3.0;
+        for i in 0..3 {
+            s[(i, i)] -= m;
+        }
+        let j2 = 0.5 * s.norm_squared();
+        Invariants {
+            s,
+            sqrt_j2: j2.sqrt(),
+            i1,
+            apex: j2 <= APEX_TOL * APEX_TOL * tau.norm_squared(),
+        }
+    }
+
+    /// d sqrt(J2)/d tau, 0 at the apex (see `d_sqrt_j2`).
+    #[inline]
+    pub fn d_sqrt_j2(&self) -> Sym {
+        if self.apex || self.sqrt_j2 == 0.0 {
+            Sym::zeros()
+        } else {
+            self.s / (2.0 * self.sqrt_j2)
+        }
+    }
+}
+
 /// sqrt(J2) and whether tau is at the apex (s = 0 to rounding).
 #[inline]
 pub fn sqrt_j2(tau: &Sym) -> (f64, bool) {
-    let r = j2(tau).sqrt();
-    (r, r <= APEX_TOL * tau.norm())
+    let inv = Invariants::of(tau);
+    (inv.sqrt_j2, inv.apex)
 }
 
 /// d sqrt(J2) / d tau = s / (2 sqrt(J2)); at s = 0 the least-norm
 /// subgradient, 0, so that the apex has a defined (purely volumetric) normal.
 #[inline]
 pub fn d_sqrt_j2(tau: &Sym) -> Sym {
-    let (r, apex) = sqrt_j2(tau);
-    if apex || r == 0.0 {
-        Sym::zeros()
-    } else {
-        deviator(tau) / (2.0 * r)
-    }
+    Invariants::of(tau).d_sqrt_j2()
 }
 
 impl YieldSurface {
+    /// f (Pa) from precomputed invariants.
+    #[inline]
+    pub fn value_of(&self, inv: &Invariants, kappa: f64) -> f64 {
+        match *self {
+            YieldSurface::VonMises { sigma_y, h } => {
+                3.0_f64.sqrt() * inv.sqrt_j2 - (sigma_y + h * kappa)
+            }
+            YieldSurface::DruckerPrager { alpha, k, h } => {
+                inv.sqrt_j2 + alpha * inv.i1 - (k + h * kappa)
+            }
+        }
+    }
+
+    /// df/dtau from precomputed invariants.
+    #[inline]
+    pub fn gradient_of(&self, inv: &Invariants) -> Sym {
+        match *self {
+            YieldSurface::VonMises { .. } => 3.0_f64.sqrt() * inv.d_sqrt_j2(),
+            YieldSurface::DruckerPrager { alpha, .. } => inv.d_sqrt_j2() + alpha * identity(),
+        }
+    }
+
     /// f (Pa): > 0 outside the elastic domain.
     #[inline]
     pub fn value(&self, tau: &Sym, kappa: f64) -> f64 {
-        match *self {
-            YieldSurface::VonMises { sigma_y, h } => {
-                3.0_f64.sqrt() * sqrt_j2(tau).0 - (sigma_y + h * kappa)
-            }
-            YieldSurface::DruckerPrager { alpha, k, h } => {
-                sqrt_j2(tau).0 + alpha * trace(tau) - (k + h * kappa)
-            }
-        }
+        self.value_of(&Invariants::of(tau), kappa)
     }
 
     /// df/dtau (dimensionless), defined everywhere (apex: subgradient).
     #[inline]
     pub fn gradient(&self, tau: &Sym) -> Sym {
-        match *self {
-            YieldSurface::VonMises { .. } => 3.0_f64.sqrt() * d_sqrt_j2(tau),
-            YieldSurface::DruckerPrager { alpha, .. } => d_sqrt_j2(tau) + alpha * identity(),
-        }
+        self.gradient_of(&Invariants::of(tau))
     }
 
     /// Hardening modulus H (Pa per unit kappa).
