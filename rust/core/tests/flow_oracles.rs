@@ -382,10 +382,10 @@ t_end = 1.0
 /// Strain control in pure shear with linear Perzyna on a von Mises surface of
 /// zero initial strength (f = q >= 0 keeps the stress "above yield" exactly):
 /// lambda dq/dtau = 3 s / (2 f_ref eta_v) is linear, so the shear stress is an
-/// Ornstein-Uhlenbeck process, d s_xy = 2 G (gamma' - theta s_xy / (2 G)) dt
-/// - 2 G sigma dW_xy, theta = 3 G / (f_ref eta_v): mean 2 G gamma' (1 - e^-theta t)
-/// / theta, variance (2 G sigma)^2 (1/2) (1 - e^-2 theta t) / (2 theta)
-/// (deviatoric noise: <dW_xy dW_xy> = dt / 2).
+/// Ornstein-Uhlenbeck process, d s_xy = 2 G (gamma' - theta s_xy / (2 G)) dt minus
+/// 2 G sigma dW_xy, theta = 3 G / (f_ref eta_v): mean 2 G gamma' (1 - e^-theta t) over
+/// theta, variance (2 G sigma)^2 (1/2) (1 - e^-2 theta t) / (2 theta), the 1/2 being
+/// the deviatoric noise's <dW_xy dW_xy> / dt.
 #[test]
 fn strain_controlled_ou_in_pure_shear() {
     let (g, sigma, rate): (f64, f64, f64) = (1.0e8 / 2.6, 1.0e-5, 0.01);
