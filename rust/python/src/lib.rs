@@ -91,7 +91,7 @@ impl NativeScene {
         let mut de = pythonize::Depythonizer::from_object(d);
         let scene = stochpore_core::scene::parse::from_deserializer(&mut de)
             .map_err(|e| to_pyerr(py, e))?;
-        stochpore_core::scene::validate::validate(&scene).map_err(|e| to_pyerr(py, e))?;
+        scene.check().map_err(|e| to_pyerr(py, e))?;
         Ok(NativeScene { inner: scene })
     }
 
@@ -180,6 +180,7 @@ fn run<'py>(
     out.set_item("events", table_dict(py, tables.events)?)?;
     out.set_item("paths", table_dict(py, tables.paths)?)?;
     out.set_item("histograms", table_dict(py, tables.histograms)?)?;
+    out.set_item("profiles", table_dict(py, tables.profiles)?)?;
     Ok(out)
 }
 

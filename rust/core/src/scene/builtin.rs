@@ -23,6 +23,11 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         toml: include_str!("../../scenes/hmx-step.toml"),
     },
     BuiltinScene {
+        name: "hmx-hotspot",
+        summary: "thermal HMX-draft pore, 1 GPa step: surface melting, ignition, T(r) profiles",
+        toml: include_str!("../../scenes/hmx-hotspot.toml"),
+    },
+    BuiltinScene {
         name: "j2-creep",
         summary: "flow model: J2 Perzyna creep under constant shear stress, deviatoric noise",
         toml: include_str!("../../scenes/j2-creep.toml"),

@@ -3,7 +3,7 @@
 //! material, and lays the step grid so that every output time and every
 //! loading breakpoint is a step boundary.
 
-use super::material::{IsothermalMaterial, isothermal};
+use super::material::IsothermalMaterial;
 use super::schema::{Collapsed, Inertia, Method, Noise, Scene, Times, Var};
 use super::validate::validate;
 use crate::ensemble::LEAF;
@@ -453,7 +453,8 @@ impl Plan {
             scene.ensemble.chunk = c;
         }
         validate(&scene)?;
-        let material = isothermal(&scene.material, scene.physics.t0)?;
+        let t0 = scene.physics.t0;
+        let material = super::material::at_t0(&scene.material, t0, scene.physics.thermal)?;
         let g = &scene.geometry;
         let vol = match (g.b0, g.alpha0) {
             (Some(b0), _) => b0.powi(3) - g.a0.powi(3),
@@ -502,13 +503,13 @@ impl Plan {
         let dt = scene.solver.dt;
         let mut warnings = Vec::new();
         // An explicit step beyond the viscous limit amplifies v every step: the
-        // numbers would be noise (or a spurious collapse), so refuse the scene.
-        // The implicit method damps at the new v, stable at any dt.
-        let explicit = scene.solver.method != Method::Implicit;
-        // An explicit step beyond the viscous limit amplifies v every step: the
         // numbers would be noise or spurious collapses. `check` shows the plan
-        // with this warning; `run` refuses it (see `refusal`).
-        let refusal = (explicit && dt > stability.dt_limit_at_a0).then(|| {
+        // with this warning; `run` refuses it (see `refusal`). The implicit
+        // method damps at the new v, stable at any dt; the quasi-static SDE has
+        // no velocity and its own limit below.
+        let quasi = variant == Variant::QuasiStatic;
+        let explicit = scene.solver.method != Method::Implicit && !quasi;
+        let mut refusal = (explicit && dt > stability.dt_limit_at_a0).then(|| {
             format!(
                 "exceeds the explicit stability limit {:.3e} s at a0 (viscous rate {:.3e} 1/s, \
                  4 eta / (rho a0^2) times a geometric factor); the explicit solvers would blow up. \
@@ -516,6 +517,25 @@ impl Plan {
                 stability.dt_limit_at_a0, rate_a0, stability.dt_limit_at_a0
             )
         });
+        if quasi {
+            // Linearised rate of the quasi-static motion at a0 (1/s): u relaxes
+            // at Y/(2 eta), and with Y = 0 alpha at 3P/(4 eta).
+            let rate = (model.y / (2.0 * model.eta)).max(3.0 * p_max / (4.0 * model.eta));
+            if dt * rate > 1.0 {
+                refusal = Some(format!(
+                    "exceeds 1 / rate = {:.3e} s, the quasi-static relaxation time at a0 \
+                     (rate max(Y/(2 eta), 3|P|/(4 eta)) = {rate:.3e} 1/s); use dt <= {:.3e} s",
+                    1.0 / rate,
+                    0.05 / rate
+                ));
+            } else if dt * rate > 0.05 {
+                warnings.push(format!(
+                    "solver.dt = {dt:e} s is coarse against the quasi-static relaxation time \
+                     {:.3e} s: expect O(dt) bias",
+                    1.0 / rate
+                ));
+            }
+        }
         if let Some(r) = &refusal {
             warnings.push(format!("solver.dt = {dt:e} {r}; `run` refuses this scene"));
         }
@@ -529,7 +549,7 @@ impl Plan {
                 stability.dt_limit_at_collapse
             ));
         }
-        if dt > t_inertial / 20.0 {
+        if !quasi && dt > t_inertial / 20.0 {
             warnings.push(format!(
                 "solver.dt = {dt:e} s is coarse against the inertial time {t_inertial:.3e} s: expect O(dt) bias"
             ));
@@ -547,6 +567,15 @@ impl Plan {
             .unwrap_or(f64::INFINITY);
         let chunk = scene.ensemble.chunk.div_ceil(LEAF) * LEAF;
         let o = &scene.output;
+        let mut vars = o.variables.clone();
+        // Thermal runs always carry the energy balance, so drift is visible.
+        if matches!(variant, Variant::ThermalShells | Variant::ThermalClosedForm) {
+            for v in [Var::Work, Var::Balance] {
+                if !vars.contains(&v) {
+                    vars.push(v);
+                }
+            }
+        }
         Ok(Plan {
             variant,
             material,
@@ -556,7 +585,7 @@ impl Plan {
             paths,
             seed: scene.ensemble.seed,
             chunk,
-            vars: o.variables.clone(),
+            vars,
             quantiles: o.quantiles.clone(),
             sample_paths: o.sample_paths.min(paths),
             collapsed: o.collapsed,
