@@ -291,3 +291,17 @@ def test_triaxial_example_writes_a_png(tmp_path: Path):
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_result_plot_of_a_flow_variable():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    scene = Scene.builtin("j2-creep").replace(output={"sample_paths": 3})
+    res = stochpore.run(scene, paths=64, threads=1, progress=False)
+    assert res.paths["path"].n_unique() == 3
+    ax = res.plot("eps_p_xy")
+    assert ax.get_xlabel() == "t (s)"
+    assert ax.get_ylabel().startswith("eps_p_xy")
+    ax = res.plot("q")
+    assert ax.get_ylabel() == "q (Pa)"

@@ -182,7 +182,9 @@ class Result:
         if ax is None:
             _, ax = plt.subplots(figsize=(7, 4))
         m = self.moments.filter(pl.col("variable") == variable).sort("t")
-        t = m["t"].to_numpy() * 1e9
+        # Pore runs last nanoseconds; flow scenes are on laboratory time scales.
+        scale, tunit = (1.0, "s") if self.plan.get("model") == "flow" else (1e9, "ns")
+        t = m["t"].to_numpy() * scale
         mean, std = m["mean"].to_numpy(), m["std"].to_numpy()
         ax.fill_between(t, mean - std, mean + std, alpha=0.25, color="C0", label="mean ± std")
         qs = self.quantile_columns
@@ -195,10 +197,10 @@ class Result:
             sp = self.paths.filter(pl.col("variable") == variable)
             for i, (_, g) in enumerate(sp.group_by("path", maintain_order=True)):
                 g = g.sort("t")
-                ax.plot(g["t"].to_numpy() * 1e9, g["value"].to_numpy(), color="0.4", lw=0.6,
+                ax.plot(g["t"].to_numpy() * scale, g["value"].to_numpy(), color="0.4", lw=0.6,
                         label="sample paths" if i == 0 else None)
         ax.plot(t, mean, color="C0", lw=2, label="mean")
-        ax.set_xlabel("t (ns)")
+        ax.set_xlabel(f"t ({tunit})")
         ax.set_ylabel(f"{variable} ({UNITS.get(variable, '')})")
         ax.legend(loc="best", fontsize="small")
         return ax
