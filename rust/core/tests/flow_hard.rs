@@ -427,3 +427,53 @@ fn deviator_of_isotropic_state_is_zero() {
     assert_eq!(von_mises(&t), 0.0);
     assert_eq!(trace(&t), 21.0);
 }
+
+/// The drift cache of the Euler step changes nothing: with and without it,
+/// states agree bitwise over a hold-ramp-hold path with hardening and noise.
+#[test]
+fn drift_cache_is_bitwise_neutral() {
+    use stochpore_core::flow::solver::DriftCache;
+    for hardening in ["0.0", "1.0e7"] {
+        let body = format!(
+            r#"
+[yield]
+kind = "von_mises"
+sigma_y = 1.0e8
+H = {hardening}
+[viscosity]
+law = "perzyna"
+eta_v = 2.0
+[loading]
+control = "stress"
+kind = "path"
+times = [0.0, 0.5, 1.0]
+values = [[0.0, 0.0, 0.0, 0.0, 0.0, 8.0e7], [0.0, 0.0, 0.0, 0.0, 0.0, 8.0e7], [0.0, 0.0, 0.0, 0.0, 0.0, 9.0e7]]
+[noise]
+structure = "isotropic"
+sigma = 0.01
+[solver]
+method = "euler"
+dt = 0.01
+[output]
+t_end = 2.0
+"#
+        );
+        let p = plan(&body);
+        let m = &p.model;
+        let (mut a, mut b) = (m.initial(), m.initial());
+        let mut cache = DriftCache::default();
+        let mut rng = 1u64;
+        for i in 0..200 {
+            let mut z = [0.0; 6];
+            for x in z.iter_mut() {
+                rng = rng.wrapping_mul(6364136223846793005).wrapping_add(1);
+                *x = (rng >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            }
+            let t = i as f64 * 0.01;
+            m.step_euler(&mut a, t, 0.01, 0.1, &z);
+            m.step_euler_with(&mut b, t, 0.01, 0.1, &z, &mut cache);
+            assert_eq!(a, b, "step {i}");
+        }
+        assert!(a.kappa > 0.0);
+    }
+}

@@ -5,7 +5,7 @@
 //! so its Brownian path depends on (seed, path, grid) only.
 
 use super::plan::{FlowPlan, FlowVar, START};
-use super::solver::{FlowMethod, State};
+use super::solver::{DriftCache, FlowMethod, State};
 use super::tensor::{Sym, VOIGT, angle, equivalent_strain, mean, trace, von_mises};
 use crate::brownian::PathNoise;
 use crate::ensemble::{
@@ -96,6 +96,7 @@ pub fn simulate_path(
         emit(0, &s, &mut prev, &wk);
     }
     let mut z = [0.0; 6];
+    let mut cache = DriftCache::default();
     for seg in &plan.segments {
         for i in 0..seg.steps {
             let t = seg.t0 + i as f64 * seg.h;
@@ -105,7 +106,9 @@ pub fn simulate_path(
                 }
             }
             match plan.method {
-                FlowMethod::Euler => m.step_euler(&mut s, t, seg.h, seg.sqrt_h, &z),
+                FlowMethod::Euler => {
+                    m.step_euler_with(&mut s, t, seg.h, seg.sqrt_h, &z, &mut cache)
+                }
                 FlowMethod::Implicit => m.step_implicit(&mut s, t, seg.h, seg.sqrt_h, &z),
             };
             if !yielded && m.f(&s.tau, s.kappa) >= 0.0 {

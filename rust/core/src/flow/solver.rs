@@ -63,6 +63,18 @@ pub struct State {
     pub w_p: f64,
 }
 
+/// The drift of the last state seen, for `step_euler_with`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct DriftCache {
+    valid: bool,
+    tau: Sym,
+    kappa: f64,
+    f: f64,
+    lam: f64,
+    n: Sym,
+    n_norm: f64,
+}
+
 /// What a step also reports (for outputs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepInfo {
@@ -140,11 +152,41 @@ impl FlowModel {
     /// Advance `s` from t to t + h by Euler-Maruyama.
     #[inline]
     pub fn step_euler(&self, s: &mut State, t: f64, h: f64, sqrt_h: f64, z: &[f64; 6]) -> StepInfo {
-        let (f, lam, n) = self.drift(&s.tau, s.kappa);
+        self.step_euler_with(s, t, h, sqrt_h, z, &mut DriftCache::default())
+    }
+
+    /// `step_euler` reusing the drift of the previous step when the stress
+    /// (and, with hardening, kappa) has not changed: constant-stress creep
+    /// then skips the invariants. The result is bitwise the same.
+    #[inline]
+    pub fn step_euler_with(
+        &self,
+        s: &mut State,
+        t: f64,
+        h: f64,
+        sqrt_h: f64,
+        z: &[f64; 6],
+        cache: &mut DriftCache,
+    ) -> StepInfo {
+        let hardening = self.yield_surface.hardening() != 0.0;
+        let fresh = cache.valid && cache.tau == s.tau && (!hardening || cache.kappa == s.kappa);
+        if !fresh {
+            let (f, lam, n) = self.drift(&s.tau, s.kappa);
+            *cache = DriftCache {
+                valid: true,
+                tau: s.tau,
+                kappa: s.kappa,
+                f,
+                lam,
+                n,
+                n_norm: n.norm(),
+            };
+        }
+        let (f, lam, n) = (cache.f, cache.lam, cache.n);
         let mut d = self.noise_increment(f, lam, t, sqrt_h, z, &n);
         if lam > 0.0 {
             d += (lam * h) * n;
-            s.kappa += lam * h * SQRT_2_3 * n.norm();
+            s.kappa += lam * h * SQRT_2_3 * cache.n_norm;
         }
         self.apply(s, t + h, &d);
         StepInfo { d_eps_p: d }
