@@ -456,3 +456,40 @@ variables = ["sigma_xy", "sigma_xx"]
         }
     }
 }
+
+/// A work window that is not a multiple of the output spacing adds its own
+/// step knots: noise-free, the work over w = 0.3 s is lambda q w exactly.
+#[test]
+fn unaligned_work_window_is_exact_without_noise() {
+    let body = format!(
+        r#"
+[yield]
+kind = "von_mises"
+sigma_y = {SIGMA_Y:e}
+[viscosity]
+law = "perzyna"
+eta_v = {ETA_V}
+[loading]
+control = "stress"
+kind = "constant"
+value = [0.0, 0.0, 0.0, 0.0, 0.0, {SHEAR:e}]
+[solver]
+method = "euler"
+dt = 0.07
+[output]
+t_end = 2.0
+times = 5
+variables = ["W_p"]
+work_windows = [0.3]
+"#
+    );
+    let p = plan(&body);
+    assert!(p.knots.iter().any(|&k| (k - 0.2).abs() < 1e-12));
+    let xs = samples(&p);
+    let iw = var(&p, "dW_p[0.3]");
+    let want = 0.02 * 1.2e8 * 0.3;
+    for (k, &t) in p.times.iter().enumerate().skip(1) {
+        let got = xs[0][k][iw];
+        assert!((got - want).abs() < 1e-9 * want, "t={t}: {got} vs {want}");
+    }
+}

@@ -172,6 +172,18 @@ mod tests {
     }
 
     #[test]
+    fn inner_cone_matches_triaxial_extension() {
+        // Extension: sigma_min = sigma_mid = -p_c, sigma_max = -p_c + q; Mohr-Coulomb
+        // fails at q = 2 (c cos phi + p_c sin phi) / (1 + sin phi), on the inner cone.
+        let (phi, c, pc) = (30f64.to_radians(), 2e4, 1e5);
+        let (alpha, k) = mohr_coulomb_match(phi, c, Cone::Inner);
+        let q = 2.0 * (c * phi.cos() + pc * phi.sin()) / (1.0 + phi.sin());
+        let tau = from_voigt([-pc, -pc, -pc + q, 0.0, 0.0, 0.0]);
+        let f = YieldSurface::DruckerPrager { alpha, k, h: 0.0 }.value(&tau, 0.0);
+        assert!(f.abs() < 1e-9 * q, "f = {f}");
+    }
+
+    #[test]
     fn apex_gradient_is_finite() {
         let y = YieldSurface::DruckerPrager {
             alpha: 0.2,
