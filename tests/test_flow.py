@@ -117,13 +117,15 @@ def test_negative_work_probability_and_ft_slope_in_the_work_table():
     assert r["mean"] == last["p_neg"]
 
 
-def test_reproducible_for_any_threads_and_chunk():
-    a = stochpore.run("j2-creep", paths=320, threads=1, chunk=64, progress=False)
-    b = stochpore.run("j2-creep", paths=320, threads=2, chunk=256, progress=False)
+@pytest.mark.parametrize("name", ["j2-creep", "dp-triaxial"])
+def test_reproducible_for_any_threads_and_chunk(name):
+    paths = 320 if name == "j2-creep" else 130
+    a = stochpore.run(name, paths=paths, threads=1, chunk=64, progress=False)
+    b = stochpore.run(name, paths=paths, threads=2, chunk=256, progress=False)
     for x, y in [(a.moments, b.moments), (a.events, b.events), (a.work, b.work),
                  (a.histograms, b.histograms)]:
         assert_frame_equal(x, y, check_exact=True)
-    c = stochpore.run("j2-creep", paths=320, threads=2, seed=2, progress=False)
+    c = stochpore.run(name, paths=paths, threads=2, seed=2, progress=False)
     assert not a.moments.equals(c.moments)
 
 
