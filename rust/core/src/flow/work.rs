@@ -11,6 +11,7 @@
 //!   delta method, sqrt(4/(v n) + 8 mean^2/(v^2 n)).
 
 use crate::ensemble::{ColumnData, Table, Tables};
+use std::collections::HashMap;
 
 /// Fewest paths per mirror bin for it to enter the fit (keeps the bias of
 /// ln(count) well under its standard error).
@@ -106,6 +107,21 @@ pub fn work_table(windows: &[f64], tables: &Tables) -> Table {
     let hgt = &tables.histograms;
     let (ht, hv) = (f64s(hgt, "t"), strs(hgt, "variable"));
     let (hlo, hhi, hc) = (f64s(hgt, "bin_lo"), f64s(hgt, "bin_hi"), u64s(hgt, "count"));
+    // Row indices by (variable, t): one pass over each table.
+    let mut moment_row: HashMap<(&str, u64), usize> = HashMap::new();
+    for (i, (v, t)) in mv.iter().zip(mt).enumerate() {
+        moment_row.insert((v.as_str(), t.to_bits()), i);
+    }
+    let mut hist_rows: HashMap<(&str, u64), Vec<usize>> = HashMap::new();
+    for (i, (v, t)) in hv.iter().zip(ht).enumerate() {
+        // Interior bins only, without the out-of-range rows.
+        if hlo[i].is_finite() && hhi[i].is_finite() {
+            hist_rows
+                .entry((v.as_str(), t.to_bits()))
+                .or_default()
+                .push(i);
+        }
+    }
     let mut cols: [Vec<f64>; 11] = Default::default();
     let (mut n_col, mut pairs_col) = (Vec::new(), Vec::new());
     for &w in windows {
@@ -116,17 +132,15 @@ pub fn work_table(windows: &[f64], tables: &Tables) -> Table {
                 continue;
             }
             let t = mt[r];
-            let neg = (0..mt.len()).find(|&i| mv[i] == nname && mt[i] == t);
-            let (p, psem) = neg.map_or((f64::NAN, f64::NAN), |i| {
+            let neg = moment_row.get(&(nname.as_str(), t.to_bits()));
+            let (p, psem) = neg.map_or((f64::NAN, f64::NAN), |&i| {
                 let p = mmean[i];
                 (p, (p * (1.0 - p) / mn[i] as f64).sqrt())
             });
-            // Interior bins of this (t, variable), without the out-of-range rows.
-            let rows: Vec<usize> = (0..ht.len())
-                .filter(|&i| {
-                    hv[i] == wname && ht[i] == t && hlo[i].is_finite() && hhi[i].is_finite()
-                })
-                .collect();
+            let empty = Vec::new();
+            let rows = hist_rows
+                .get(&(wname.as_str(), t.to_bits()))
+                .unwrap_or(&empty);
             let ft = ft_slope_histogram(
                 &rows.iter().map(|&i| hlo[i]).collect::<Vec<_>>(),
                 &rows.iter().map(|&i| hhi[i]).collect::<Vec<_>>(),
