@@ -16,6 +16,9 @@ UNITS = {
     "a": "m", "v": "m/s", "alpha": "-", "b": "m", "porosity": "-", "P": "Pa",
     "T_surface": "K", "T_max": "K", "hotspot_radius": "m", "heat": "J", "kinetic": "J",
     "work": "J", "balance": "J",
+    # flow model (strains are dimensionless)
+    "p": "Pa", "q": "Pa", "f": "Pa", "W_p": "Pa", "lambda": "1/s", "angle": "rad",
+    **{f"sigma_{c}": "Pa" for c in ("xx", "yy", "zz", "yz", "xz", "xy")},
 }
 
 
@@ -52,6 +55,14 @@ class Result:
         ``bin_lo, bin_hi`` (the variable's unit), ``count``, ``density`` (count/(n
         width), 1/unit) and its binomial ``sem``; plus a row below the range
         (bin_lo = -inf) and one above (bin_hi = inf) whose density is NaN.
+    work : polars.DataFrame
+        Flow scenes with ``[output] work_windows``: per window and output time t >= w,
+        ``t``, ``window`` (s), ``n``, ``p_neg`` (the fraction of paths whose plastic
+        work over the window is negative) and ``p_neg_sem``, the fluctuation-theorem
+        slope ln[p(W)/p(-W)]/W (1/Pa) fitted on mirror histogram bins (``ft_slope``,
+        ``ft_slope_sem``, ``ft_pairs``) and from the Gaussian moments
+        (``ft_slope_gauss``, ``ft_slope_gauss_sem``), and ``mean``/``std`` of the work
+        over the window (Pa). Empty otherwise.
     plan : dict
         What ran: variant (and ``reasons``: why), solver, steps, paths, seed,
         memory, stability limits.
@@ -91,6 +102,7 @@ class Result:
         if target.height:
             target = target.with_columns(pl.col("met").cast(pl.Boolean))
         self.target: pl.DataFrame = target
+        self.work: pl.DataFrame = _frame(raw.get("work", {}), {"t": pl.Float64})
         self.histograms: pl.DataFrame = _frame(
             raw["histograms"],
             {"t": pl.Float64, "variable": pl.String, "bin_lo": pl.Float64,
@@ -187,7 +199,9 @@ class Result:
         if ax is None:
             _, ax = plt.subplots(figsize=(7, 4))
         m = self.moments.filter(pl.col("variable") == variable).sort("t")
-        t = m["t"].to_numpy() * 1e9
+        # Pore runs last nanoseconds; flow scenes are on laboratory time scales.
+        scale, tunit = (1.0, "s") if self.plan.get("model") == "flow" else (1e9, "ns")
+        t = m["t"].to_numpy() * scale
         mean, std = m["mean"].to_numpy(), m["std"].to_numpy()
         ax.fill_between(t, mean - std, mean + std, alpha=0.25, color="C0", label="mean ± std")
         qs = self.quantile_columns
@@ -200,10 +214,10 @@ class Result:
             sp = self.paths.filter(pl.col("variable") == variable)
             for i, (_, g) in enumerate(sp.group_by("path", maintain_order=True)):
                 g = g.sort("t")
-                ax.plot(g["t"].to_numpy() * 1e9, g["value"].to_numpy(), color="0.4", lw=0.6,
+                ax.plot(g["t"].to_numpy() * scale, g["value"].to_numpy(), color="0.4", lw=0.6,
                         label="sample paths" if i == 0 else None)
         ax.plot(t, mean, color="C0", lw=2, label="mean")
-        ax.set_xlabel("t (ns)")
+        ax.set_xlabel(f"t ({tunit})")
         ax.set_ylabel(f"{variable} ({UNITS.get(variable, '')})")
         ax.legend(loc="best", fontsize="small")
         return ax

@@ -7,6 +7,7 @@ import os
 from . import _native
 from ._result import Result
 from ._scene import Scene
+from .errors import SceneError
 
 
 def as_scene(scene: Scene | str | os.PathLike[str]) -> Scene:
@@ -53,8 +54,16 @@ def run(
     The GIL is released while the paths run; Ctrl-C raises KeyboardInterrupt.
     """
     scene = as_scene(scene)
-    raw = _native.run(scene._native, paths=paths, seed=seed, threads=threads, chunk=chunk,
-                      progress=progress,
-                      checkpoint=None if checkpoint is None else os.fspath(checkpoint),
-                      checkpoint_every=checkpoint_every, resume=resume)
+    native = scene._native
+    if isinstance(native, _native.NativeFlowScene):
+        if checkpoint is not None or resume:
+            raise SceneError("checkpoint: model = \"flow\" scenes do not checkpoint yet; "
+                             "run them without checkpoint/resume")
+        raw = _native.run_flow(native, paths=paths, seed=seed, threads=threads, chunk=chunk,
+                               progress=progress)
+    else:
+        raw = _native.run(native, paths=paths, seed=seed, threads=threads, chunk=chunk,
+                          progress=progress,
+                          checkpoint=None if checkpoint is None else os.fspath(checkpoint),
+                          checkpoint_every=checkpoint_every, resume=resume)
     return Result(raw)

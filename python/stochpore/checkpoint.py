@@ -22,6 +22,7 @@ from typing import Any
 from . import _native
 from ._run import as_scene
 from ._scene import Scene
+from .errors import SceneError
 
 
 def info(path: str | os.PathLike[str]) -> dict[str, Any]:
@@ -32,7 +33,10 @@ def info(path: str | os.PathLike[str]) -> dict[str, Any]:
 def fingerprint(scene: Scene | str | os.PathLike[str], seed: int | None = None) -> str:
     """The fingerprint (hex) a checkpoint of ``scene`` run with ``seed`` (default: the
     scene's) carries."""
-    return _native.fingerprint(as_scene(scene)._native, seed=seed)
+    native = as_scene(scene)._native
+    if not isinstance(native, _native.NativeScene):
+        raise SceneError('model = "flow" scenes do not checkpoint yet')
+    return _native.fingerprint(native, seed=seed)
 
 
 def matches(path: str | os.PathLike[str], scene: Scene | str | os.PathLike[str],

@@ -61,8 +61,11 @@ def main(argv: list[str] | None = None) -> None:
                 raise SystemExit(f"paths = {n}: distributed moments differ from local")
             tasks = remote.plan["tasks"]
             size = remote.plan["task_paths"]
-            setup = _native.pilot(scene._native, paths=n)
-            one = _native.run_range(scene._native, setup, 0, min(size, n), paths=n)
+            native = scene._native
+            if not isinstance(native, _native.NativeScene):
+                raise SystemExit(f"{args.scene}: a pore scene is needed")
+            setup = _native.pilot(native, paths=n)
+            one = _native.run_range(native, setup, 0, min(size, n), paths=n)
             t_local = _best(lambda s, n=n: run(scene, paths=n, seed=s, threads=args.workers,
                                                progress=False), args.repeat)
             t_dist = _best(lambda s, n=n: dist.run(scene, client, paths=n, seed=s,

@@ -70,6 +70,10 @@ class Job:
     def __init__(self, scene: Scene, client: Client, paths: int | None, seed: int | None,
                  chunk: int | None, threads: int, retries: int) -> None:
         self.scene = scene
+        if not isinstance(scene._native, _native.NativeScene):
+            raise SceneError('model = "flow": stochpore.distributed runs pore scenes only '
+                             '(for now)')
+        self.native: _native.NativeScene = scene._native
         self.client = client
         self.seed = seed
         self.threads = threads
@@ -92,7 +96,7 @@ class Job:
         self.toml = scene.to_toml()
         # The pilot (first leaf) fixes quantile references and histogram ranges:
         # computed once here and shipped with every task (a few kB).
-        self.setup: bytes = _native.pilot(scene._native, paths=paths, seed=seed)
+        self.setup: bytes = _native.pilot(self.native, paths=paths, seed=seed)
         self.futures: list[Future] = []
         self.ranges: list[tuple[int, int]] = []
         self.submitted = 0
@@ -123,7 +127,7 @@ class Job:
 
     def _merge(self) -> dict[str, Any]:
         # Against the whole plan; with a target the chunks may end at an earlier check.
-        return _native.merge(self.scene._native, self.setup, self._chunks,
+        return _native.merge(self.native, self.setup, self._chunks,
                              paths=self.requested, seed=self.seed)
 
     def result(self) -> Result:

@@ -2,6 +2,7 @@
 //! ship the same CLI as a console script. Exit codes: 0 ok, 2 bad input,
 //! 1 other failure, 130 interrupted.
 
+pub mod flow;
 pub mod sweep;
 pub mod write;
 
@@ -13,9 +14,10 @@ use stochpore_core::ensemble::checkpoint;
 use stochpore_core::ensemble::monitor::{run_job_polled, run_polled};
 use stochpore_core::ensemble::{ColumnData, Stop, Table, Tables};
 use stochpore_core::error::Error;
+use stochpore_core::scene::AnyScene;
 use stochpore_core::scene::builtin::{BUILTIN_SCENES, builtin_toml};
 use stochpore_core::scene::material::builtin_materials;
-use stochpore_core::{Overrides, Plan, Scene};
+use stochpore_core::{Overrides, Plan};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -181,7 +183,25 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
                     "must be a number of seconds >= 0",
                 ));
             }
-            let scene = Scene::load(&scene)?;
+            let scene = match AnyScene::load(&scene)? {
+                AnyScene::Pore(s) => s,
+                AnyScene::Flow(f) => {
+                    if let Some(c) = &checkpoint {
+                        return Err(Error::invalid(
+                            "--checkpoint",
+                            c.display(),
+                            "model = \"flow\" scenes do not checkpoint yet",
+                        ));
+                    }
+                    let args = flow::RunArgs {
+                        overrides: Overrides { paths, seed, chunk },
+                        threads: threads_or_default(threads),
+                        out,
+                        quiet,
+                    };
+                    return flow::run(f, args, interrupted);
+                }
+            };
             let plan = Plan::new(&scene, &Overrides { paths, seed, chunk })?;
             plan.check_runnable()?;
             let threads = threads_or_default(threads);
@@ -248,7 +268,16 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
             if let Some(p) = &out {
                 write::format_of(p)?;
             }
-            let base = Scene::load(&scene)?;
+            let base = match AnyScene::load(&scene)? {
+                AnyScene::Pore(s) => s,
+                AnyScene::Flow(_) => {
+                    return Err(Error::invalid(
+                        "sweep",
+                        &scene,
+                        "model = \"flow\" scenes cannot be swept yet (pore scenes only)",
+                    ));
+                }
+            };
             let axes = set
                 .iter()
                 .map(|s| sweep::parse_axis(s))
@@ -327,7 +356,12 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
             threads,
             json,
         } => {
-            let scene = Scene::load(&scene)?;
+            let scene = match AnyScene::load(&scene)? {
+                AnyScene::Pore(s) => s,
+                AnyScene::Flow(f) => {
+                    return flow::check(f, paths, threads_or_default(threads), json);
+                }
+            };
             let plan = Plan::new(
                 &scene,
                 &Overrides {

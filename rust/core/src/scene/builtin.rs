@@ -27,6 +27,16 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         summary: "thermal HMX-draft pore, 1 GPa step: surface melting, ignition, T(r) profiles",
         toml: include_str!("../../scenes/hmx-hotspot.toml"),
     },
+    BuiltinScene {
+        name: "j2-creep",
+        summary: "flow model: J2 Perzyna creep under constant shear stress, deviatoric noise",
+        toml: include_str!("../../scenes/j2-creep.toml"),
+    },
+    BuiltinScene {
+        name: "dp-triaxial",
+        summary: "flow model: dense sand, Drucker-Prager 35 deg / dilatancy 10 deg, triaxial test",
+        toml: include_str!("../../scenes/dp-triaxial.toml"),
+    },
 ];
 
 pub fn builtin_toml(name: &str) -> Result<&'static str> {

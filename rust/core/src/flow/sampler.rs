@@ -1,0 +1,273 @@
+//! One path of the flow model on the plan's grid, and the ensemble sampler.
+//!
+//! A path draws six standard normals per step from its own stream
+//! `PathNoise::new(seed, path)` whenever the scene has noise (gated or not),
+//! so its Brownian path depends on (seed, path, grid) only.
+
+use super::plan::{FlowPlan, FlowVar, START};
+use super::solver::{DriftCache, FlowMethod, State};
+use super::tensor::{Sym, VOIGT, angle, equivalent_strain, mean, trace, von_mises};
+use crate::brownian::PathNoise;
+use crate::ensemble::{
+    ColumnData, Control, LEAF, Layout, Recorder, Sampler, Table, Tables, run_sampler,
+};
+use crate::error::{Error, Result};
+
+/// Event index of the first yield (f >= 0).
+pub const EVENT_YIELD: usize = 0;
+
+fn value(
+    plan: &FlowPlan,
+    var: FlowVar,
+    s: &State,
+    k: usize,
+    prev: &Sym,
+    wk: &[f64],
+) -> Option<f64> {
+    let m = &plan.model;
+    Some(match var {
+        FlowVar::EpsP(c) => s.eps_p[VOIGT[c]],
+        FlowVar::Eps(c) => s.eps[VOIGT[c]],
+        FlowVar::Sigma(c) => s.tau[VOIGT[c]],
+        FlowVar::EpsPV => trace(&s.eps_p),
+        FlowVar::EpsPEq => equivalent_strain(&s.eps_p),
+        FlowVar::EpsV => trace(&s.eps),
+        FlowVar::Kappa => s.kappa,
+        FlowVar::P => mean(&s.tau),
+        FlowVar::Q => von_mises(&s.tau),
+        FlowVar::F => m.f(&s.tau, s.kappa),
+        FlowVar::Lambda => m.lambda(&s.tau, s.kappa),
+        FlowVar::Wp => s.w_p,
+        FlowVar::Angle => angle(&(s.eps_p - prev), &m.normal(&s.tau)),
+        FlowVar::WorkOver(i) | FlowVar::NegWork(i) => {
+            let w0 = match plan.window_start[i][k]? {
+                START => 0.0,
+                j => wk[j],
+            };
+            let d = s.w_p - w0;
+            if matches!(var, FlowVar::WorkOver(_)) {
+                d
+            } else if d < 0.0 {
+                1.0
+            } else {
+                0.0
+            }
+        }
+    })
+}
+
+fn finite_state(s: &State) -> bool {
+    s.eps_p.iter().chain(s.tau.iter()).all(|x| x.is_finite()) && s.w_p.is_finite()
+}
+
+/// Simulate one path; `rec(k, var, x)` per recorded cell in (k, var) order,
+/// `event(e, t)` once per event reached.
+pub fn simulate_path(
+    plan: &FlowPlan,
+    path: u64,
+    rec: &mut dyn FnMut(usize, usize, f64),
+    event: &mut dyn FnMut(usize, f64),
+) -> Result<()> {
+    let m = &plan.model;
+    let mut s = m.initial();
+    let mut noise = m.noise.map(|_| PathNoise::new(plan.seed, path));
+    let mut wk = vec![
+        0.0;
+        if plan.windows.is_empty() {
+            0
+        } else {
+            plan.knots.len()
+        }
+    ];
+    let mut prev = Sym::zeros();
+    let mut yielded = m.f(&s.tau, s.kappa) >= 0.0;
+    if yielded {
+        event(EVENT_YIELD, 0.0);
+    }
+    let mut emit = |k: usize, s: &State, prev: &mut Sym, wk: &[f64]| {
+        for (vi, &var) in plan.vars.iter().enumerate() {
+            if let Some(x) = value(plan, var, s, k, prev, wk) {
+                rec(k, vi, x);
+            }
+        }
+        *prev = s.eps_p;
+    };
+    if plan.record_initial {
+        emit(0, &s, &mut prev, &wk);
+    }
+    let mut z = [0.0; 6];
+    let mut cache = DriftCache::default();
+    for seg in &plan.segments {
+        for i in 0..seg.steps {
+            let t = seg.t0 + i as f64 * seg.h;
+            if let Some(n) = noise.as_mut() {
+                for zi in z.iter_mut() {
+                    *zi = n.normal();
+                }
+            }
+            match plan.method {
+                FlowMethod::Euler => {
+                    m.step_euler_with(&mut s, t, seg.h, seg.sqrt_h, &z, &mut cache)
+                }
+                FlowMethod::Implicit => m.step_implicit(&mut s, t, seg.h, seg.sqrt_h, &z),
+            };
+            if !yielded && m.f(&s.tau, s.kappa) >= 0.0 {
+                yielded = true;
+                event(EVENT_YIELD, t + seg.h);
+            }
+        }
+        if !wk.is_empty() {
+            wk[seg.knot] = s.w_p;
+        }
+        if let Some(k) = plan.knot_output[seg.knot] {
+            if !finite_state(&s) {
+                return Err(Error::NonFinite {
+                    path,
+                    t: plan.times[k],
+                    what: "plastic strain or stress".to_string(),
+                    limit: plan.stability.dt_limit,
+                });
+            }
+            emit(k, &s, &mut prev, &wk);
+        }
+    }
+    Ok(())
+}
+
+/// Bins of the work-window histograms when the scene asks for none.
+pub const WORK_BINS: u32 = 40;
+
+/// The flow model as an ensemble `Sampler`.
+pub struct FlowSampler<'a> {
+    pub plan: &'a FlowPlan,
+    layout: Layout,
+}
+
+impl<'a> FlowSampler<'a> {
+    /// The layout; work windows get histograms on a range symmetric about 0
+    /// (for the fluctuation-theorem fit) from a pilot of the first leaf.
+    pub fn new(plan: &'a FlowPlan) -> Result<FlowSampler<'a>> {
+        let o = &plan.scene.output;
+        let nv = plan.vars.len();
+        let mut range: Vec<Option<(f64, f64)>> = plan
+            .var_names
+            .iter()
+            .map(|n| o.histogram_range.get(n).map(|r| (r[0], r[1])))
+            .collect();
+        let mut bins = o.histogram_bins;
+        if !plan.windows.is_empty() {
+            if bins == 0 {
+                bins = WORK_BINS;
+            }
+            let mut reach = vec![0.0_f64; nv];
+            for path in 0..LEAF.min(plan.paths) {
+                simulate_path(
+                    plan,
+                    path,
+                    &mut |_, vi, x| reach[vi] = reach[vi].max(x.abs()),
+                    &mut |_, _| {},
+                )?;
+            }
+            for (vi, var) in plan.vars.iter().enumerate() {
+                match var {
+                    FlowVar::WorkOver(_) => {
+                        let r = if reach[vi] > 0.0 {
+                            1.25 * reach[vi]
+                        } else {
+                            1.0
+                        };
+                        range[vi] = Some((-r, r));
+                    }
+                    FlowVar::NegWork(_) => range[vi] = Some((-0.5, 1.5)),
+                    _ => {}
+                }
+            }
+        }
+        let layout = Layout {
+            times: plan.times.clone(),
+            vars: plan.var_names.clone(),
+            events: vec!["yield".to_string()],
+            quantiles: o.quantiles.clone(),
+            quantile_accuracy: o.quantile_accuracy,
+            sample_paths: o.sample_paths.min(plan.paths),
+            histogram_bins: bins,
+            histogram_range: range,
+            paths: plan.paths,
+            chunk: plan.chunk,
+            seed: plan.seed,
+        };
+        Ok(FlowSampler { plan, layout })
+    }
+}
+
+impl Sampler for FlowSampler<'_> {
+    fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    fn atoms(&self, _k: usize, var: usize) -> Vec<f64> {
+        match self.plan.vars[var] {
+            FlowVar::NegWork(_) => vec![0.0, 1.0],
+            _ => Vec::new(),
+        }
+    }
+
+    fn simulate(&self, first: u64, count: u64, rec: &mut Recorder<'_>) -> Result<()> {
+        let mut events: Vec<(usize, f64)> = Vec::new();
+        for path in first..first + count {
+            rec.check_cancel()?;
+            events.clear();
+            simulate_path(
+                self.plan,
+                path,
+                &mut |k, vi, x| rec.value(path, k, vi, x),
+                &mut |e, t| events.push((e, t)),
+            )?;
+            for &(e, t) in &events {
+                rec.event(path, e, t);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Run a flow plan: the runner's tables, unfinished (see `finish`).
+pub fn run(plan: &FlowPlan, threads: usize, control: &Control) -> Result<Tables> {
+    plan.check_runnable()?;
+    let sampler = FlowSampler::new(plan)?;
+    run_sampler(&sampler, threads, control)
+}
+
+/// The work table from the tables of `run`, and the histograms the scene
+/// asked for (the indicator rows, and the variables' rows when
+/// `histogram_bins = 0`, go; the work-window histograms stay).
+pub fn finish(plan: &FlowPlan, mut tables: Tables) -> (Tables, Table) {
+    let work = super::work::work_table(&plan.windows, &tables);
+    let keep_user = plan.scene.output.histogram_bins > 0;
+    let keep: Vec<bool> = plan
+        .vars
+        .iter()
+        .map(|v| match v {
+            FlowVar::WorkOver(_) => true,
+            FlowVar::NegWork(_) => false,
+            _ => keep_user,
+        })
+        .collect();
+    if let Some(ColumnData::Str(names)) = tables.histograms.column("variable") {
+        let rows: Vec<usize> = names
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| {
+                plan.var_names
+                    .iter()
+                    .position(|v| v == *n)
+                    .is_some_and(|i| keep[i])
+            })
+            .map(|(i, _)| i)
+            .collect();
+        for c in &mut tables.histograms.columns {
+            c.data = c.data.take(&rows);
+        }
+    }
+    (tables, work)
+}
