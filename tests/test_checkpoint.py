@@ -105,6 +105,8 @@ def test_mismatched_checkpoints_are_refused(tmp_path) -> None:
         run(sc, paths=1024, seed=1, checkpoint=tmp_path / "none.ck", resume=True)
     with pytest.raises(FileNotFoundError, match="no directory"):
         run(sc, paths=64, checkpoint=tmp_path / "missing" / "run.ck")
+    with pytest.raises(stochpore.SceneError, match="flow. scenes do not checkpoint"):
+        run("j2-creep", paths=64, checkpoint=ck)
     with pytest.raises(stochpore.SceneError, match="resume = True"):
         run(sc, paths=1024, resume=True)
     with pytest.raises(stochpore.SceneError, match="checkpoint_every = -1"):

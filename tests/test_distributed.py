@@ -74,6 +74,8 @@ def test_bad_task_size_threads_and_client(client) -> None:
         stochpore.distributed.run(small_scene(), client, paths=64, chunk=0)
     with pytest.raises(stochpore.SceneError, match="threads = 0"):
         stochpore.distributed.run(small_scene(), client, paths=64, threads=0)
+    with pytest.raises(stochpore.SceneError, match='model = "flow"'):
+        stochpore.distributed.run("j2-creep", client, paths=64)
     with pytest.raises(TypeError, match="tcp://10.0.0.5:8786"):
         stochpore.distributed.run(small_scene(), object(), paths=64)  # type: ignore[arg-type]
 
