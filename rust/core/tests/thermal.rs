@@ -198,3 +198,40 @@ fn plan_picks_the_cheapest_variant() {
         p.reasons
     );
 }
+
+#[test]
+fn method_auto_picks_by_variant_noise_and_stiffness() {
+    use stochpore_core::scene::Method;
+    let pick = |s: &Scene| {
+        let p = Plan::new(s, &Default::default()).unwrap();
+        assert!(
+            p.reasons.iter().any(|r| r.contains("solver.method = \"auto\"")),
+            "{:?}",
+            p.reasons
+        );
+        p.method
+    };
+    let mut iso = builtin("iso-bench");
+    iso.solver.method = Method::Auto;
+    assert_eq!(pick(&iso), Method::Platen15);
+    let mut det = iso.clone();
+    det.noise.kind = NoiseKind::None;
+    det.noise.sigma0 = None;
+    det.noise.spatial = None;
+    assert_eq!(pick(&det), Method::Heun);
+    // cold HMX at a dt 10x its explicit limit: stiff
+    let mut cold = builtin("hmx-step");
+    cold.solver.method = Method::Auto;
+    cold.solver.dt = 1e-12;
+    assert_eq!(pick(&cold), Method::Implicit);
+    let mut th = hot(16, 2e-12, 1e-9);
+    th.solver.method = Method::Auto;
+    assert_eq!(pick(&th), Method::Heun);
+    let mut qs = iso.clone();
+    qs.physics.inertia = Inertia::No;
+    qs.material.y = Some(0.0);
+    assert_eq!(pick(&qs), Method::Euler);
+    // and it runs
+    let t = run(&plan(&iso, Some(64), None, None), 1);
+    assert!(f64s(&t.moments, "mean").iter().all(|x| x.is_finite()));
+}

@@ -150,6 +150,7 @@ impl<'p> PorePath<'p> {
                 s.v = v;
             }
             Method::Platen15 => unreachable!("the plan refuses platen15 for per-path variants"),
+            Method::Auto => unreachable!("the plan resolves method = \"auto\""),
             Method::Implicit => {
                 let w = s.v + f0.accel * hr + f0.noise * dw;
                 let v = w.coulomb(f0.friction * hr) / (1.0 + f0.damping * hr);

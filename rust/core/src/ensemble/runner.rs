@@ -34,6 +34,7 @@ pub fn with_sampler<T>(plan: &Plan, f: impl FnOnce(&dyn Sampler) -> T) -> T {
         Method::Heun => f(&IsoLanes::<Heun>::new(plan, layout)),
         Method::Implicit => f(&IsoLanes::<Implicit>::new(plan, layout)),
         Method::Platen15 => f(&IsoLanes::<Platen15>::new(plan, layout)),
+        Method::Auto => unreachable!("the plan resolves method = \"auto\""),
     }
 }
 

@@ -332,6 +332,55 @@ struct Choice {
     thermal: Option<ThermalMaterial>,
 }
 
+/// `method = "auto"`: stiff scenes (dt beyond the explicit viscous limit at
+/// a0) take the drift-implicit step; otherwise the quasi-static SDE takes
+/// Euler-Maruyama (Ito) with noise and Heun without, the per-path variants
+/// Heun, and the isothermal (a, v) variant platen15 with noise (strong 1.5
+/// for this additive noise) and Heun without (the same order, fewer stages).
+fn auto_method(c: &Choice, model: &PoreIso, dt: f64) -> (Method, String) {
+    let limit = 2.0 / model.viscous_rate(model.a0);
+    let (m, why) = if c.variant == Variant::QuasiStatic {
+        if c.noise_free {
+            (
+                Method::Heun,
+                "quasi-static without noise: deterministic order 2".to_string(),
+            )
+        } else {
+            (
+                Method::Euler,
+                "quasi-static with noise: Euler-Maruyama reads the SDE as Ito".to_string(),
+            )
+        }
+    } else if dt > limit {
+        (
+            Method::Implicit,
+            format!("stiff: dt = {dt:e} s exceeds the explicit viscous limit {limit:.3e} s at a0"),
+        )
+    } else if c.path_model.is_some() {
+        (
+            Method::Heun,
+            "per-path variant within the explicit limit: heun".to_string(),
+        )
+    } else if c.noise_free {
+        (
+            Method::Heun,
+            "no noise within the explicit limit: heun (order 2)".to_string(),
+        )
+    } else {
+        (
+            Method::Platen15,
+            "additive noise within the explicit limit: platen15 (strong order 1.5)".to_string(),
+        )
+    };
+    (
+        m,
+        format!(
+            "solver.method = \"auto\" chose {}: {why}",
+            format!("{m:?}").to_lowercase()
+        ),
+    )
+}
+
 /// Quasi-static under `inertia = "auto"` when the velocity relaxes this much
 /// faster than the quasi-static motion evolves.
 pub const AUTO_INERTIA_RATIO: f64 = 1e-3;
@@ -574,7 +623,18 @@ impl Plan {
                 ),
             ));
         }
-        let choice = choose_variant(&scene, &model, &noise_spec, &grid)?;
+        let auto_reason = if scene.solver.method == Method::Auto {
+            let mut probe = scene.clone();
+            probe.solver.method = Method::Euler;
+            let c = choose_variant(&probe, &model, &noise_spec, &grid)?;
+            let (m, why) = auto_method(&c, &model, scene.solver.dt);
+            scene.solver.method = m;
+            Some(why)
+        } else {
+            None
+        };
+        let mut choice = choose_variant(&scene, &model, &noise_spec, &grid)?;
+        choice.reasons.extend(auto_reason);
         let variant = choice.variant;
         let rate_a0 = model.viscous_rate(g.a0);
         let rate_c = model.viscous_rate(model.a_min);
@@ -749,6 +809,7 @@ impl Plan {
                 Platen15::WEAK_ORDER,
                 Platen15::CALCULUS,
             ),
+            Method::Auto => unreachable!("the plan resolves method = \"auto\""),
         }
     }
 

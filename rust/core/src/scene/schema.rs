@@ -333,6 +333,8 @@ pub enum Method {
     /// Platen's explicit strong order 1.5 / weak order 2 scheme for additive
     /// noise, with the space-time integral of W.
     Platen15,
+    /// The plan picks one from the variant, the noise and the stiffness.
+    Auto,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
