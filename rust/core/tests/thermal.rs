@@ -205,7 +205,9 @@ fn method_auto_picks_by_variant_noise_and_stiffness() {
     let pick = |s: &Scene| {
         let p = Plan::new(s, &Default::default()).unwrap();
         assert!(
-            p.reasons.iter().any(|r| r.contains("solver.method = \"auto\"")),
+            p.reasons
+                .iter()
+                .any(|r| r.contains("solver.method = \"auto\"")),
             "{:?}",
             p.reasons
         );
