@@ -8,7 +8,6 @@ use super::tensor::COMPONENTS;
 use super::validate::resolve;
 use crate::ensemble::LEAF;
 use crate::error::{Error, Result};
-use crate::scene::Times;
 use crate::scene::plan::Overrides;
 use crate::scene::validate::num;
 use serde::Serialize;
@@ -150,25 +149,6 @@ pub struct FlowPlanInfo {
     pub warnings: Vec<String>,
 }
 
-fn time_list(s: &FlowScene) -> Vec<f64> {
-    let t_end = s.output.t_end;
-    match &s.output.times {
-        Times::Count(n) => {
-            let n = *n as usize;
-            (0..n)
-                .map(|i| {
-                    if i + 1 == n {
-                        t_end
-                    } else {
-                        t_end * i as f64 / (n - 1) as f64
-                    }
-                })
-                .collect()
-        }
-        Times::List(v) => v.clone(),
-    }
-}
-
 impl FlowPlan {
     pub fn new(scene: &FlowScene, ov: &Overrides) -> Result<FlowPlan> {
         let model = resolve(scene)?;
@@ -188,7 +168,7 @@ impl FlowPlan {
         if scene.ensemble.chunk == 0 {
             return Err(Error::invalid("chunk", 0, "must be >= 1"));
         }
-        let times = time_list(&scene);
+        let times = scene.output.times.resolve(scene.output.t_end);
         let last = times[times.len() - 1];
         let tol = 1e-12 * last.max(f64::MIN_POSITIVE);
         let windows = scene.output.work_windows.clone();

@@ -11,42 +11,14 @@ use super::tensor::{COMPONENTS, Sym, asymmetry, from_rows, from_voigt};
 use super::yield_surface::{YieldSurface, mohr_coulomb_match};
 use crate::error::{Error, Result};
 use crate::scene::Times;
-use crate::scene::validate::{MAX_HISTOGRAM_BINS, MAX_OUTPUT_TIMES, MAX_PATHS, num};
+use crate::scene::validate::{
+    MAX_HISTOGRAM_BINS, MAX_OUTPUT_TIMES, MAX_PATHS, finite, non_negative, num, positive,
+};
 
 /// Largest relative asymmetry |a_ij - a_ji| / max|a| accepted in a tensor.
 pub const SYMMETRY_TOL: f64 = 1e-12;
 /// Most steps one path may take.
 pub const MAX_STEPS_PER_PATH: f64 = 1e9;
-
-fn finite(key: &str, x: f64) -> Result<f64> {
-    if x.is_finite() {
-        Ok(x)
-    } else {
-        Err(Error::invalid(key, num(x), "must be a finite number"))
-    }
-}
-
-fn positive(key: &str, x: f64, unit: &str) -> Result<f64> {
-    finite(key, x)?;
-    if x > 0.0 {
-        Ok(x)
-    } else {
-        Err(Error::invalid(key, num(x), format!("must be > 0 ({unit})")))
-    }
-}
-
-fn non_negative(key: &str, x: f64, unit: &str) -> Result<f64> {
-    finite(key, x)?;
-    if x >= 0.0 {
-        Ok(x)
-    } else {
-        Err(Error::invalid(
-            key,
-            num(x),
-            format!("must be >= 0 ({unit})"),
-        ))
-    }
-}
 
 fn need(key: &str, x: Option<f64>, why: &str) -> Result<f64> {
     x.ok_or_else(|| Error::invalid(key, "missing", why.to_string()))

@@ -4,7 +4,7 @@
 //! loading breakpoint is a step boundary.
 
 use super::material::IsothermalMaterial;
-use super::schema::{BrownianKind, Collapsed, Inertia, Method, Noise, Scene, Times, Var};
+use super::schema::{BrownianKind, Collapsed, Inertia, Method, Noise, Scene, Var};
 use super::validate::validate;
 use crate::ensemble::LEAF;
 use crate::ensemble::pore_path::PathModel;
@@ -146,27 +146,8 @@ pub struct PlanInfo {
     pub warnings: Vec<String>,
 }
 
-fn time_list(s: &Scene) -> Vec<f64> {
-    let t_end = s.output.t_end;
-    match &s.output.times {
-        Times::Count(n) => {
-            let n = *n as usize;
-            (0..n)
-                .map(|i| {
-                    if i + 1 == n {
-                        t_end
-                    } else {
-                        t_end * i as f64 / (n - 1) as f64
-                    }
-                })
-                .collect()
-        }
-        Times::List(v) => v.clone(),
-    }
-}
-
 fn grid(s: &Scene, history: &PressureHistory) -> Grid {
-    let times = time_list(s);
+    let times = s.output.times.resolve(s.output.t_end);
     let t_end = s.output.t_end;
     let last_output = times[times.len() - 1];
     // Knots: outputs and loading breakpoints; nothing past the last output.

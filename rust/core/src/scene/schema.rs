@@ -539,6 +539,28 @@ pub enum Times {
     List(Vec<f64>),
 }
 
+impl Times {
+    /// The output times (s) over [0, t_end]: a count is uniform and ends
+    /// exactly at t_end; a list is taken as written.
+    pub fn resolve(&self, t_end: f64) -> Vec<f64> {
+        match self {
+            Times::Count(n) => {
+                let n = *n as usize;
+                (0..n)
+                    .map(|i| {
+                        if i + 1 == n {
+                            t_end
+                        } else {
+                            t_end * i as f64 / (n - 1) as f64
+                        }
+                    })
+                    .collect()
+            }
+            Times::List(v) => v.clone(),
+        }
+    }
+}
+
 impl Serialize for Times {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         match self {

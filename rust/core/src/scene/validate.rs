@@ -22,7 +22,7 @@ pub fn num(x: f64) -> String {
     }
 }
 
-fn finite(key: &str, x: f64) -> Result<f64> {
+pub(crate) fn finite(key: &str, x: f64) -> Result<f64> {
     if x.is_finite() {
         Ok(x)
     } else {
@@ -30,7 +30,7 @@ fn finite(key: &str, x: f64) -> Result<f64> {
     }
 }
 
-fn positive(key: &str, x: f64, unit: &str) -> Result<f64> {
+pub(crate) fn positive(key: &str, x: f64, unit: &str) -> Result<f64> {
     finite(key, x)?;
     if x > 0.0 {
         Ok(x)
@@ -39,7 +39,7 @@ fn positive(key: &str, x: f64, unit: &str) -> Result<f64> {
     }
 }
 
-fn non_negative(key: &str, x: f64, unit: &str) -> Result<f64> {
+pub(crate) fn non_negative(key: &str, x: f64, unit: &str) -> Result<f64> {
     finite(key, x)?;
     if x >= 0.0 {
         Ok(x)
