@@ -21,6 +21,11 @@ pub struct PathBrownian {
     stream: PathNoise,
     tree: Option<tree::SegmentTree>,
     kind: crate::scene::BrownianKind,
+    /// The segment and the index of the next step in it.
+    segment: u64,
+    step: u64,
+    /// The last step drawn: (W, H); H is NaN when the stream did not draw it.
+    last: tree::Increment,
 }
 
 impl PathBrownian {
@@ -31,12 +36,47 @@ impl PathBrownian {
             stream: PathNoise::new(seed, path),
             tree: None,
             kind,
+            segment: 0,
+            step: 0,
+            last: tree::Increment { dw: 0.0, area: 0.0 },
+        }
+    }
+
+    /// The Brownian path below the step drawn last (of length h, s): its
+    /// halves, quarters, ... for adaptive steps. With the tree these are its
+    /// deeper levels; with the stream, a bridge keyed by (segment, step).
+    pub fn refiner(&self, h: f64) -> tree::Refiner {
+        let Some(step) = self.step.checked_sub(1) else {
+            // Nothing drawn: a noise-free path.
+            return tree::Refiner::quiet(h);
+        };
+        match &self.tree {
+            Some(t) => tree::Refiner::below_leaf(
+                self.seed,
+                self.path,
+                self.segment,
+                h,
+                t.depth(),
+                step,
+                self.last,
+            ),
+            None => tree::Refiner::below_step(
+                self.seed,
+                self.path,
+                self.segment,
+                step,
+                h,
+                self.last.dw,
+                (!self.last.area.is_nan()).then_some(self.last.area),
+            ),
         }
     }
 
     /// Start grid segment `index` of `length` (s) in `steps` equal steps (a
     /// power of 2 for the tree).
     pub fn start_segment(&mut self, index: usize, length: f64, steps: u64) {
+        self.segment = index as u64;
+        self.step = 0;
         if self.kind == crate::scene::BrownianKind::Tree {
             debug_assert!(steps.is_power_of_two());
             self.tree = Some(tree::SegmentTree::new(
@@ -55,27 +95,37 @@ impl PathBrownian {
     /// Delta Z = h^1.5 (xi1 + xi2 / sqrt 3) / 2, the exact joint law.
     #[inline(always)]
     pub fn increment_area(&mut self, h: f64, sqrt_h: f64) -> (f64, f64) {
-        match &mut self.tree {
+        self.step += 1;
+        self.last = match &mut self.tree {
             None => {
                 let (x1, x2) = (self.stream.normal(), self.stream.normal());
-                (
-                    sqrt_h * x1,
-                    0.5 * h * sqrt_h * (x1 + x2 * (1.0 / 3f64.sqrt())),
-                )
+                // H = sqrt(h / 12) x2, so Delta Z = h (H + dW / 2).
+                tree::Increment {
+                    dw: sqrt_h * x1,
+                    area: 0.5 * sqrt_h * x2 * (1.0 / 3f64.sqrt()),
+                }
             }
             Some(t) => t
                 .next_leaf()
-                .map_or((0.0, 0.0), |l| (l.dw, h * (l.area + 0.5 * l.dw))),
-        }
+                .unwrap_or(tree::Increment { dw: 0.0, area: 0.0 }),
+        };
+        (self.last.dw, h * (self.last.area + 0.5 * self.last.dw))
     }
 
     /// The next step's increment W(t + h) - W(t) (s^0.5), given sqrt(h).
     #[inline(always)]
     pub fn increment(&mut self, sqrt_h: f64) -> f64 {
-        match &mut self.tree {
-            None => self.stream.increment(sqrt_h),
-            Some(t) => t.next_leaf().map_or(0.0, |l| l.dw),
-        }
+        self.step += 1;
+        self.last = match &mut self.tree {
+            None => tree::Increment {
+                dw: self.stream.increment(sqrt_h),
+                area: f64::NAN,
+            },
+            Some(t) => t
+                .next_leaf()
+                .unwrap_or(tree::Increment { dw: 0.0, area: 0.0 }),
+        };
+        self.last.dw
     }
 }
 

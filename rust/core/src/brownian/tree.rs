@@ -130,6 +130,10 @@ impl SegmentTree {
         rng
     }
 
+    pub fn depth(&self) -> u32 {
+        self.depth
+    }
+
     /// The whole segment's (W, H).
     pub fn root(&self) -> Increment {
         self.node[0]
@@ -170,6 +174,125 @@ impl SegmentTree {
             self.right[l] = right;
         }
         Some(self.node[j as usize])
+    }
+}
+
+/// Random access to the nodes below one interval (the root: a grid step of
+/// length `length` s with known W and H), for adaptive steps: node (l, i) is
+/// the i-th of the 2^l equal parts of the root, and its split draws sit at a
+/// fixed word position. Any order of queries gives the same nodes, so a
+/// rejected step's halves are the same Brownian path as the step itself.
+pub struct Refiner {
+    base: u128,
+    /// Heap index of the root in the tree its positions count from.
+    heap0: u64,
+    length: f64,
+    root: Increment,
+    /// Per level: the index of the left child held, and the pair.
+    cache: Vec<Option<(u64, Increment, Increment)>>,
+    rng: ChaCha8Rng,
+    quiet: bool,
+}
+
+/// Refinement levels below a stream step: its nodes' words stay inside the
+/// step's own block of 2^REFINE_BITS words.
+pub const MAX_REFINE: u32 = 21;
+const REFINE_BITS: u32 = 24;
+
+/// Steps per segment the stream's refinement blocks can key.
+pub const MAX_REFINED_STEPS: u64 = 1 << (50 - REFINE_BITS);
+
+impl Refiner {
+    /// Below a leaf (of length `length` s) of a segment tree: its subtree, so refining
+    /// continues the path the tree's deeper levels give.
+    pub fn below_leaf(
+        seed: u64,
+        path: u64,
+        segment: u64,
+        length: f64,
+        depth: u32,
+        index: u64,
+        leaf: Increment,
+    ) -> Self {
+        Self::build(
+            seed,
+            path,
+            word_pos(segment, 0),
+            (1u64 << depth) + index,
+            length,
+            leaf,
+        )
+    }
+
+    /// Below step `step` of segment `segment` of the sequential stream, whose
+    /// increment is `dw` (s^0.5) and area `area` (None: not drawn by the
+    /// scheme; it is independent of dw, so it is drawn here).
+    pub fn below_step(
+        seed: u64,
+        path: u64,
+        segment: u64,
+        step: u64,
+        length: f64,
+        dw: f64,
+        area: Option<f64>,
+    ) -> Self {
+        debug_assert!(step < MAX_REFINED_STEPS);
+        let base = word_pos(segment, 0) + ((step as u128) << REFINE_BITS);
+        let mut r = Self::build(seed, path, base, 1, length, Increment { dw, area: 0.0 });
+        r.root.area = match area {
+            Some(h) => h,
+            None => {
+                // Word 0..4 of the block: heap node 0 is never split.
+                r.rng.set_word_pos(base);
+                (length / 12.0).sqrt() * normals(&mut r.rng).1
+            }
+        };
+        r
+    }
+
+    fn build(seed: u64, path: u64, base: u128, heap0: u64, length: f64, root: Increment) -> Self {
+        Refiner {
+            base,
+            heap0,
+            length,
+            root,
+            cache: vec![None; MAX_REFINE as usize + 1],
+            rng: SegmentTree::generator(seed, path, base),
+            quiet: false,
+        }
+    }
+
+    /// A path with no noise: every node is zero.
+    pub fn quiet(length: f64) -> Self {
+        let mut r = Self::build(0, 0, 0, 1, length, Increment { dw: 0.0, area: 0.0 });
+        r.quiet = true;
+        r
+    }
+
+    /// The root's (W, H).
+    pub fn root(&self) -> Increment {
+        self.root
+    }
+
+    /// Node i of level l (length / 2^l long).
+    pub fn node(&mut self, level: u32, index: u64) -> Increment {
+        if level == 0 || self.quiet {
+            return self.root;
+        }
+        let l = level as usize;
+        if let Some((left, a, b)) = self.cache[l] {
+            if left == index & !1 {
+                return if index & 1 == 0 { a } else { b };
+            }
+        }
+        let parent = self.node(level - 1, index >> 1);
+        let heap = (self.heap0 << (level - 1)) + (index >> 1);
+        self.rng.set_word_pos(self.base + 4 * heap as u128);
+        let (z1, z2) = normals(&mut self.rng);
+        let h = self.length / (1u64 << (level - 1)) as f64;
+        let (a, b) = split(parent, h, z1, z2);
+        self.cache[l] = Some((index & !1, a, b));
+        if index & 1 == 0 { a } else { b }
     }
 }
 
@@ -282,5 +405,46 @@ mod tests {
         assert_ne!(a, leaves(9, 5, 3, 1.0, 5));
         assert_ne!(a, leaves(9, 4, 4, 1.0, 5));
         assert_ne!(a, leaves(10, 4, 3, 1.0, 5));
+    }
+
+    #[test]
+    fn refiner_nodes_are_the_trees_deeper_leaves() {
+        // Below leaf j of a depth-3 tree, level l of the refiner is the depth
+        // 3 + l tree's leaves 2^l j .. 2^l (j + 1), in any query order.
+        let (len, depth) = (2e-9, 3);
+        let coarse = leaves(5, 9, 1, len, depth);
+        let fine = leaves(5, 9, 1, len, depth + 4);
+        for (j, leaf) in coarse.iter().enumerate() {
+            let mut r = Refiner::below_leaf(5, 9, 1, len / 8.0, depth, j as u64, *leaf);
+            for &(l, i) in &[(4u32, 15u64), (1, 0), (4, 3), (2, 1), (3, 7), (4, 0)] {
+                let n = r.node(l, i);
+                let f = fine[(j << 4) + (i << (4 - l)) as usize..][..1 << (4 - l)].to_vec();
+                let w: f64 = f.iter().map(|x| x.dw).sum();
+                assert!((n.dw - w).abs() < 1e-15 * len.sqrt(), "{l} {i}");
+                if l == 4 {
+                    assert_eq!(n, f[0]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn refiner_below_a_stream_step_has_the_bridge_law() {
+        // W = 1 over the step: the midpoint W(h/2) has mean 1/2 and variance
+        // h/4; the halves' areas are N(0, h/24) each.
+        let (h, n) = (1.0, 40_000);
+        let (mut s1, mut s2, mut sa) = (0.0, 0.0, 0.0);
+        for p in 0..n {
+            let mut r = Refiner::below_step(2, p, 0, 7, h, 1.0, None);
+            let w = r.node(1, 0).dw;
+            s1 += w;
+            s2 += (w - 0.5) * (w - 0.5);
+            sa += r.node(1, 1).area.powi(2);
+            assert!((r.node(1, 0).dw + r.node(1, 1).dw - 1.0).abs() < 1e-15);
+        }
+        let m = n as f64;
+        assert!((s1 / m - 0.5).abs() < 5.0 * (0.25 / m).sqrt());
+        assert!((s2 / m - 0.25).abs() < 5.0 * 0.25 * (2.0 / m).sqrt());
+        assert!((sa / m - h / 24.0).abs() < 5.0 * (h / 24.0) * (2.0 / m).sqrt());
     }
 }

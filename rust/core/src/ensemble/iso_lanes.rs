@@ -6,8 +6,9 @@ use crate::brownian::PathBrownian;
 use crate::error::{Error, Result};
 use crate::lanes::{Lanes, WIDTH};
 use crate::models::SecondOrder;
-use crate::scene::Collapsed;
 use crate::scene::plan::Plan;
+use crate::scene::{Collapsed, Var};
+use crate::solvers::adaptive::{self, Counts, Tolerance};
 use crate::solvers::{Scheme, State};
 use std::marker::PhantomData;
 
@@ -23,9 +24,20 @@ struct Group {
     a: [Lanes; VECTORS],
     v: [Lanes; VECTORS],
     alive: [bool; LANES],
+    /// Adaptive runs: per lane, steps beyond one per base step (refined base
+    /// steps take several), rejections and steps forced at dt_min.
+    counts: [Counts; LANES],
+    /// Base steps taken, and per lane the count at its collapse.
+    base_steps: u64,
+    stopped_at: [u64; LANES],
 }
 
 impl Group {
+    /// Steps lane l has taken.
+    fn steps(&self, l: usize) -> u64 {
+        self.base_steps.min(self.stopped_at[l]) + self.counts[l].accepted
+    }
+
     fn state(&self, l: usize) -> (f64, f64) {
         let (q, i) = (l / WIDTH, l % WIDTH);
         (self.a[q].to_array()[i], self.v[q].to_array()[i])
@@ -68,7 +80,8 @@ impl<S: Scheme> Sampler for IsoLanes<'_, S> {
     /// A frozen collapsed pore sits at (a_min, 0) exactly.
     fn atoms(&self, k: usize, var: usize) -> Vec<f64> {
         let m = &self.plan.model;
-        if self.plan.collapsed == Collapsed::Freeze {
+        let counter = matches!(self.plan.vars[var], Var::Steps | Var::Rejected);
+        if self.plan.collapsed == Collapsed::Freeze && !counter {
             vec![m.observe(
                 m.collapse_radius(),
                 0.0,
@@ -111,7 +124,11 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
         a: [Lanes::splat(a0); VECTORS],
         v: [Lanes::splat(0.0); VECTORS],
         alive: std::array::from_fn(|l| l < lanes),
+        counts: [Counts::default(); LANES],
+        base_steps: 0,
+        stopped_at: [u64::MAX; LANES],
     };
+    let tol = plan.adaptive.filter(|t| t.max_level > 0);
     // All-ones lanes where the path is open, per vector.
     let mut open: [Lanes; VECTORS] = std::array::from_fn(|q| lane_mask(&g.alive, q));
     let amin = Lanes::splat(a_min);
@@ -148,34 +165,86 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
                     a: g.a[q],
                     v: g.v[q],
                 };
-                let new = if S::NEEDS_AREA {
-                    S::step_area(
-                        model,
-                        state,
-                        t,
-                        seg.h,
-                        Lanes::new(z),
-                        Lanes::new(area),
-                        seg.load,
-                    )
-                } else {
-                    S::step(model, state, t, seg.h, Lanes::new(z), seg.load)
+                let (new, too_coarse) = match &tol {
+                    Some(tol) => {
+                        let (hi, lo) = S::step_pair(
+                            model,
+                            state,
+                            t,
+                            seg.h,
+                            Lanes::new(z),
+                            Lanes::new(area),
+                            seg.load,
+                        );
+                        (hi, error(tol, state, hi, lo).simd_gt(Lanes::splat(1.0)))
+                    }
+                    None if S::NEEDS_AREA => (
+                        S::step_area(
+                            model,
+                            state,
+                            t,
+                            seg.h,
+                            Lanes::new(z),
+                            Lanes::new(area),
+                            seg.load,
+                        ),
+                        Lanes::splat(0.0),
+                    ),
+                    None => (
+                        S::step(model, state, t, seg.h, Lanes::new(z), seg.load),
+                        Lanes::splat(0.0),
+                    ),
                 };
-                let exceptional = new.a.simd_le(amin) | !new.a.is_finite() | !new.v.is_finite();
+                let exceptional =
+                    new.a.simd_le(amin) | !new.a.is_finite() | !new.v.is_finite() | too_coarse;
                 if (exceptional & *open_q).none() {
                     g.a[q] = open_q.select(new.a, g.a[q]);
                     g.v[q] = open_q.select(new.v, g.v[q]);
                     continue;
                 }
-                // A collapse or a blow-up in this vector: settle it lane by lane.
-                let (na, nv) = (new.a.to_array(), new.v.to_array());
+                // A collapse, a blow-up or (adaptive) a step too coarse in this
+                // vector: settle it lane by lane.
+                let (mut na, mut nv) = (new.a.to_array(), new.v.to_array());
+                let coarse = too_coarse.to_array();
                 let (mut a, mut v) = (g.a[q].to_array(), g.v[q].to_array());
                 for i in 0..WIDTH {
                     let l = q * WIDTH + i;
                     if !g.alive[l] {
                         continue;
                     }
+                    if let Some(tol) = &tol {
+                        let outside = !(na[i] > a_min && nv[i].is_finite());
+                        if outside || coarse[i].to_bits() != 0 {
+                            // Retry on the halves of the same Brownian step.
+                            let c = &mut g.counts[l];
+                            c.rejected += 1;
+                            let before = c.accepted;
+                            let out = adaptive::advance::<S, M>(
+                                model,
+                                State { a: a[i], v: v[i] },
+                                t,
+                                seg.h,
+                                seg.load,
+                                tol,
+                                &mut noise[l].refiner(seg.h),
+                                1,
+                                c,
+                            );
+                            // The base step counts once below.
+                            c.accepted -= 1;
+                            debug_assert!(c.accepted >= before);
+                            if let Some(tc) = out.collapse {
+                                g.alive[l] = false;
+                                g.stopped_at[l] = g.base_steps + 1;
+                                rec.event(first + l as u64, COLLAPSE, tc);
+                                (a[i], v[i]) = (a_min, 0.0);
+                                continue;
+                            }
+                            (na[i], nv[i]) = (out.state.a, out.state.v);
+                        }
+                    }
                     if na[i] <= a_min {
+                        g.stopped_at[l] = g.base_steps + 1;
                         g.alive[l] = false;
                         // The crossing time, linear in a over the step.
                         let frac = ((a[i] - a_min) / (a[i] - na[i])).clamp(0.0, 1.0);
@@ -195,6 +264,7 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
                 (g.a[q], g.v[q]) = (Lanes::new(a), Lanes::new(v));
                 *open_q = lane_mask(&g.alive, q);
             }
+            g.base_steps += 1;
         }
         if let Some(k) = seg.record {
             record(plan, model, &g, k, rec)?;
@@ -220,7 +290,11 @@ fn record<M: SecondOrder>(
         }
         let (a, v) = g.state(l);
         for (vi, &var) in plan.vars.iter().enumerate() {
-            let x = model.observe(a, v, p, var);
+            let x = match var {
+                Var::Steps => g.steps(l) as f64,
+                Var::Rejected => g.counts[l].rejected as f64,
+                _ => model.observe(a, v, p, var),
+            };
             if !x.is_finite() {
                 return Err(Error::NonFinite {
                     path,
@@ -236,4 +310,14 @@ fn record<M: SecondOrder>(
         }
     }
     Ok(())
+}
+
+/// The weighted local error of a step in each lane (`Tolerance::error`;
+/// lanes outside the domain are settled lane by lane anyway).
+#[inline(always)]
+fn error(tol: &Tolerance, s0: State<Lanes>, hi: State<Lanes>, lo: State<Lanes>) -> Lanes {
+    let scale_a = Lanes::splat(tol.atol) + Lanes::splat(tol.rtol) * s0.a.abs().max(hi.a.abs());
+    let scale_v =
+        Lanes::splat(tol.atol / tol.tau) + Lanes::splat(tol.rtol) * s0.v.abs().max(hi.v.abs());
+    ((hi.a - lo.a).abs() / scale_a).max((hi.v - lo.v).abs() / scale_v)
 }

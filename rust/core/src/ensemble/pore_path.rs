@@ -11,6 +11,8 @@ use crate::models::pore_thermal::{PoreThermal, cbrt, kinetic_energy};
 use crate::models::{Forces, SecondOrder};
 use crate::scene::plan::Plan;
 use crate::scene::{Collapsed, Method, Var};
+use crate::solvers::State;
+use crate::solvers::adaptive::{self, Counts, Stepper, Tolerance};
 use std::f64::consts::PI;
 
 /// Which equations a path follows.
@@ -58,6 +60,84 @@ struct PathState {
     /// Per-cell buffers reused by every step: heating rates at the two Heun
     /// stages and the predicted temperatures.
     scratch: [Vec<f64>; 3],
+    /// The last Heun step's Euler predictor (a, v) and the largest relative
+    /// gap between its temperatures and the corrector's: the embedded error.
+    pred: (f64, f64),
+    t_gap: f64,
+    counts: Counts,
+}
+
+/// The part of a path's state a rejected adaptive step restores.
+#[derive(Debug, Clone)]
+struct Committed {
+    a: f64,
+    v: f64,
+    work: f64,
+    heat: f64,
+    temps: Vec<f64>,
+}
+
+impl Committed {
+    fn save(&mut self, s: &PathState) {
+        (self.a, self.v, self.work, self.heat) = (s.a, s.v, s.work, s.heat);
+        self.temps.copy_from_slice(&s.temps);
+    }
+
+    fn restore(&self, s: &mut PathState) {
+        (s.a, s.v, s.work, s.heat) = (self.a, self.v, self.work, self.heat);
+        s.temps.copy_from_slice(&self.temps);
+    }
+}
+
+/// Adaptive steps of one path (see `solvers::adaptive`).
+struct PathStepper<'s, 'p, 'r> {
+    pp: &'s PorePath<'p>,
+    path: u64,
+    s: &'s mut PathState,
+    committed: Committed,
+    load: crate::models::loading::Linear,
+    tol: Tolerance,
+    rec: &'s mut Recorder<'r>,
+    failure: Option<Error>,
+}
+
+impl Stepper for PathStepper<'_, '_, '_> {
+    fn attempt(&mut self, t: f64, h: f64, dw: f64, _dz: f64) -> f64 {
+        self.committed.restore(self.s);
+        self.pp
+            .full_step(self.s, t, h, dw, self.load.at(t), self.load.at(t + h));
+        let c = &self.committed;
+        let e = self.tol.error(
+            State { a: c.a, v: c.v },
+            State {
+                a: self.s.a,
+                v: self.s.v,
+            },
+            State {
+                a: self.s.pred.0,
+                v: self.s.pred.1,
+            },
+            self.pp.plan.model.a_min,
+        );
+        e.max(self.s.t_gap / self.tol.rtol)
+    }
+
+    fn accept(&mut self, t: f64, h: f64) -> bool {
+        match self
+            .pp
+            .settle(self.path, self.s, &self.committed, t, h, self.rec)
+        {
+            Ok(true) => {
+                self.committed.save(self.s);
+                true
+            }
+            Ok(false) => false,
+            Err(e) => {
+                self.failure = Some(e);
+                false
+            }
+        }
+    }
 }
 
 impl<'p> PorePath<'p> {
@@ -178,6 +258,7 @@ impl<'p> PorePath<'p> {
                     // Outside the domain: end the path with the predictor.
                     s.a = a_pred;
                     s.v = v_pred;
+                    s.pred = (a_pred, v_pred);
                     s.scratch[0] = heat0;
                     return;
                 }
@@ -208,6 +289,12 @@ impl<'p> PorePath<'p> {
                 for ((t, r0), r1) in s.temps.iter_mut().zip(&heat0).zip(&heat1) {
                     *t += 0.5 * (r0 + r1) * hr;
                 }
+                s.t_gap = s
+                    .temps
+                    .iter()
+                    .zip(&t_pred)
+                    .fold(0.0, |m, (t, p)| f64::max(m, (t - p).abs() / t.abs()));
+                s.pred = (a_pred, v_pred);
                 s.v = v;
                 s.scratch[1] = t_pred;
                 s.scratch[2] = heat1;
@@ -250,6 +337,8 @@ impl<'p> PorePath<'p> {
             Var::Kinetic => self.kinetic(s),
             Var::Work => s.work,
             Var::Balance => s.work - self.kinetic(s) - self.heat(s),
+            Var::Steps => s.counts.accepted as f64,
+            Var::Rejected => s.counts.rejected as f64,
             _ => self.plan.model.observe(s.a, s.v, p, var),
         }
     }
@@ -314,9 +403,61 @@ impl<'p> PorePath<'p> {
         s.t_surface = ts;
     }
 
-    fn simulate_path(&self, path: u64, rec: &mut Recorder<'_>) -> Result<()> {
+    /// A step, with the closed-form temperatures of its end state.
+    fn full_step(&self, s: &mut PathState, t: f64, h: f64, dw: f64, p0: f64, p1: f64) {
+        self.step(s, t, h, dw, p0, p1);
+        if let PathModel::ClosedForm(th) = self.model {
+            let mut temps = std::mem::take(&mut s.temps);
+            self.closed_form(th, s.a.max(self.plan.model.a_min), &mut temps);
+            s.temps = temps;
+        }
+    }
+
+    /// After the step [t, t + h] from `before`: collapse (false: the path
+    /// ends), a non-finite state (an error), or the temperature events.
+    fn settle(
+        &self,
+        path: u64,
+        s: &mut PathState,
+        before: &Committed,
+        t: f64,
+        h: f64,
+        rec: &mut Recorder<'_>,
+    ) -> Result<bool> {
         let plan = self.plan;
         let a_min = plan.model.a_min;
+        if s.a <= a_min {
+            // The step's end state is outside the domain (1/a terms): a
+            // collapsed path keeps the temperatures, work and kinetic
+            // energy of its last state inside it, so the balance and
+            // T_surface state the stopping point a > a_min.
+            s.impact = kinetic_energy(&plan.model, before.a, before.v);
+            s.work = before.work;
+            s.heat = before.heat;
+            s.temps.copy_from_slice(&before.temps);
+            let frac = ((before.a - a_min) / (before.a - s.a)).clamp(0.0, 1.0);
+            rec.event(path, COLLAPSE, t + frac * h);
+            s.alive = false;
+            // Frozen at the collapse radius: T_surface is the value
+            // reached there, the stopping criterion of the model.
+            s.a = a_min;
+            s.v = 0.0;
+            return Ok(false);
+        }
+        if !(s.a.is_finite() && s.v.is_finite()) {
+            return Err(Error::NonFinite {
+                path,
+                t: t + h,
+                what: format!("a = {}, v = {}", s.a, s.v),
+                limit: plan.stability.dt_limit_at_a0,
+            });
+        }
+        self.temperature_events(path, s, t, h, rec);
+        Ok(true)
+    }
+
+    fn simulate_path(&self, path: u64, rec: &mut Recorder<'_>) -> Result<()> {
+        let plan = self.plan;
         let stochastic = plan.paths > 1 || !plan.noise_free();
         let mut noise = PathBrownian::new(plan.scene.solver.brownian, plan.seed, path);
         let n = self.thermal().map_or(0, |t| t.cells.len());
@@ -331,8 +472,20 @@ impl<'p> PorePath<'p> {
             t_surface: plan.scene.physics.t0,
             reached: [false; 3],
             scratch: std::array::from_fn(|_| Vec::with_capacity(n)),
+            pred: (0.0, 0.0),
+            t_gap: 0.0,
+            counts: Counts::default(),
         };
-        let mut prev_temps = s.temps.clone();
+        let tol = plan
+            .adaptive
+            .filter(|_| !matches!(self.model, PathModel::Quasi(_)));
+        let mut committed = Committed {
+            a: s.a,
+            v: s.v,
+            work: 0.0,
+            heat: 0.0,
+            temps: s.temps.clone(),
+        };
         if plan.grid.record_initial {
             self.record(path, &s, 0, rec)?;
         }
@@ -351,42 +504,32 @@ impl<'p> PorePath<'p> {
                 } else {
                     0.0
                 };
-                let before = s.a;
-                let before_state = (s.a, s.v, s.work);
-                prev_temps.copy_from_slice(&s.temps);
                 let (p0, p1) = (seg.load.at(t), seg.load.at(t + seg.h));
-                self.step(&mut s, t, seg.h, dw, p0, p1);
-                if let PathModel::ClosedForm(th) = self.model {
-                    let mut temps = std::mem::take(&mut s.temps);
-                    self.closed_form(th, s.a.max(a_min), &mut temps);
-                    s.temps = temps;
-                }
-                if s.a <= a_min {
-                    // The step's end state is outside the domain (1/a terms): a
-                    // collapsed path keeps the temperatures, work and kinetic
-                    // energy of its last state inside it, so the balance and
-                    // T_surface state the stopping point a > a_min.
-                    s.impact = kinetic_energy(&plan.model, before_state.0, before_state.1);
-                    s.work = before_state.2;
-                    s.temps.copy_from_slice(&prev_temps);
-                    let frac = ((before - a_min) / (before - s.a)).clamp(0.0, 1.0);
-                    rec.event(path, COLLAPSE, t + frac * seg.h);
-                    s.alive = false;
-                    // Frozen at the collapse radius: T_surface is the value
-                    // reached there, the stopping criterion of the model.
-                    s.a = a_min;
-                    s.v = 0.0;
+                if let Some(tol) = tol {
+                    committed.save(&s);
+                    let mut refiner = noise.refiner(seg.h);
+                    let mut counts = s.counts;
+                    let mut st = PathStepper {
+                        pp: self,
+                        path,
+                        s: &mut s,
+                        committed: committed.clone(),
+                        load: seg.load,
+                        tol,
+                        rec,
+                        failure: None,
+                    };
+                    adaptive::walk(&mut st, t, seg.h, &tol, &mut refiner, 0, &mut counts);
+                    if let Some(e) = st.failure.take() {
+                        return Err(e);
+                    }
+                    s.counts = counts;
                     continue;
                 }
-                if !(s.a.is_finite() && s.v.is_finite()) {
-                    return Err(Error::NonFinite {
-                        path,
-                        t: t + seg.h,
-                        what: format!("a = {}, v = {}", s.a, s.v),
-                        limit: plan.stability.dt_limit_at_a0,
-                    });
-                }
-                self.temperature_events(path, &mut s, t, seg.h, rec);
+                committed.save(&s);
+                self.full_step(&mut s, t, seg.h, dw, p0, p1);
+                s.counts.accepted += 1;
+                self.settle(path, &mut s, &committed, t, seg.h, rec)?;
             }
             if let Some(k) = seg.record {
                 self.record(path, &s, k, rec)?;

@@ -15,6 +15,7 @@ use crate::models::pore_iso::PoreIso;
 use crate::models::pore_quasi::PoreQuasi;
 use crate::models::pore_thermal::{FieldNoise, PoreThermal, ThermalMaterial};
 use crate::noise::NoiseGain;
+use crate::solvers::adaptive::Tolerance;
 use serde::Serialize;
 
 /// Run-time choices that override the scene's `[ensemble]`.
@@ -111,6 +112,8 @@ pub struct Plan {
     /// Hot-spot temperature of `hotspot_radius` (K).
     pub hotspot_t: f64,
     pub thermal_material: Option<ThermalMaterial>,
+    /// The step control of adaptive runs.
+    pub adaptive: Option<Tolerance>,
 }
 
 /// What `check` prints and Python's `Result.plan` holds.
@@ -127,6 +130,9 @@ pub struct PlanInfo {
     pub calculus: &'static str,
     pub brownian: BrownianKind,
     pub dt_max: f64,
+    /// Adaptive runs: whether on, rtol, atol (m), dt_min (s), the finest level.
+    pub adaptive: Option<AdaptiveInfo>,
+    /// Base steps per path (adaptive runs refine them).
     pub steps: u64,
     pub output_times: usize,
     pub paths: u64,
@@ -146,6 +152,71 @@ pub struct PlanInfo {
     pub warnings: Vec<String>,
 }
 
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct AdaptiveInfo {
+    pub rtol: f64,
+    pub atol: f64,
+    pub dt_min: f64,
+    pub max_level: u32,
+}
+
+/// The step control of an adaptive scene, checked against the variant and
+/// the method.
+fn adaptive_tolerance(
+    scene: &Scene,
+    c: &Choice,
+    grid: &Grid,
+    a0: f64,
+) -> Result<Option<Tolerance>> {
+    let s = &scene.solver;
+    if !s.adaptive {
+        return Ok(None);
+    }
+    if c.variant == Variant::QuasiStatic {
+        return Err(Error::invalid(
+            "solver.adaptive",
+            "true",
+            "the quasi-static variant takes fixed Euler-Maruyama steps (its Ito drift has no \
+             embedded pair here); set inertia = true or adaptive = false",
+        ));
+    }
+    if !matches!(s.method, Method::Heun | Method::Platen15) {
+        return Err(Error::invalid(
+            "solver.method",
+            format!("{:?}", s.method).to_lowercase(),
+            "adaptive steps need an embedded error estimate: method = \"heun\" or \"platen15\" \
+             (or \"auto\")",
+        ));
+    }
+    if s.brownian == BrownianKind::Stream {
+        if let Some(g) = grid
+            .segments
+            .iter()
+            .find(|g| g.steps >= crate::brownian::tree::MAX_REFINED_STEPS)
+        {
+            return Err(Error::invalid(
+                "solver.dt_max",
+                super::validate::num(s.base_dt()),
+                format!(
+                    "gives {} base steps between two output times; adaptive steps on the stream \
+                     path allow {}",
+                    g.steps,
+                    crate::brownian::tree::MAX_REFINED_STEPS
+                ),
+            ));
+        }
+    }
+    let base = s.base_dt();
+    let rtol = s.rtol.unwrap_or(1e-3);
+    Ok(Some(Tolerance {
+        rtol,
+        atol: s.atol.unwrap_or(1e-3 * rtol * a0),
+        tau: base,
+        max_level: ((base / s.smallest_dt()).log2().ceil().max(0.0) as u32)
+            .min(crate::brownian::tree::MAX_REFINE),
+    }))
+}
+
 fn grid(s: &Scene, history: &PressureHistory) -> Grid {
     let times = s.output.times.resolve(s.output.t_end);
     let t_end = s.output.t_end;
@@ -163,7 +234,7 @@ fn grid(s: &Scene, history: &PressureHistory) -> Grid {
     }
     knots.sort_by(|x, y| x.0.total_cmp(&y.0));
     let record_initial = times[0] == 0.0;
-    let dt = s.solver.dt;
+    let dt = s.solver.base_dt();
     let mut segments = Vec::new();
     let mut t = 0.0;
     for (tk, rec) in knots {
@@ -318,9 +389,22 @@ struct Choice {
 /// Euler-Maruyama (Ito) with noise and Heun without, the per-path variants
 /// Heun, and the isothermal (a, v) variant platen15 with noise (strong 1.5
 /// for this additive noise) and Heun without (the same order, fewer stages).
-fn auto_method(c: &Choice, model: &PoreIso, dt: f64) -> (Method, String) {
+fn auto_method(c: &Choice, model: &PoreIso, dt: f64, adaptive: bool) -> (Method, String) {
     let limit = 2.0 / model.viscous_rate(model.a0);
-    let (m, why) = if c.variant == Variant::QuasiStatic {
+    let (m, why) = if adaptive && c.variant != Variant::QuasiStatic {
+        if c.path_model.is_none() && !c.noise_free {
+            (
+                Method::Platen15,
+                "adaptive steps with additive noise: platen15 with its embedded Euler step"
+                    .to_string(),
+            )
+        } else {
+            (
+                Method::Heun,
+                "adaptive steps: heun with its embedded Euler predictor".to_string(),
+            )
+        }
+    } else if c.variant == Variant::QuasiStatic {
         if c.noise_free {
             (
                 Method::Heun,
@@ -608,7 +692,7 @@ impl Plan {
             let mut probe = scene.clone();
             probe.solver.method = Method::Euler;
             let c = choose_variant(&probe, &model, &noise_spec, &grid)?;
-            let (m, why) = auto_method(&c, &model, scene.solver.dt);
+            let (m, why) = auto_method(&c, &model, scene.solver.dt, scene.solver.adaptive);
             scene.solver.method = m;
             Some(why)
         } else {
@@ -624,7 +708,7 @@ impl Plan {
             rate_at_collapse: rate_c,
             dt_limit_at_a0: 2.0 / rate_a0,
             dt_limit_at_collapse: 2.0 / rate_c,
-            unstable_below: unstable_below(&model, scene.solver.dt),
+            unstable_below: unstable_below(&model, scene.solver.smallest_dt()),
         };
         let p_max = grid
             .segments
@@ -641,7 +725,10 @@ impl Plan {
         } else {
             f64::INFINITY
         };
-        let dt = scene.solver.dt;
+        // Adaptive runs refine down to dt_min where needed: stability is
+        // asked of the smallest step.
+        let dt = scene.solver.smallest_dt();
+        let adaptive = adaptive_tolerance(&scene, &choice, &grid, g.a0)?;
         let mut warnings = Vec::new();
         // An explicit step beyond the viscous limit amplifies v every step: the
         // numbers would be noise or spurious collapses. `check` shows the plan
@@ -730,12 +817,18 @@ impl Plan {
         )?;
         let o = &scene.output;
         let mut vars = o.variables.clone();
-        // Thermal runs always carry the energy balance, so drift is visible.
+        // Thermal runs always carry the energy balance, so drift is visible;
+        // adaptive runs their step counts.
+        let mut implied = Vec::new();
         if matches!(variant, Variant::ThermalShells | Variant::ThermalClosedForm) {
-            for v in [Var::Work, Var::Balance] {
-                if !vars.contains(&v) {
-                    vars.push(v);
-                }
+            implied.extend([Var::Work, Var::Balance]);
+        }
+        if adaptive.is_some() {
+            implied.extend([Var::Steps, Var::Rejected]);
+        }
+        for v in implied {
+            if !vars.contains(&v) {
+                vars.push(v);
             }
         }
         Ok(Plan {
@@ -758,6 +851,7 @@ impl Plan {
             warnings,
             refusal,
             path_model: choice.path_model,
+            adaptive,
             reasons: choice.reasons,
             hotspot_t,
             thermal_material: choice.thermal,
@@ -867,8 +961,12 @@ impl Plan {
         match &self.refusal {
             None => Ok(()),
             Some(r) => Err(crate::error::Error::invalid(
-                "solver.dt",
-                format!("{:e}", self.scene.solver.dt),
+                if self.adaptive.is_some() {
+                    "solver.dt_min"
+                } else {
+                    "solver.dt"
+                },
+                format!("{:e}", self.scene.solver.smallest_dt()),
                 r.clone(),
             )),
         }
@@ -909,7 +1007,13 @@ impl Plan {
             weak_order: self.orders().1,
             calculus: self.orders().2,
             brownian: self.scene.solver.brownian,
-            dt_max: self.scene.solver.dt,
+            dt_max: self.scene.solver.base_dt(),
+            adaptive: self.adaptive.map(|t| AdaptiveInfo {
+                rtol: t.rtol,
+                atol: t.atol,
+                dt_min: self.scene.solver.base_dt() / (1u64 << t.max_level) as f64,
+                max_level: t.max_level,
+            }),
             steps: self.grid.total_steps,
             output_times: self.grid.times.len(),
             paths: self.paths,

@@ -347,6 +347,42 @@ pub struct Solver {
     /// Where the Wiener increments come from.
     #[serde(default, skip_serializing_if = "BrownianKind::is_stream")]
     pub brownian: BrownianKind,
+    /// Per-path adaptive steps: each base step of dt_max is halved where
+    /// the embedded error estimate exceeds the tolerance, on the same path.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub adaptive: bool,
+    /// Relative tolerance of adaptive steps (default 1e-3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rtol: Option<f64>,
+    /// Absolute tolerance on a (m; default 1e-3 rtol a0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub atol: Option<f64>,
+    /// Smallest adaptive step (s; default dt_max / 2^16).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_min: Option<f64>,
+    /// Base step of adaptive runs (s; default dt).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_max: Option<f64>,
+}
+
+impl Solver {
+    /// The grid's step (s): dt, or dt_max for adaptive runs.
+    pub fn base_dt(&self) -> f64 {
+        if self.adaptive {
+            self.dt_max.unwrap_or(self.dt)
+        } else {
+            self.dt
+        }
+    }
+
+    /// The smallest step a run takes (s).
+    pub fn smallest_dt(&self) -> f64 {
+        if self.adaptive {
+            self.dt_min.unwrap_or(self.base_dt() / 65536.0)
+        } else {
+            self.dt
+        }
+    }
 }
 
 /// `stream`: one normal per step in step order (fastest; changing dt draws
@@ -473,10 +509,16 @@ pub enum Var {
     /// Energy balance residual work - kinetic - heat (J per pore).
     #[serde(rename = "balance")]
     Balance,
+    /// Steps the path has taken so far (accepted ones).
+    #[serde(rename = "steps")]
+    Steps,
+    /// Steps the path's adaptive control has rejected so far.
+    #[serde(rename = "rejected")]
+    Rejected,
 }
 
 impl Var {
-    pub const ALL: [Var; 13] = [
+    pub const ALL: [Var; 15] = [
         Var::A,
         Var::V,
         Var::Alpha,
@@ -490,6 +532,8 @@ impl Var {
         Var::Kinetic,
         Var::Work,
         Var::Balance,
+        Var::Steps,
+        Var::Rejected,
     ];
 
     pub fn name(self) -> &'static str {
@@ -507,6 +551,8 @@ impl Var {
             Var::Kinetic => "kinetic",
             Var::Work => "work",
             Var::Balance => "balance",
+            Var::Steps => "steps",
+            Var::Rejected => "rejected",
         }
     }
 

@@ -18,6 +18,8 @@ impl Scheme for Heun {
     const DETERMINISTIC_ORDER: f64 = 2.0;
     const STAGES: usize = 2;
 
+    const EMBEDDED: bool = true;
+
     #[inline(always)]
     fn step<M: SecondOrder, R: Real>(
         model: &M,
@@ -27,6 +29,20 @@ impl Scheme for Heun {
         dw: R,
         load: Linear,
     ) -> State<R> {
+        Self::step_pair(model, s, t, h, dw, dw, load).0
+    }
+
+    /// The corrector, and the Euler predictor as the embedded solution.
+    #[inline(always)]
+    fn step_pair<M: SecondOrder, R: Real>(
+        model: &M,
+        s: State<R>,
+        t: f64,
+        h: f64,
+        dw: R,
+        _dz: R,
+        load: Linear,
+    ) -> (State<R>, State<R>) {
         let (hr, half) = (R::splat(h), R::splat(0.5));
         let f0 = model.forces(s.a, s.v, R::splat(load.at(t)));
         let pred = explicit_stage(s, &f0, hr, dw);
@@ -42,9 +58,12 @@ impl Scheme for Heun {
         // domain (1/a terms; its forces may be NaN): the step ends the path
         // there instead, lane by lane.
         let amin = R::splat(model.collapse_radius());
-        State {
-            a: pred.a.select_le(amin, pred.a, corr.a),
-            v: pred.a.select_le(amin, pred.v, corr.v),
-        }
+        (
+            State {
+                a: pred.a.select_le(amin, pred.a, corr.a),
+                v: pred.a.select_le(amin, pred.v, corr.v),
+            },
+            pred,
+        )
     }
 }

@@ -3,6 +3,7 @@
 //! impulse over a step is whatever keeps v at 0 if it can, so a pore below the
 //! threshold never moves and a stopping pore stops exactly, with no chattering.
 
+pub mod adaptive;
 mod euler;
 mod heun;
 mod implicit;
@@ -52,6 +53,27 @@ pub trait Scheme: Copy + Send + Sync + 'static {
         dw: R,
         load: Linear,
     ) -> State<R>;
+
+    /// Whether `step_pair` gives an embedded lower-order solution, so that
+    /// adaptive steps can estimate the local error.
+    const EMBEDDED: bool = false;
+
+    /// The step and an embedded lower-order solution from the same stages
+    /// (their difference estimates the local error); schemes without one
+    /// return the step twice.
+    #[inline(always)]
+    fn step_pair<M: SecondOrder, R: Real>(
+        model: &M,
+        s: State<R>,
+        t: f64,
+        h: f64,
+        dw: R,
+        dz: R,
+        load: Linear,
+    ) -> (State<R>, State<R>) {
+        let x = Self::step_area(model, s, t, h, dw, dz, load);
+        (x, x)
+    }
 
     /// The step given also Delta Z = int_t^(t+h) (W_r - W_t) dr (s^1.5); the
     /// schemes that do not need it ignore it.

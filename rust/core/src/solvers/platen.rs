@@ -57,6 +57,23 @@ impl Scheme for Platen15 {
         dz: R,
         load: Linear,
     ) -> State<R> {
+        Self::step_pair(model, s, t, h, dw, dz, load).0
+    }
+
+    const EMBEDDED: bool = true;
+
+    /// The step, and the (Moreau-projected) Euler step from the same first
+    /// stage as the embedded solution.
+    #[inline(always)]
+    fn step_pair<M: SecondOrder, R: Real>(
+        model: &M,
+        s: State<R>,
+        t: f64,
+        h: f64,
+        dw: R,
+        dz: R,
+        load: Linear,
+    ) -> (State<R>, State<R>) {
         let (hr, zero, one) = (R::splat(h), R::splat(0.0), R::splat(1.0));
         let sqh = R::splat(h.sqrt());
         let f0 = model.forces(s.a, s.v, R::splat(load.at(t)));
@@ -89,9 +106,12 @@ impl Scheme for Platen15 {
         let crossing = (v_new * sgn).select_le(zero, one, zero);
         let outside = a_s.select_le(amin, one, zero);
         let moreau = friction * crossing + outside;
-        State {
-            a: moreau.select_le(zero, a_new, euler.a),
-            v: moreau.select_le(zero, v_new, euler.v),
-        }
+        (
+            State {
+                a: moreau.select_le(zero, a_new, euler.a),
+                v: moreau.select_le(zero, v_new, euler.v),
+            },
+            euler,
+        )
     }
 }

@@ -1,0 +1,185 @@
+//! Adaptive steps per path that keep the Brownian path. A base step of the
+//! grid is tried whole; where its embedded error estimate is too large it is
+//! halved, and the halves' increments come from the Brownian bridge below the
+//! step (`brownian::tree::Refiner`), so a rejected step is retried on the same
+//! path: no bias from rejection (Gaines and Lyons 1997; Rackauckas and Nie
+//! 2017 keep the same rule with a stack of future increments). Steps stay
+//! dyadic parts of the base step, so they land on output times and loading
+//! breakpoints exactly, and after an accepted step the next one doubles
+//! (while aligned) when the error leaves room.
+//!
+//! A step that ends at or below the collapse radius counts as rejected until
+//! the finest level: collapse is located to within `dt_min`.
+
+use super::{Scheme, State};
+use crate::brownian::tree::Refiner;
+use crate::models::{SecondOrder, loading::Linear};
+
+/// Error per step growth: the local error of the embedded pair scales at
+/// least like h^1.5 (noise-driven terms), so doubling multiplies it by 2^1.5.
+const GROWTH: f64 = 2.828_427_124_746_190_3;
+/// Grow only while the predicted error stays below this (a safety margin).
+const GROW_BELOW: f64 = 0.7;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerance {
+    /// Relative tolerance on a and v.
+    pub rtol: f64,
+    /// Absolute tolerance on a (m).
+    pub atol: f64,
+    /// Velocity errors count as the displacement they make over tau (s), so
+    /// atol / tau is the absolute tolerance on v (m/s). tau is the base step.
+    pub tau: f64,
+    /// Finest level: steps never go below base / 2^max_level.
+    pub max_level: u32,
+}
+
+/// Steps of a path or a run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Counts {
+    pub accepted: u64,
+    pub rejected: u64,
+    /// Accepted at the finest level with the error still above tolerance.
+    pub at_min: u64,
+}
+
+impl Tolerance {
+    /// The weighted local error of a step from `s0` whose embedded pair is
+    /// (hi, lo); at most 1 accepts. A step that leaves the domain (a <= a_min)
+    /// or is not finite has infinite error.
+    #[inline]
+    pub fn error(&self, s0: State, hi: State, lo: State, a_min: f64) -> f64 {
+        if !(hi.a > a_min && hi.v.is_finite()) {
+            return f64::INFINITY;
+        }
+        let scale_a = self.atol + self.rtol * s0.a.abs().max(hi.a.abs());
+        let scale_v = self.atol / self.tau + self.rtol * s0.v.abs().max(hi.v.abs());
+        ((hi.a - lo.a).abs() / scale_a).max((hi.v - lo.v).abs() / scale_v)
+    }
+}
+
+/// What a stepper does with adaptive steps: try a step from its current
+/// state (kept pending), then take or drop it.
+pub trait Stepper {
+    /// Try the step [t, t + h] with Brownian increment dw (s^0.5) and
+    /// Delta Z = dz (s^1.5); return its weighted error (infinite outside
+    /// the domain).
+    fn attempt(&mut self, t: f64, h: f64, dw: f64, dz: f64) -> f64;
+    /// Take the pending step; false ends the path (collapse, or a state that
+    /// is not finite).
+    fn accept(&mut self, t: f64, h: f64) -> bool;
+}
+
+/// Integrate over the base step [t, t + base] (s), starting with steps of
+/// base / 2^level, on the Brownian path below the step held by `refiner`.
+/// Returns false if the stepper ended the path.
+#[allow(clippy::too_many_arguments)]
+pub fn walk(
+    stepper: &mut impl Stepper,
+    t: f64,
+    base: f64,
+    tol: &Tolerance,
+    refiner: &mut Refiner,
+    level: u32,
+    counts: &mut Counts,
+) -> bool {
+    let (mut l, mut i) = (level.min(tol.max_level), 0u64);
+    loop {
+        let h = base / (1u64 << l) as f64;
+        let ts = t + i as f64 * h;
+        let n = refiner.node(l, i);
+        let e = stepper.attempt(ts, h, n.dw, h * (n.area + 0.5 * n.dw));
+        if e > 1.0 && l < tol.max_level {
+            counts.rejected += 1;
+            l += 1;
+            i *= 2;
+            continue;
+        }
+        counts.accepted += 1;
+        if e > 1.0 {
+            counts.at_min += 1;
+        }
+        if !stepper.accept(ts, h) {
+            return false;
+        }
+        i += 1;
+        if i == 1u64 << l {
+            return true;
+        }
+        let mut grown = e * GROWTH;
+        while l > 0 && i % 2 == 0 && grown < GROW_BELOW {
+            l -= 1;
+            i /= 2;
+            grown *= GROWTH;
+        }
+    }
+}
+
+/// Where a base step of a `SecondOrder` model ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outcome {
+    pub state: State,
+    /// The collapse time (s), linear in a within the last step, if the path
+    /// reached the collapse radius.
+    pub collapse: Option<f64>,
+}
+
+struct Pair<'m, S, M> {
+    model: &'m M,
+    load: Linear,
+    tol: &'m Tolerance,
+    state: State,
+    pending: State,
+    collapse: Option<f64>,
+    scheme: std::marker::PhantomData<S>,
+}
+
+impl<S: Scheme, M: SecondOrder> Stepper for Pair<'_, S, M> {
+    fn attempt(&mut self, t: f64, h: f64, dw: f64, dz: f64) -> f64 {
+        let (hi, lo) = S::step_pair(self.model, self.state, t, h, dw, dz, self.load);
+        self.pending = hi;
+        self.tol
+            .error(self.state, hi, lo, self.model.collapse_radius())
+    }
+
+    fn accept(&mut self, t: f64, h: f64) -> bool {
+        let (s, new, a_min) = (self.state, self.pending, self.model.collapse_radius());
+        self.state = new;
+        if new.a <= a_min {
+            let frac = ((s.a - a_min) / (s.a - new.a)).clamp(0.0, 1.0);
+            self.collapse = Some(t + frac * h);
+            return false;
+        }
+        new.a.is_finite() && new.v.is_finite()
+    }
+}
+
+/// `walk` for a scheme on a `SecondOrder` model from state `s` with the
+/// loading piece `load` over the base step.
+#[allow(clippy::too_many_arguments)]
+pub fn advance<S: Scheme, M: SecondOrder>(
+    model: &M,
+    s: State,
+    t: f64,
+    base: f64,
+    load: Linear,
+    tol: &Tolerance,
+    refiner: &mut Refiner,
+    level: u32,
+    counts: &mut Counts,
+) -> Outcome {
+    let mut pair = Pair::<S, M> {
+        model,
+        load,
+        tol,
+        state: s,
+        pending: s,
+        collapse: None,
+        scheme: std::marker::PhantomData,
+    };
+    walk(&mut pair, t, base, tol, refiner, level, counts);
+    Outcome {
+        state: pair.state,
+        collapse: pair.collapse,
+    }
+}
