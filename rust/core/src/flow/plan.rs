@@ -129,6 +129,7 @@ pub struct FlowPlanInfo {
     pub state: &'static str,
     pub solver: FlowMethod,
     pub strong_order: f64,
+    pub weak_order: f64,
     pub dt_max: f64,
     pub steps: u64,
     pub output_times: usize,
@@ -343,6 +344,19 @@ impl FlowPlan {
         }
     }
 
+    /// Whether the noise increment is independent of the state (or there is
+    /// no noise): constant strength, always on, a fixed covariance.
+    pub fn additive_noise(&self) -> bool {
+        match self.model.noise {
+            None => true,
+            Some(n) => {
+                n.gating == super::noise::Gating::Always
+                    && matches!(n.strength, super::noise::Strength::Constant { .. })
+                    && n.structure != super::noise::Structure::NormalPlane
+            }
+        }
+    }
+
     pub fn info(&self, threads: usize) -> FlowPlanInfo {
         let cells = (self.times.len() * self.vars.len()) as u64;
         let per_cell = 96 + 8 * self.scene.output.quantiles.len() as u64 * 64;
@@ -358,17 +372,8 @@ impl FlowPlan {
             solver: self.method,
             // Additive noise (constant strength, always on, fixed covariance)
             // keeps Euler-Maruyama at strong order 1; state-dependent noise 0.5.
-            strong_order: match self.model.noise {
-                None => 1.0,
-                Some(n)
-                    if n.gating == super::noise::Gating::Always
-                        && matches!(n.strength, super::noise::Strength::Constant { .. })
-                        && n.structure != super::noise::Structure::NormalPlane =>
-                {
-                    1.0
-                }
-                Some(_) => 0.5,
-            },
+            strong_order: self.method.strong_order(self.additive_noise()),
+            weak_order: self.method.weak_order(),
             dt_max: self.scene.solver.dt,
             steps: self.total_steps,
             output_times: self.times.len(),

@@ -38,6 +38,28 @@ pub enum FlowMethod {
     Implicit,
 }
 
+impl FlowMethod {
+    /// Strong order: 1 when the noise increment does not depend on the state
+    /// (`additive`: constant strength, gating always, isotropic or deviatoric
+    /// structure; or no noise), else 1/2 (state-dependent noise: both schemes
+    /// take the noise explicitly, Euler-Maruyama style). Measured in
+    /// tests/flow_convergence.rs.
+    pub fn strong_order(self, additive: bool) -> f64 {
+        match (self, additive) {
+            (FlowMethod::Euler | FlowMethod::Implicit, true) => 1.0,
+            (FlowMethod::Euler | FlowMethod::Implicit, false) => 0.5,
+        }
+    }
+
+    /// Weak order (moments of smooth functionals, smooth coefficients): 1 for
+    /// both; one drift evaluation per step cannot do better.
+    pub fn weak_order(self) -> f64 {
+        match self {
+            FlowMethod::Euler | FlowMethod::Implicit => 1.0,
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlowModel {
     pub yield_surface: YieldSurface,
