@@ -188,8 +188,10 @@ fn weak_orders_of_mean_and_std_match_the_declared_ones() {
         r.solver.method = Method::Platen15;
         finals_n(&r, 6e-10 / f64::from(1 << 13), "a", WEAK_PATHS)
     };
-    // platen15's weak errors sit below its paired Monte Carlo error at this
-    // sample size (1.78 +- 0.13 measured on levels 5-8): not asserted yet.
+    // platen15's weak order is asserted in tests/orders.rs, on a horizon no
+    // path collapses by: here 13 of 4096 paths collapse before t_end, and
+    // absorption at step ends is O(dt) in the moments (1.78 +- 0.13 read on
+    // levels 5-8 of this scene).
     for (method, declared, levels) in [(Method::Euler, 1.0, 9..=12)] {
         let mut m = s.clone();
         m.solver.method = method;
