@@ -246,12 +246,15 @@ fn strong_test(method: &str, lo: u32, hi: u32, paths: u64) {
     );
 }
 
+/// A scalar of the final state.
+type Observable = fn(&State) -> f64;
+
 fn weak_test(method: &str, lo: u32, hi: u32, paths: u64) {
     let p = case(method, SIGMA_WEAK);
     let declared = p.info(1).weak_order;
     let r = runs(&p, lo, hi, paths);
     let h = steps_h(lo, hi);
-    let observables: [(&str, fn(&State) -> f64); 2] = [
+    let observables: [(&str, Observable); 2] = [
         ("eps_p_xy", |s: &State| s.eps_p[(0, 1)]),
         ("q", |s: &State| von_mises(&s.tau)),
     ];
