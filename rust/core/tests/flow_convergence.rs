@@ -20,7 +20,8 @@
 //! deviatoric structure, constant strength, gating always, so the increment
 //! sigma dW_dev does not depend on the state and both schemes are strong
 //! order 1 (with gating "yielding"/"rate", or the normal_plane structure,
-//! the increment depends on the state and Euler-Maruyama is strong order 1/2).
+//! the increment depends on the state and Euler-Maruyama is strong order 1/2:
+//! checked too, for normal_plane).
 //! The stress starts above yield (q = 1.5 sigma_y) and the ramp keeps it
 //! there (f > 0 on every path, asserted), away from the kink of the Macaulay
 //! bracket.
@@ -54,6 +55,11 @@ const T_END: f64 = 1.0;
 /// H = 2e10 Pa hardens sigma_y by ~ 4e7 Pa. Noise sigma (s^-1/2): a
 /// plastic-strain spread of sigma * 1 s^1/2 against the drift's 2e-3.
 fn case(method: &str, sigma: f64) -> FlowPlan {
+    case_with(method, sigma, "deviatoric")
+}
+
+/// `case` with another noise structure.
+fn case_with(method: &str, sigma: f64, structure: &str) -> FlowPlan {
     flow_util::plan(&format!(
         r#"
 [elasticity]
@@ -77,7 +83,7 @@ from = [0.0, 0.0, 0.0, 0.0, 0.0, 5.6254e-4]
 to = [0.0, 0.0, 0.0, 0.0, 0.0, 2.5625e-3]
 rise = 1.0
 [noise]
-structure = "deviatoric"
+structure = "{structure}"
 gating = "always"
 sigma = {sigma:e}
 [solver]
@@ -222,9 +228,13 @@ fn steps_h(lo: u32, hi: u32) -> Vec<f64> {
 fn strong_test(method: &str, lo: u32, hi: u32, paths: u64) {
     let p = case(method, SIGMA_STRONG);
     assert!(p.additive_noise());
+    strong_fit(&p, method, lo, hi, paths);
+}
+
+fn strong_fit(p: &FlowPlan, method: &str, lo: u32, hi: u32, paths: u64) {
     let declared = p.info(1).strong_order;
-    assert_eq!(declared, p.method.strong_order(true));
-    let r = runs(&p, lo, hi, paths);
+    assert_eq!(declared, p.method.strong_order(p.additive_noise()));
+    let r = runs(p, lo, hi, paths);
     let h = steps_h(lo, hi);
     let e: Vec<(f64, f64)> = r
         .windows(2)
@@ -237,13 +247,9 @@ fn strong_test(method: &str, lo: u32, hi: u32, paths: u64) {
             mean_se(&d)
         })
         .collect();
-    check(
-        &format!("flow {method} strong eps_p"),
-        fit(&h, &e),
-        declared,
-        &h,
-        &e,
-    );
+    let noise = p.model.noise.map(|n| n.structure);
+    let what = format!("flow {method} strong eps_p ({noise:?} noise)");
+    check(&what, fit(&h, &e), declared, &h, &e);
 }
 
 /// A scalar of the final state.
@@ -292,6 +298,30 @@ fn flow_euler_strong() {
 #[test]
 fn flow_implicit_strong() {
     strong_test("implicit", 4, 9, 256);
+}
+
+/// State-dependent noise: the normal_plane structure projects the isotropic
+/// increment off the flow direction n(tau), so the noise coefficient depends
+/// on the state (through the stress) and does not commute with itself across
+/// components: Euler-Maruyama (and the implicit step, whose noise is
+/// explicit) drop the Levy-area terms and are strong order 1/2, as the plan
+/// declares. sigma = 1e-3 s^-1/2 (a plastic-strain spread of half the drift
+/// over 1 s, tilting n by ~ 0.5 rad) makes that term dominate at these
+/// steps; at sigma = 1e-4 the order-1 drift error still hides it (0.88).
+const SIGMA_STATE: f64 = 1e-3;
+
+#[test]
+fn flow_euler_strong_state_dependent_noise() {
+    let p = case_with("euler", SIGMA_STATE, "normal_plane");
+    assert!(!p.additive_noise());
+    strong_fit(&p, "euler", 4, 9, 256);
+}
+
+#[test]
+fn flow_implicit_strong_state_dependent_noise() {
+    let p = case_with("implicit", SIGMA_STATE, "normal_plane");
+    assert!(!p.additive_noise());
+    strong_fit(&p, "implicit", 4, 9, 256);
 }
 
 /// Levels 6-10 (64 to 1024 steps over 1 s): at 8-32 steps the relaxation
