@@ -473,11 +473,7 @@ SIGMA_P = 1e3
 
 @pytest.mark.parametrize(("method", "y"), [
     ("euler", Y_P), ("heun", Y_P), ("implicit", Y_P),
-    pytest.param("platen15", Y_P, marks=pytest.mark.xfail(strict=True, reason=(
-        "BUG: the plan declares weak order 2 for platen15 whatever Y; with Y > 0 and "
-        "noise its velocity crosses 0 often and each crossing takes the first-order "
-        "Moreau step, so the weak order is 1 (D1 = 2 D2 holds, D1 = 4 D2 fails at "
-        "7.5 SE). Plan::orders in rust/core/src/scene/plan.rs"))),
+    ("platen15", Y_P),
     ("platen15", 0.0),
 ])
 def test_noisy_pulse_mean_final_radius_across_dt(method: str, y: float):
@@ -551,19 +547,7 @@ def test_bad_pulse_duration_names_the_key(duration: float):
             loading={"kind": "pulse", "P": P_PULSE, "duration": duration}).plan()
 
 
-RUNAWAY_BUG = (
-    "BUG: under runaway tension a thin-shell pore grows past a ~ 1e195 m and the run "
-    "returns finite garbage instead of SimulationError: once V/a^3 < 2^-53, b == a "
-    "(shell of zero thickness, b^3 - a^3 != V), and once a^3 overflows the friction "
-    "capacity 2 Y ln(b/a) / m is 0 * inf = NaN, which Real::coulomb (rust/core/src/"
-    "lanes.rs: NaN compares false) maps to v = 0, freezing the path at a huge radius. "
-    "The domain check in rust/core/src/ensemble/iso_lanes.rs tests only a <= a_min and "
-    "a non-finite state. platen15 propagates the NaN and raises SimulationError.")
-
-
-@pytest.mark.parametrize("method", [
-    pytest.param(m, marks=pytest.mark.xfail(strict=True, reason=RUNAWAY_BUG))
-    for m in ("euler", "heun", "implicit")] + ["platen15"])
+@pytest.mark.parametrize("method", ["euler", "heun", "implicit", "platen15"])
 def test_runaway_tension_is_an_error_not_garbage(method: str):
     """A thin shell (alpha0 = 50) under 100 MPa tension with noise expands
     without bound in finite time (a'' ~ 3 |P| alpha / (rho a)). The run must

@@ -137,7 +137,8 @@ class Result:
         runs always do; others when ``balance`` and ``work`` are output variables),
         the largest |mean(work - kinetic - heat)| over the output times (J) and that
         relative to the largest |mean work|, so integration drift is visible; None
-        when the variant does not track energies."""
+        when the variant does not track energies. ``steps``: for adaptive runs, the
+        steps each path took and had rejected (see :meth:`_steps`); else None."""
         out: dict[str, Any] = {"variant": self.plan["variant"]}
         m = self.moments
         if "balance" in self.variables and "work" in self.variables:
@@ -148,7 +149,25 @@ class Result:
                                      "relative": rel}
         else:
             out["energy_balance"] = None
+        out["steps"] = self._steps()
         return out
+
+    def _steps(self) -> dict[str, float] | None:
+        """Adaptive runs: steps per path taken and rejected by the last output
+        time (mean, min, max over the paths in the statistics), and their totals."""
+        if "steps" not in self.variables:
+            return None
+        m = self.moments
+        t_last = m["t"].max()
+        row = m.filter((pl.col("t") == t_last) & (pl.col("variable") == "steps"))
+        rej = m.filter((pl.col("t") == t_last) & (pl.col("variable") == "rejected"))
+        n = int(row["n"][0])
+        return {
+            "accepted_mean": float(row["mean"][0]), "accepted_min": float(row["min"][0]),
+            "accepted_max": float(row["max"][0]), "rejected_mean": float(rej["mean"][0]),
+            "accepted_total": float(row["mean"][0]) * n,
+            "rejected_total": float(rej["mean"][0]) * n, "paths": float(n),
+        }
 
     @property
     def variables(self) -> list[str]:

@@ -14,9 +14,9 @@ use stochpore_core::ensemble::checkpoint;
 use stochpore_core::ensemble::monitor::{run_job_polled, run_polled};
 use stochpore_core::ensemble::{ColumnData, Stop, Table, Tables};
 use stochpore_core::error::Error;
-use stochpore_core::scene::AnyScene;
 use stochpore_core::scene::builtin::{BUILTIN_SCENES, builtin_toml};
 use stochpore_core::scene::material::builtin_materials;
+use stochpore_core::scene::{AnyScene, Var};
 use stochpore_core::{Overrides, Plan};
 
 #[derive(Parser, Debug)]
@@ -109,6 +109,18 @@ enum Command {
     },
     /// List the built-in materials and their sources.
     Materials,
+    /// Benchmarks: `bench work-precision SCENE [--solvers ...]` (error against
+    /// wall time per solver, with the numpy Euler-Maruyama baseline, a table
+    /// and a PNG) or `bench throughput` (path-steps per second against numpy).
+    /// Both run the Python package's report (it needs numpy and matplotlib):
+    /// `--help` after the kind lists its options.
+    Bench {
+        #[arg(value_parser = ["work-precision", "throughput"])]
+        kind: String,
+        /// Arguments of the report.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<OsString>,
+    },
 }
 
 #[derive(Subcommand, Debug)]
@@ -142,6 +154,10 @@ pub fn main_with(args: Vec<OsString>, interrupted: &mut dyn FnMut() -> bool) -> 
             return code;
         }
     };
+    // The report's own exit code (0, 2 for bad input, 1 otherwise).
+    if let Command::Bench { kind, args } = &cli.command {
+        return bench(kind, args);
+    }
     match dispatch(cli, interrupted) {
         Ok(()) => EXIT_OK,
         Err(Error::Cancelled) => {
@@ -392,6 +408,7 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
             print!("{}", builtin_toml(&name)?);
             Ok(())
         }
+        Command::Bench { .. } => unreachable!("main_with runs bench"),
         Command::Materials => {
             println!(
                 "{:<10} {:>8} {:>8} {:>10} {:>7} {:>9} {:>8}  source",
@@ -535,6 +552,16 @@ pub fn describe(plan: &Plan, info: &stochpore_core::scene::plan::PlanInfo) -> St
         .to_lowercase(),
     );
     line("dt", format!("{:e} s (largest step)", info.dt_max));
+    if let Some(a) = &info.adaptive {
+        line(
+            "adaptive",
+            format!(
+                "rtol {:e}, atol {:e} m, dt_min {:e} s ({} halvings at most); steps and \
+                 rejected are output variables",
+                a.rtol, a.atol, a.dt_min, a.max_level
+            ),
+        );
+    }
     line(
         "steps",
         format!(
@@ -619,16 +646,29 @@ fn f64s<'a>(t: &'a stochpore_core::ensemble::Table, name: &str) -> &'a [f64] {
 
 /// A readable digest: each variable at up to six output times, and collapses.
 pub fn summary(plan: &Plan, t: &Tables, threads: usize, secs: f64) -> String {
-    let mut s = format!(
-        "{} paths x {} steps on {} threads in {:.2} s ({:.1} ns per path-step)\n",
-        plan.paths,
-        plan.grid.total_steps,
-        threads,
-        secs,
-        secs * 1e9 / (plan.paths as f64 * plan.grid.total_steps as f64).max(1.0)
-    );
     let nt = plan.grid.times.len();
     let nv = plan.vars.len();
+    let (mean, std) = (f64s(&t.moments, "mean"), f64s(&t.moments, "std"));
+    // Adaptive runs count their own steps: mean per path at t_end.
+    let counted = |v: Var| {
+        plan.vars
+            .iter()
+            .position(|&x| x == v)
+            .map(|vi| mean[(nt - 1) * nv + vi])
+    };
+    let steps = counted(Var::Steps).unwrap_or(plan.grid.total_steps as f64);
+    let mut s = format!(
+        "{} paths x {:.0} steps{} on {} threads in {:.2} s ({:.1} ns per path-step)\n",
+        plan.paths,
+        steps,
+        counted(Var::Rejected).map_or(String::new(), |r| format!(
+            " (mean per path; {r:.1} rejected, {} base steps)",
+            plan.grid.total_steps
+        )),
+        threads,
+        secs,
+        secs * 1e9 / (plan.paths as f64 * steps).max(1.0)
+    );
     let picks: Vec<usize> = if nt <= 6 {
         (0..nt).collect()
     } else {
@@ -639,7 +679,6 @@ pub fn summary(plan: &Plan, t: &Tables, threads: usize, secs: f64) -> String {
         .iter()
         .map(|&q| stochpore_core::ensemble::quantile_column(q))
         .collect();
-    let (mean, std) = (f64s(&t.moments, "mean"), f64s(&t.moments, "std"));
     for (vi, var) in plan.vars.iter().enumerate() {
         s.push_str(&format!(
             "\n{:<12} {:>12} {:>12}",
@@ -705,5 +744,31 @@ fn strs<'a>(t: &'a stochpore_core::ensemble::Table, name: &str) -> &'a [String] 
     match t.column(name) {
         Some(ColumnData::Str(v)) => v,
         _ => &[],
+    }
+}
+
+/// Run a benchmark report of the Python package in the interpreter named by
+/// STOCHPORE_PYTHON (the console script sets it to itself), else python3.
+fn bench(kind: &str, args: &[OsString]) -> i32 {
+    let python = std::env::var_os("STOCHPORE_PYTHON").unwrap_or_else(|| "python3".into());
+    let module = match kind {
+        "work-precision" => "stochpore.work_precision",
+        _ => "stochpore.bench",
+    };
+    match std::process::Command::new(&python)
+        .arg("-m")
+        .arg(module)
+        .args(args)
+        .status()
+    {
+        Ok(status) => status.code().unwrap_or(EXIT_FAILURE),
+        Err(e) => {
+            eprintln!(
+                "stochpore: bench {kind} runs `{} -m {module}` (the Python package, with numpy \
+                 and matplotlib): {e}. Install it with `pip install .` or set STOCHPORE_PYTHON",
+                python.to_string_lossy()
+            );
+            EXIT_FAILURE
+        }
     }
 }

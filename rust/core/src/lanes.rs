@@ -96,7 +96,12 @@ impl Real for f64x4 {
     fn coulomb(self, cap: Self) -> Self {
         let up = self.simd_gt(cap);
         let down = self.simd_lt(-cap);
-        up.select(self - cap, down.select(self + cap, f64x4::ZERO))
+        // NaN compares false: carry it (self + cap is NaN) instead of 0.
+        let nan = self.is_nan() | cap.is_nan();
+        nan.select(
+            self + cap,
+            up.select(self - cap, down.select(self + cap, f64x4::ZERO)),
+        )
     }
     #[inline(always)]
     fn select_le(self, limit: Self, a: Self, b: Self) -> Self {
@@ -145,6 +150,8 @@ impl Real for f64 {
             self - cap
         } else if self < -cap {
             self + cap
+        } else if self.is_nan() || cap.is_nan() {
+            f64::NAN
         } else {
             0.0
         }

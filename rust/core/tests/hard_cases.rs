@@ -56,16 +56,12 @@ fn thin_shell_forces_are_finite_while_a_cubed_is() {
     }
 }
 
-/// BUG (see the report of issue 5, item 6): at a = 1e150 m, a^3 overflows,
-/// 1 / (rho a (1 - a/b)) is inf, the friction capacity 2 Y ln(b/a) / m is
-/// 0 * inf = NaN (also for Y = 0), and `Real::coulomb` (rust/core/src/lanes.rs)
-/// returns 0 for a NaN capacity or a NaN update, since NaN compares false.
-/// Euler, Heun and Implicit then return (a, 0): finite, so the path freezes at
-/// a huge radius. Platen15's smooth step carries the NaN through and is caught.
+/// Under runaway tension a^3 overflows: 1 / (rho a (1 - a/b)) is inf and the
+/// friction capacity 2 Y ln(b/a) / m is 0 * inf = NaN (also for Y = 0). Every
+/// scheme must carry that NaN into its result, so the runner reports it;
+/// `Real::coulomb` once mapped a NaN to v = 0 and froze the path at a huge
+/// radius instead.
 #[test]
-#[ignore = "BUG: Real::coulomb maps NaN to 0, so a step from a state with NaN forces \
-            (a^3 overflow under runaway tension) returns a finite v = 0 for euler, heun \
-            and implicit; the runner records the frozen path instead of SimulationError"]
 fn a_step_from_non_finite_forces_is_not_finite() {
     for y in [0.0, 1.0e7] {
         let m = thin_shell(y);
@@ -77,9 +73,8 @@ fn a_step_from_non_finite_forces_is_not_finite() {
     }
 }
 
-/// The mechanism in isolation: the Coulomb projection of a NaN.
+/// The Coulomb projection of a NaN is NaN.
 #[test]
-#[ignore = "BUG: Real::coulomb(NaN, c) and coulomb(w, NaN) return 0.0 instead of NaN"]
 fn coulomb_propagates_nan() {
     assert!(f64::NAN.coulomb(1.0).is_nan());
     assert!(1.0_f64.coulomb(f64::NAN).is_nan());

@@ -27,7 +27,7 @@
 //! Each test asserts that no path collapsed.
 //!
 //! Exceptions to "against the declared order":
-//! - heun, weak: declared 1 but measured 2 (see `iso_heun_weak`), asserted 2.
+//! - heun, weak: 2 (the stochastic trapezoidal rule with noise in v only).
 //! - thermal heun, weak: no test. Its weak errors (order 2 expected, as for
 //!   the isothermal pore) stay below their paired Monte Carlo errors at the
 //!   levels where the fit is asymptotic (4096 paths, dt = 6 ns / 2^6..2^9),
@@ -373,20 +373,19 @@ fn iso_platen15_weak() {
     weak_test("iso platen15", &s, &["a"], BOTH, 4, 8, 4096, declared(&s).1);
 }
 
-/// Heun's weak order. heun.rs declares 1 ("we claim no more than we test"),
-/// but for this model's noise (entering v only, depending on a only, with a
+/// Heun's weak order: for this model's noise (entering v only, depending on a only, with a
 /// carrying no noise) the trapezoidal step is Kloeden-Platen's explicit
 /// order-2 weak scheme for additive noise: its predictor-corrector means
-/// reproduce E[dZ dW] = h^2/2 and the L^0 f h^2/2 term. Measured 2, so this
-/// asserts 2 (and that the declared order does not exceed it). Its weak
+/// reproduce E[dZ dW] = h^2/2 and the L^0 f h^2/2 term: declared and
+/// measured 2. Its weak
 /// error is small against its strong (order 1) error, hence 32768 paths, a
 /// horizon near collapse (0.85 ns, where the 1/a terms make the weak error
 /// large) and sigma0 = 1.5e3 Pa s^0.5, small enough that no path collapses.
 #[test]
 fn iso_heun_weak() {
     let s = iso(Method::Heun, 8.5e-10, 1.5e3);
-    assert!(declared(&s).1 <= 2.0);
-    weak_test("iso heun", &s, &["a"], BOTH, 5, 9, 32768, 2.0);
+    assert_eq!(declared(&s).1, 2.0);
+    weak_test("iso heun", &s, &["a"], BOTH, 5, 9, 32768, declared(&s).1);
 }
 
 /// The thermal pore: hmx-hotspot (HMX-draft, a0 = 10 um, alpha0 = 1.3, 1 GPa

@@ -26,6 +26,8 @@ pub struct PathBrownian {
     step: u64,
     /// The last step drawn: (W, H); H is NaN when the stream did not draw it.
     last: tree::Increment,
+    /// Stream normals per step: 2 draws each step as its two halves.
+    substeps: u32,
 }
 
 impl PathBrownian {
@@ -39,7 +41,17 @@ impl PathBrownian {
             segment: 0,
             step: 0,
             last: tree::Increment { dw: 0.0, area: 0.0 },
+            substeps: 1,
         }
+    }
+
+    /// Draw each stream step as the sum of its two halves' increments (and
+    /// their combined area), exactly as a run at half the step draws them, so
+    /// the two runs follow the same Brownian path (Richardson pairs).
+    pub fn with_substeps(mut self, substeps: u32) -> Self {
+        debug_assert!(substeps == 1 || substeps == 2);
+        self.substeps = substeps;
+        self
     }
 
     /// The Brownian path below the step drawn last (of length h, s): its
@@ -97,14 +109,17 @@ impl PathBrownian {
     pub fn increment_area(&mut self, h: f64, sqrt_h: f64) -> (f64, f64) {
         self.step += 1;
         self.last = match &mut self.tree {
-            None => {
-                let (x1, x2) = (self.stream.normal(), self.stream.normal());
-                // H = sqrt(h / 12) x2, so Delta Z = h (H + dW / 2).
+            None if self.substeps == 2 => {
+                let half = (0.5 * h).sqrt();
+                let a = self.stream_pair(half);
+                let b = self.stream_pair(half);
+                // The parent of two halves (brownian::tree).
                 tree::Increment {
-                    dw: sqrt_h * x1,
-                    area: 0.5 * sqrt_h * x2 * (1.0 / 3f64.sqrt()),
+                    dw: a.dw + b.dw,
+                    area: 0.5 * (a.area + b.area) + 0.25 * (a.dw - b.dw),
                 }
             }
+            None => self.stream_pair(sqrt_h),
             Some(t) => t
                 .next_leaf()
                 .unwrap_or(tree::Increment { dw: 0.0, area: 0.0 }),
@@ -112,11 +127,31 @@ impl PathBrownian {
         (self.last.dw, h * (self.last.area + 0.5 * self.last.dw))
     }
 
-    /// The next step's increment W(t + h) - W(t) (s^0.5), given sqrt(h).
+    /// A step's (W, H) from two stream normals, given sqrt(h):
+    /// H = sqrt(h / 12) x2, so Delta Z = h (H + dW / 2).
     #[inline(always)]
-    pub fn increment(&mut self, sqrt_h: f64) -> f64 {
+    fn stream_pair(&mut self, sqrt_h: f64) -> tree::Increment {
+        let (x1, x2) = (self.stream.normal(), self.stream.normal());
+        tree::Increment {
+            dw: sqrt_h * x1,
+            area: 0.5 * sqrt_h * x2 * (1.0 / 3f64.sqrt()),
+        }
+    }
+
+    /// The next step's increment W(t + h) - W(t) (s^0.5) over h (s), given
+    /// sqrt(h).
+    #[inline(always)]
+    pub fn increment(&mut self, h: f64, sqrt_h: f64) -> f64 {
         self.step += 1;
         self.last = match &mut self.tree {
+            None if self.substeps == 2 => {
+                let half = (0.5 * h).sqrt();
+                let a = self.stream.increment(half);
+                tree::Increment {
+                    dw: a + self.stream.increment(half),
+                    area: f64::NAN,
+                }
+            }
             None => tree::Increment {
                 dw: self.stream.increment(sqrt_h),
                 area: f64::NAN,

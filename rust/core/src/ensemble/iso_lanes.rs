@@ -116,7 +116,9 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
     let stochastic = !plan.model.noise.is_none();
     let source = plan.scene.solver.brownian;
     let mut noise: Vec<PathBrownian> = (0..lanes)
-        .map(|l| PathBrownian::new(source, plan.seed, first + l as u64))
+        .map(|l| {
+            PathBrownian::new(source, plan.seed, first + l as u64).with_substeps(plan.substeps)
+        })
         .collect();
     let mut g = Group {
         first,
@@ -132,6 +134,7 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
     // All-ones lanes where the path is open, per vector.
     let mut open: [Lanes; VECTORS] = std::array::from_fn(|q| lane_mask(&g.alive, q));
     let amin = Lanes::splat(a_min);
+    let thin = Lanes::splat(model.thin_cube());
     if plan.grid.record_initial {
         record(plan, model, &g, 0, rec)?;
     }
@@ -156,7 +159,7 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
                             if S::NEEDS_AREA {
                                 (*zi, area[i]) = noise[l].increment_area(seg.h, seg.sqrt_h);
                             } else {
-                                *zi = noise[l].increment(seg.sqrt_h);
+                                *zi = noise[l].increment(seg.h, seg.sqrt_h);
                             }
                         }
                     }
@@ -195,8 +198,11 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
                         Lanes::splat(0.0),
                     ),
                 };
-                let exceptional =
-                    new.a.simd_le(amin) | !new.a.is_finite() | !new.v.is_finite() | too_coarse;
+                let exceptional = new.a.simd_le(amin)
+                    | !new.a.is_finite()
+                    | !new.v.is_finite()
+                    | (new.a * new.a * new.a).simd_ge(thin)
+                    | too_coarse;
                 if (exceptional & *open_q).none() {
                     g.a[q] = open_q.select(new.a, g.a[q]);
                     g.v[q] = open_q.select(new.v, g.v[q]);
@@ -250,13 +256,16 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
                         let frac = ((a[i] - a_min) / (a[i] - na[i])).clamp(0.0, 1.0);
                         rec.event(first + l as u64, COLLAPSE, t + frac * seg.h);
                         (a[i], v[i]) = (a_min, 0.0);
-                    } else if na[i].is_finite() && nv[i].is_finite() {
+                    } else if na[i].is_finite()
+                        && nv[i].is_finite()
+                        && na[i] * na[i] * na[i] < model.thin_cube()
+                    {
                         (a[i], v[i]) = (na[i], nv[i]);
                     } else {
                         return Err(Error::NonFinite {
                             path: first + l as u64,
                             t: t + seg.h,
-                            what: format!("a = {}, v = {}", na[i], nv[i]),
+                            what: unbounded(na[i], nv[i], model.thin_cube()),
                             limit: plan.stability.dt_limit_at_a0,
                         });
                     }
@@ -320,4 +329,17 @@ fn error(tol: &Tolerance, s0: State<Lanes>, hi: State<Lanes>, lo: State<Lanes>) 
     let scale_v =
         Lanes::splat(tol.atol / tol.tau) + Lanes::splat(tol.rtol) * s0.v.abs().max(hi.v.abs());
     ((hi.a - lo.a).abs() / scale_a).max((hi.v - lo.v).abs() / scale_v)
+}
+
+/// What a state that left the model is: not finite, or a shell thinner than
+/// double precision resolves after unbounded growth under tension.
+pub(crate) fn unbounded(a: f64, v: f64, thin_cube: f64) -> String {
+    if a.is_finite() && v.is_finite() && a * a * a >= thin_cube {
+        format!(
+            "a = {a:e} m, v = {v:e} m/s: the shell is thinner than 2^-40 a, the pore grew \
+             without bound under tension"
+        )
+    } else {
+        format!("a = {a}, v = {v}")
+    }
 }

@@ -444,11 +444,12 @@ impl<'p> PorePath<'p> {
             s.v = 0.0;
             return Ok(false);
         }
-        if !(s.a.is_finite() && s.v.is_finite()) {
+        let thin = plan.model.thin_cube();
+        if !(s.a.is_finite() && s.v.is_finite() && s.a * s.a * s.a < thin) {
             return Err(Error::NonFinite {
                 path,
                 t: t + h,
-                what: format!("a = {}, v = {}", s.a, s.v),
+                what: super::iso_lanes::unbounded(s.a, s.v, thin),
                 limit: plan.stability.dt_limit_at_a0,
             });
         }
@@ -459,7 +460,8 @@ impl<'p> PorePath<'p> {
     fn simulate_path(&self, path: u64, rec: &mut Recorder<'_>) -> Result<()> {
         let plan = self.plan;
         let stochastic = plan.paths > 1 || !plan.noise_free();
-        let mut noise = PathBrownian::new(plan.scene.solver.brownian, plan.seed, path);
+        let mut noise = PathBrownian::new(plan.scene.solver.brownian, plan.seed, path)
+            .with_substeps(plan.substeps);
         let n = self.thermal().map_or(0, |t| t.cells.len());
         let mut s = PathState {
             a: plan.model.a0,
@@ -500,7 +502,7 @@ impl<'p> PorePath<'p> {
                 }
                 let t = seg.t0 + j as f64 * seg.h;
                 let dw = if stochastic {
-                    noise.increment(seg.sqrt_h)
+                    noise.increment(seg.h, seg.sqrt_h)
                 } else {
                     0.0
                 };

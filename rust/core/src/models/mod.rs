@@ -40,6 +40,11 @@ pub trait SecondOrder: Sync {
     fn forces<R: Real>(&self, a: R, v: R, p: R) -> Forces<R>;
     /// The absorbing radius (m): a path that reaches it has collapsed.
     fn collapse_radius(&self) -> f64;
+    /// a^3 (m^3) beyond which the shell is thinner than double precision
+    /// resolves (b - a < 2^-40 a): an expanding pore has left the model.
+    fn thin_cube(&self) -> f64 {
+        f64::INFINITY
+    }
     /// An output variable of state (a, v) under applied pressure p (Pa).
     fn observe(&self, a: f64, v: f64, p: f64, var: crate::scene::Var) -> f64;
 }

@@ -130,6 +130,10 @@ impl SecondOrder for PoreIso {
         self.a_min
     }
 
+    fn thin_cube(&self) -> f64 {
+        self.vol * (1u64 << 40) as f64
+    }
+
     fn observe(&self, a: f64, v: f64, p: f64, var: Var) -> f64 {
         match var {
             Var::A => a,

@@ -114,6 +114,11 @@ pub struct Plan {
     pub thermal_material: Option<ThermalMaterial>,
     /// The step control of adaptive runs.
     pub adaptive: Option<Tolerance>,
+    /// Weak Richardson extrapolation: the runner runs `richardson_pair`.
+    pub richardson: bool,
+    /// Normals per step of the stream: 2 makes each step's increment the sum
+    /// of the two half steps' of a run at dt/2 (the coarse Richardson run).
+    pub substeps: u32,
 }
 
 /// What `check` prints and Python's `Result.plan` holds.
@@ -132,6 +137,8 @@ pub struct PlanInfo {
     pub dt_max: f64,
     /// Adaptive runs: whether on, rtol, atol (m), dt_min (s), the finest level.
     pub adaptive: Option<AdaptiveInfo>,
+    /// Weak Richardson extrapolation from runs at dt and dt/2.
+    pub richardson: bool,
     /// Base steps per path (adaptive runs refine them).
     pub steps: u64,
     pub output_times: usize,
@@ -169,6 +176,13 @@ fn adaptive_tolerance(
     a0: f64,
 ) -> Result<Option<Tolerance>> {
     let s = &scene.solver;
+    if s.richardson && scene.ensemble.target_sem.is_some() {
+        return Err(Error::invalid(
+            "solver.richardson",
+            "true",
+            "makes two runs (dt and dt/2); ensemble.target_sem stops one: drop one of them",
+        ));
+    }
     if !s.adaptive {
         return Ok(None);
     }
@@ -852,6 +866,8 @@ impl Plan {
             refusal,
             path_model: choice.path_model,
             adaptive,
+            richardson: scene.solver.richardson,
+            substeps: 1,
             reasons: choice.reasons,
             hotspot_t,
             thermal_material: choice.thermal,
@@ -871,7 +887,7 @@ impl Plan {
                 _ => (0.5, 1.0, "ito"),
             };
         }
-        match self.method {
+        let declared = match self.method {
             Method::Euler => (Euler::STRONG_ORDER, Euler::WEAK_ORDER, Euler::CALCULUS),
             Method::Heun => (Heun::STRONG_ORDER, Heun::WEAK_ORDER, Heun::CALCULUS),
             Method::Implicit => (
@@ -885,7 +901,40 @@ impl Plan {
                 Platen15::CALCULUS,
             ),
             Method::Auto => unreachable!("the plan resolves method = \"auto\""),
+        };
+        // Dry friction under noise: v crosses 0 again and again, and each
+        // crossing takes a first-order Moreau step (measured: weak order 1 on
+        // a noisy pulse, tests/test_hard_cases.py). Strong order 1/2 is what
+        // a set-valued drift at a Brownian zero set allows in general.
+        let friction = self.material.y > 0.0 || self.thermal_material.is_some_and(|t| t.y1 > 0.0);
+        let (strong, weak, calculus) = if friction && !self.noise_free() {
+            (declared.0.min(0.5), declared.1.min(1.0), declared.2)
+        } else {
+            declared
+        };
+        // Richardson removes the leading term of the weak error's expansion.
+        (
+            strong,
+            weak + f64::from(u8::from(self.richardson)),
+            calculus,
+        )
+    }
+
+    /// The two runs of a Richardson plan: (fine at dt/2, coarse at dt on
+    /// the fine run's increments).
+    pub fn richardson_pair(&self) -> (Plan, Plan) {
+        let mut fine = self.clone();
+        fine.richardson = false;
+        for s in &mut fine.grid.segments {
+            s.steps *= 2;
+            s.h *= 0.5;
+            s.sqrt_h = s.h.sqrt();
         }
+        fine.grid.total_steps *= 2;
+        let mut coarse = self.clone();
+        coarse.richardson = false;
+        coarse.substeps = 2;
+        (fine, coarse)
     }
 
     /// Shells of a thermal plan (0 otherwise).
@@ -1014,6 +1063,7 @@ impl Plan {
                 dt_min: self.scene.solver.base_dt() / (1u64 << t.max_level) as f64,
                 max_level: t.max_level,
             }),
+            richardson: self.richardson,
             steps: self.grid.total_steps,
             output_times: self.grid.times.len(),
             paths: self.paths,

@@ -363,6 +363,11 @@ pub struct Solver {
     /// Base step of adaptive runs (s; default dt).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dt_max: Option<f64>,
+    /// Weak Richardson extrapolation (Talay and Tubaro 1990): the run is made
+    /// at dt and at dt/2 on the same Brownian paths, and the moments table
+    /// reports 2 m(dt/2) - m(dt) and sqrt(2 var(dt/2) - var(dt)).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub richardson: bool,
 }
 
 impl Solver {

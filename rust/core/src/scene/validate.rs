@@ -515,6 +515,13 @@ fn adaptive(solver: &super::schema::Solver) -> Result<()> {
         ("solver.dt_min", solver.dt_min),
         ("solver.dt_max", solver.dt_max),
     ];
+    if solver.richardson && solver.adaptive {
+        return Err(Error::invalid(
+            "solver.richardson",
+            "true",
+            "extrapolates in a fixed dt: it cannot go with solver.adaptive = true",
+        ));
+    }
     if !solver.adaptive {
         if let Some((key, Some(x))) = keys.iter().find(|(_, x)| x.is_some()) {
             return Err(Error::invalid(

@@ -52,6 +52,7 @@ impl Tolerance {
         if !(hi.a > a_min && hi.v.is_finite()) {
             return f64::INFINITY;
         }
+        // (A shell thinned to nothing is caught by the caller's check.)
         let scale_a = self.atol + self.rtol * s0.a.abs().max(hi.a.abs());
         let scale_v = self.atol / self.tau + self.rtol * s0.v.abs().max(hi.v.abs());
         ((hi.a - lo.a).abs() / scale_a).max((hi.v - lo.v).abs() / scale_v)

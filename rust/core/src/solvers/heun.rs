@@ -13,7 +13,10 @@ pub struct Heun;
 impl Scheme for Heun {
     const NAME: &'static str = "heun";
     const STRONG_ORDER: f64 = 1.0;
-    const WEAK_ORDER: f64 = 1.0;
+    /// The stochastic trapezoidal rule is weak order 2 when the noise enters
+    /// v only with a gain free of v (Kloeden and Platen 1992, sec. 15.1); the
+    /// plan lowers it under dry friction.
+    const WEAK_ORDER: f64 = 2.0;
     const CALCULUS: &'static str = "stratonovich";
     const DETERMINISTIC_ORDER: f64 = 2.0;
     const STAGES: usize = 2;
