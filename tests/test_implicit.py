@@ -43,7 +43,8 @@ def test_plan_accepts_implicit_far_above_the_explicit_limit():
     plan = sc.plan(paths=PATHS)
     limit = plan["stability"]["dt_limit_at_a0"]
     assert plan["solver"] == "implicit"
-    assert plan["strong_order"] == 1.0
+    # Dry friction under noise: every scheme is declared strong 1/2, weak 1.
+    assert (plan["strong_order"], plan["weak_order"]) == (0.5, 1.0)
     assert DT_IMPLICIT > 40.0 * limit, limit
     heun = HMX.replace(solver={"method": "heun", "dt": DT_IMPLICIT})
     assert any("stability limit" in w for w in heun.plan()["warnings"])
