@@ -656,15 +656,21 @@ pub fn summary(plan: &Plan, t: &Tables, threads: usize, secs: f64) -> String {
             .position(|&x| x == v)
             .map(|vi| mean[(nt - 1) * nv + vi])
     };
-    let steps = counted(Var::Steps).unwrap_or(plan.grid.total_steps as f64);
+    // Richardson runs dt/2 and dt: three base grids' worth of steps.
+    let runs = if plan.richardson { 3.0 } else { 1.0 };
+    let steps = counted(Var::Steps).unwrap_or(runs * plan.grid.total_steps as f64);
     let mut s = format!(
         "{} paths x {:.0} steps{} on {} threads in {:.2} s ({:.1} ns per path-step)\n",
         plan.paths,
         steps,
-        counted(Var::Rejected).map_or(String::new(), |r| format!(
-            " (mean per path; {r:.1} rejected, {} base steps)",
-            plan.grid.total_steps
-        )),
+        match counted(Var::Rejected) {
+            Some(r) => format!(
+                " (mean per path; {r:.1} rejected, {} base steps)",
+                plan.grid.total_steps
+            ),
+            None if plan.richardson => " (Richardson: at dt/2 and at dt)".into(),
+            None => String::new(),
+        },
         threads,
         secs,
         secs * 1e9 / (plan.paths as f64 * steps).max(1.0)

@@ -309,7 +309,8 @@ fn plan_accepts_implicit_above_the_explicit_limit_only() {
         );
         let info = pl.info(1);
         assert_eq!(info.solver, Method::Implicit);
-        assert_eq!(info.strong_order, Implicit::STRONG_ORDER);
+        // Dry friction under noise caps every scheme at strong order 1/2.
+        assert_eq!(info.strong_order, Implicit::STRONG_ORDER.min(0.5));
         assert_eq!(
             serde_json::to_value(info.solver).unwrap(),
             serde_json::json!("implicit")
