@@ -140,7 +140,7 @@ def test_rust_cli_bench_runs_the_python_report() -> None:
     env = {**os.environ, "STOCHPORE_PYTHON": sys.executable}
     r = subprocess.run([binary, "bench", "work-precision", "--help"], capture_output=True,
                        text=True, env=env, timeout=60)
-    assert r.returncode == 0 and "--solvers" in r.stdout
+    assert r.returncode == 0 and "--rtols" in r.stdout and "--adaptive-dt" in r.stdout
     env["STOCHPORE_PYTHON"] = "/nonexistent/python"
     r = subprocess.run([binary, "bench", "work-precision", "iso-bench"], capture_output=True,
                        text=True, env=env, timeout=60)

@@ -86,7 +86,7 @@ def _best(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="python -m stochpore.bench",
+        prog="stochpore bench throughput",
         description="Time stochpore against a vectorised numpy Euler-Maruyama baseline.",
     )
     p.add_argument("--scene", default="iso-bench", help="built-in name or TOML path")

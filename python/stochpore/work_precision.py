@@ -17,9 +17,9 @@ rounding without noise), but draws its own normals. Its rows carry its own,
 unpaired weak errors; its discretization bias at a step is the engine Euler's
 paired one at that step, which is what :func:`speedup` uses.
 
-Command line (also ``stochpore bench work-precision``)::
+Command line::
 
-    python -m stochpore.work_precision iso-bench --t 1e-9 --target 1e-3 --plot wp.png
+    stochpore bench work-precision iso-bench --t 1e-9 --target 1e-3 --plot wp.png
 """
 
 from __future__ import annotations
@@ -45,10 +45,12 @@ COLUMNS = [
 ]
 
 
-def _setup(scene: Scene, solver: dict[str, Any], t: float, var: str, sample: int) -> Scene:
-    out: dict[str, Any] = {"t_end": t, "times": 2, "variables": [var], "sample_paths": sample,
-                           "histogram_bins": 0, "profiles": False}
-    return scene.replace(solver=solver, output=out)
+def _setup(scene: Scene, solver: dict[str, Any], t: float, var: str, paths: int,
+           sample: bool) -> Scene:
+    out: dict[str, Any] = {"t_end": t, "times": 2, "variables": [var],
+                           "sample_paths": paths if sample else 0, "histogram_bins": 0,
+                           "profiles": False}
+    return scene.replace(solver=solver, output=out, ensemble={"paths": paths})
 
 
 def _solver(method: str, dt: float, rtol: float | None, brownian: str) -> dict[str, Any]:
@@ -62,7 +64,7 @@ def _values(scene: Scene, solver: dict[str, Any], t: float, var: str, paths: int
             threads: int | None) -> tuple[np.ndarray, float, float]:
     """Per-path values of `var` at time t (path order), and steps and
     rejections per path (mean), on tree paths."""
-    sc = _setup(scene, {**solver, "brownian": "tree"}, t, var, paths)
+    sc = _setup(scene, {**solver, "brownian": "tree"}, t, var, paths, True)
     res = run(sc, paths=paths, seed=seed, threads=threads, progress=False)
     p = res.paths.filter((pl.col("t") == t) & (pl.col("variable") == var)).sort("path")
     steps = res.diagnostics["steps"]
@@ -74,7 +76,7 @@ def _values(scene: Scene, solver: dict[str, Any], t: float, var: str, paths: int
 def _wall(scene: Scene, solver: dict[str, Any], t: float, var: str, paths: int, seed: int,
           threads: int | None) -> float:
     """Wall time (s) of the production run: stream Brownian, no per-path output."""
-    sc = _setup(scene, {**solver, "brownian": "stream"}, t, var, 0)
+    sc = _setup(scene, {**solver, "brownian": "stream"}, t, var, paths, False)
     start = time.perf_counter()
     run(sc, paths=paths, seed=seed, threads=threads, progress=False)
     return time.perf_counter() - start

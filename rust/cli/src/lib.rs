@@ -114,6 +114,7 @@ enum Command {
     /// and a PNG) or `bench throughput` (path-steps per second against numpy).
     /// Both run the Python package's report (it needs numpy and matplotlib):
     /// `--help` after the kind lists its options.
+    #[command(disable_help_flag = true)]
     Bench {
         #[arg(value_parser = ["work-precision", "throughput"])]
         kind: String,
@@ -761,16 +762,18 @@ fn bench(kind: &str, args: &[OsString]) -> i32 {
         "work-precision" => "stochpore.work_precision",
         _ => "stochpore.bench",
     };
+    // `-c`, not `-m`: the package imports the module, which `-m` would run twice.
+    let code = format!("import sys; from {module} import main; sys.exit(main())");
     match std::process::Command::new(&python)
-        .arg("-m")
-        .arg(module)
+        .arg("-c")
+        .arg(&code)
         .args(args)
         .status()
     {
         Ok(status) => status.code().unwrap_or(EXIT_FAILURE),
         Err(e) => {
             eprintln!(
-                "stochpore: bench {kind} runs `{} -m {module}` (the Python package, with numpy \
+                "stochpore: bench {kind} runs {module} in `{}` (the Python package, with numpy \
                  and matplotlib): {e}. Install it with `pip install .` or set STOCHPORE_PYTHON",
                 python.to_string_lossy()
             );
