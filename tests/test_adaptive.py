@@ -145,3 +145,14 @@ def test_rust_cli_bench_runs_the_python_report() -> None:
     r = subprocess.run([binary, "bench", "work-precision", "iso-bench"], capture_output=True,
                        text=True, env=env, timeout=60)
     assert r.returncode == 1 and "STOCHPORE_PYTHON" in r.stderr
+
+
+def test_work_precision_example_runs(tmp_path) -> None:
+    # A copy, so that the committed figure stays the full run's.
+    src = os.path.join(os.path.dirname(__file__), "..", "examples", "work_precision.py")
+    script = os.path.join(tmp_path, "work_precision.py")
+    shutil.copy(src, script)
+    r = subprocess.run([sys.executable, script, "--paths", "128", "--quick"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert os.path.getsize(os.path.join(tmp_path, "work_precision.png")) > 10_000
