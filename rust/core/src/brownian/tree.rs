@@ -189,7 +189,7 @@ pub struct Refiner {
     length: f64,
     root: Increment,
     /// Per level: the index of the left child held, and the pair.
-    cache: Vec<Option<(u64, Increment, Increment)>>,
+    cache: [Option<(u64, Increment, Increment)>; MAX_REFINE as usize + 1],
     rng: ChaCha8Rng,
     quiet: bool,
 }
@@ -256,7 +256,7 @@ impl Refiner {
             heap0,
             length,
             root,
-            cache: vec![None; MAX_REFINE as usize + 1],
+            cache: [None; MAX_REFINE as usize + 1],
             rng: SegmentTree::generator(seed, path, base),
             quiet: false,
         }

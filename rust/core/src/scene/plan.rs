@@ -221,13 +221,30 @@ fn adaptive_tolerance(
         }
     }
     let base = s.base_dt();
+    let max_level = ((base / s.smallest_dt()).log2().ceil().max(0.0) as u32)
+        .min(crate::brownian::tree::MAX_REFINE);
+    // A tree's refined nodes must stay inside their segment's block of words.
+    let deepest = grid.segments.iter().map(|g| g.steps.trailing_zeros()).max();
+    if s.brownian == BrownianKind::Tree
+        && deepest.is_some_and(|d| d + max_level > crate::brownian::tree::MAX_DEPTH)
+    {
+        return Err(Error::invalid(
+            "solver.dt_min",
+            super::validate::num(s.smallest_dt()),
+            format!(
+                "refines a tree of 2^{} steps per segment {max_level} more times; a tree path \
+                 holds 2^{} levels: raise dt_min or dt_max",
+                deepest.unwrap_or(0),
+                crate::brownian::tree::MAX_DEPTH
+            ),
+        ));
+    }
     let rtol = s.rtol.unwrap_or(1e-3);
     Ok(Some(Tolerance {
         rtol,
         atol: s.atol.unwrap_or(1e-3 * rtol * a0),
         tau: base,
-        max_level: ((base / s.smallest_dt()).log2().ceil().max(0.0) as u32)
-            .min(crate::brownian::tree::MAX_REFINE),
+        max_level,
     }))
 }
 
