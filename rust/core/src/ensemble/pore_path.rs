@@ -515,14 +515,26 @@ impl<'p> PorePath<'p> {
                         pp: self,
                         path,
                         s: &mut s,
-                        committed: committed.clone(),
+                        // Moved in and back: no allocation per base step.
+                        committed: std::mem::replace(
+                            &mut committed,
+                            Committed {
+                                a: 0.0,
+                                v: 0.0,
+                                work: 0.0,
+                                heat: 0.0,
+                                temps: Vec::new(),
+                            },
+                        ),
                         load: seg.load,
                         tol,
                         rec,
                         failure: None,
                     };
                     adaptive::walk(&mut st, t, seg.h, &tol, &mut refiner, 0, &mut counts);
-                    if let Some(e) = st.failure.take() {
+                    let failure = st.failure.take();
+                    committed = st.committed;
+                    if let Some(e) = failure {
                         return Err(e);
                     }
                     s.counts = counts;
