@@ -200,3 +200,35 @@ fn thermal_shells_take_adaptive_heun_steps() {
     assert!((xt - rt).abs() < 1e-4 * rt, "T {xt} vs {rt}");
     assert!(steps < 8e-9 / 2e-13 / 4.0, "{steps} steps");
 }
+
+#[test]
+fn adaptive_steps_close_the_energy_of_a_near_total_collapse() {
+    // Rayleigh-like collapse (Y = eta = 0) to 1e-3 a0: the wall speed grows
+    // like a^(-3/2), so fixed steps under-resolve the last approach and the
+    // kinetic energy at collapse falls short of the work of P (all of it goes
+    // to kinetic energy here). Adaptive steps refine there.
+    let mut s = noise_free();
+    s.material.y = Some(0.0);
+    s.material.eta = Some(0.0);
+    s.output.t_end = 1.4e-9;
+    s.output.times = Times::Count(2);
+    s.output.collapse = 1e-3;
+    s.output.variables = vec![Var::A, Var::Kinetic, Var::Work, Var::Balance];
+    let residual = |s: &Scene| {
+        let (bal, work) = (finals(s, "balance", 1)[0], finals(s, "work", 1)[0]);
+        (bal / work).abs()
+    };
+    let mut fixed = s.clone();
+    fixed.solver.method = Method::Heun;
+    fixed.solver.dt = 1e-14;
+    let mut a = adaptive(s, Method::Heun, 2e-11, 1e-6);
+    a.solver.dt_min = Some(2e-11 / (1u64 << 21) as f64);
+    let (r_fixed, r_adaptive) = (residual(&fixed), residual(&a));
+    let steps = finals(&a, "steps", 1)[0];
+    eprintln!(
+        "relative residual: fixed {r_fixed:e} (140000 steps), adaptive {r_adaptive:e} ({steps} steps)"
+    );
+    assert!(r_fixed > 0.05, "{r_fixed}");
+    assert!(r_adaptive < 0.01, "{r_adaptive}");
+    assert!(steps < 140_000.0 / 5.0, "{steps}");
+}
