@@ -24,6 +24,9 @@ pub trait Real:
     fn exp(self) -> Self;
     fn exp_m1(self) -> Self;
     fn sqrt(self) -> Self;
+    fn abs(self) -> Self;
+    /// The larger of two (non-NaN) values, lane-wise.
+    fn max(self, other: Self) -> Self;
     /// ln(1 + u) for u >= 0: the plain log where 1 + u is exact enough (u > 1).
     fn ln_one_plus(self) -> Self;
     /// Coulomb projection: w - c if w > c, w + c if w < -c, else 0 (c >= 0).
@@ -83,6 +86,14 @@ impl Real for f64x4 {
         f64x4::sqrt(self)
     }
     #[inline(always)]
+    fn abs(self) -> Self {
+        f64x4::abs(self)
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        f64x4::max(self, other)
+    }
+    #[inline(always)]
     fn ln_one_plus(self) -> Self {
         let one = f64x4::splat(1.0);
         let small = self.simd_lt(one);
@@ -139,6 +150,14 @@ impl Real for f64 {
     #[inline(always)]
     fn sqrt(self) -> Self {
         f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        f64::max(self, other)
     }
     #[inline(always)]
     fn ln_one_plus(self) -> Self {

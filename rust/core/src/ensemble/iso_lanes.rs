@@ -8,7 +8,7 @@ use crate::lanes::{Lanes, WIDTH};
 use crate::models::SecondOrder;
 use crate::scene::plan::Plan;
 use crate::scene::{Collapsed, Var};
-use crate::solvers::adaptive::{self, Counts, Tolerance};
+use crate::solvers::adaptive::{self, Counts};
 use crate::solvers::{Scheme, State};
 use std::marker::PhantomData;
 
@@ -179,7 +179,7 @@ fn simulate_group<S: Scheme, M: SecondOrder>(
                             Lanes::new(area),
                             seg.load,
                         );
-                        (hi, error(tol, state, hi, lo).simd_gt(Lanes::splat(1.0)))
+                        (hi, tol.weighted(state, hi, lo).simd_gt(Lanes::splat(1.0)))
                     }
                     None if S::NEEDS_AREA => (
                         S::step_area(
@@ -319,16 +319,6 @@ fn record<M: SecondOrder>(
         }
     }
     Ok(())
-}
-
-/// The weighted local error of a step in each lane (`Tolerance::error`;
-/// lanes outside the domain are settled lane by lane anyway).
-#[inline(always)]
-fn error(tol: &Tolerance, s0: State<Lanes>, hi: State<Lanes>, lo: State<Lanes>) -> Lanes {
-    let scale_a = Lanes::splat(tol.atol) + Lanes::splat(tol.rtol) * s0.a.abs().max(hi.a.abs());
-    let scale_v =
-        Lanes::splat(tol.atol / tol.tau) + Lanes::splat(tol.rtol) * s0.v.abs().max(hi.v.abs());
-    ((hi.a - lo.a).abs() / scale_a).max((hi.v - lo.v).abs() / scale_v)
 }
 
 /// What a state that left the model is: not finite, or a shell thinner than

@@ -68,7 +68,7 @@ struct PathState {
 }
 
 /// The part of a path's state a rejected adaptive step restores.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 struct Committed {
     a: f64,
     v: f64,
@@ -516,16 +516,7 @@ impl<'p> PorePath<'p> {
                         path,
                         s: &mut s,
                         // Moved in and back: no allocation per base step.
-                        committed: std::mem::replace(
-                            &mut committed,
-                            Committed {
-                                a: 0.0,
-                                v: 0.0,
-                                work: 0.0,
-                                heat: 0.0,
-                                temps: Vec::new(),
-                            },
-                        ),
+                        committed: std::mem::take(&mut committed),
                         load: seg.load,
                         tol,
                         rec,

@@ -13,6 +13,7 @@
 
 use super::{Scheme, State};
 use crate::brownian::tree::Refiner;
+use crate::lanes::Real;
 use crate::models::{SecondOrder, loading::Linear};
 
 /// Error per step growth: the local error of the embedded pair scales at
@@ -53,8 +54,16 @@ impl Tolerance {
             return f64::INFINITY;
         }
         // (A shell thinned to nothing is caught by the caller's check.)
-        let scale_a = self.atol + self.rtol * s0.a.abs().max(hi.a.abs());
-        let scale_v = self.atol / self.tau + self.rtol * s0.v.abs().max(hi.v.abs());
+        self.weighted(s0, hi, lo)
+    }
+
+    /// |hi - lo| over atol + rtol |a| for a and atol / tau + rtol |v| for v,
+    /// the larger of the two; per lane for a lane group.
+    #[inline(always)]
+    pub fn weighted<R: Real>(&self, s0: State<R>, hi: State<R>, lo: State<R>) -> R {
+        let (rtol, atol) = (R::splat(self.rtol), R::splat(self.atol));
+        let scale_a = atol + rtol * s0.a.abs().max(hi.a.abs());
+        let scale_v = R::splat(self.atol / self.tau) + rtol * s0.v.abs().max(hi.v.abs());
         ((hi.a - lo.a).abs() / scale_a).max((hi.v - lo.v).abs() / scale_v)
     }
 }

@@ -21,8 +21,6 @@ impl Scheme for Heun {
     const DETERMINISTIC_ORDER: f64 = 2.0;
     const STAGES: usize = 2;
 
-    const EMBEDDED: bool = true;
-
     #[inline(always)]
     fn step<M: SecondOrder, R: Real>(
         model: &M,

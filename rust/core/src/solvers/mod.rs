@@ -54,10 +54,6 @@ pub trait Scheme: Copy + Send + Sync + 'static {
         load: Linear,
     ) -> State<R>;
 
-    /// Whether `step_pair` gives an embedded lower-order solution, so that
-    /// adaptive steps can estimate the local error.
-    const EMBEDDED: bool = false;
-
     /// The step and an embedded lower-order solution from the same stages
     /// (their difference estimates the local error); schemes without one
     /// return the step twice.

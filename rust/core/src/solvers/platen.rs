@@ -60,8 +60,6 @@ impl Scheme for Platen15 {
         Self::step_pair(model, s, t, h, dw, dz, load).0
     }
 
-    const EMBEDDED: bool = true;
-
     /// The step, and the (Moreau-projected) Euler step from the same first
     /// stage as the embedded solution.
     #[inline(always)]
