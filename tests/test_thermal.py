@@ -225,17 +225,19 @@ def test_hotspot_events_and_hitting_times(hotspot: stochpore.Result):
 def test_hotspot_profiles(hotspot: stochpore.Result):
     t_mid = float(hotspot.moments["t"].unique().sort()[5])
     prof = hotspot.profiles(t_mid)
-    assert prof.height == 24
-    assert prof["shell"].to_list() == list(range(24))
+    # 24 Gauss-Legendre nodes (6 panels) and the surface point m = 0
+    assert prof.height == 25
+    assert prof["shell"].to_list() == list(range(25))
+    assert prof["m"][0] == 0.0
     # Lagrangian coordinates grow outwards; the hot layer is at the surface
     assert (np.diff(prof["m"].to_numpy()) > 0).all()
     assert (np.diff(prof["R0"].to_numpy()) > 0).all()
     temp = prof["T_mean"].to_numpy()
     assert temp[0] > temp[-1] >= 300.0
     assert (prof["T_q05"] <= prof["T_q95"]).all()
-    # T_surface extrapolates the two innermost shells
+    # T_surface is the surface point's own temperature
     ts = hotspot.moments.filter((pl.col("variable") == "T_surface") & (pl.col("t") == t_mid))
-    assert ts["mean"][0] == pytest.approx(1.5 * temp[0] - 0.5 * temp[1], rel=1e-12)
+    assert ts["mean"][0] == pytest.approx(temp[0], rel=1e-12)
     with pytest.raises(ValueError, match="not an output time"):
         hotspot.profiles(t_mid * 1.01 + 1e-12)
 
@@ -244,8 +246,10 @@ def test_thermal_runs_report_the_energy_balance(hotspot: stochpore.Result):
     assert {"work", "balance"} <= set(hotspot.variables)
     d = hotspot.diagnostics["energy_balance"]
     assert d is not None and math.isfinite(d["relative"])
-    # with noise the residual holds the noise's work too: reported, not zero
-    assert d["max_abs_residual_J"] > 0
+    # with noise the balance books the random stress's work, and closes
+    assert "noise_work" in hotspot.variables
+    assert d["contains"] == "work + noise_work - kinetic - heat"
+    assert d["relative"] < 1e-3, d
 
 
 # ---------------------------------------------------------------------------------------
@@ -310,8 +314,8 @@ def test_near_total_collapse_freezes_finite_state():
     assert np.isfinite(m["mean"].to_numpy()).all()
     assert col(res, "a")[-1] == pytest.approx(1e-3 * 1e-5, rel=1e-15)
     assert col(res, "v")[-1] == 0.0
-    # a collapsed path keeps the temperatures and energies of its last state
-    # inside the domain (a > a_min): T_surface states the stopping criterion
+    # a collapsed path keeps the temperatures and energies it had at the
+    # crossing a = a_min (MODEL.md: it stops there)
     assert col(res, "T_surface")[-1] == col(res, "T_surface")[-2]
     assert col(res, "kinetic")[-1] > 0
 

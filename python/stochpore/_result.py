@@ -15,7 +15,7 @@ if TYPE_CHECKING:
 UNITS = {
     "a": "m", "v": "m/s", "alpha": "-", "b": "m", "porosity": "-", "P": "Pa",
     "T_surface": "K", "T_max": "K", "hotspot_radius": "m", "heat": "J", "kinetic": "J",
-    "work": "J", "balance": "J",
+    "work": "J", "noise_work": "J", "balance": "J",
     # flow model (strains are dimensionless)
     "p": "Pa", "q": "Pa", "f": "Pa", "W_p": "Pa", "lambda": "1/s", "angle": "rad",
     **{f"sigma_{c}": "Pa" for c in ("xx", "yy", "zz", "yz", "xz", "xy")},
@@ -135,9 +135,10 @@ class Result:
     def diagnostics(self) -> dict[str, Any]:
         """Run diagnostics. ``energy_balance``: for runs that track energies (thermal
         runs always do; others when ``balance`` and ``work`` are output variables),
-        the largest |mean(work - kinetic - heat)| over the output times (J) and that
-        relative to the largest |mean work|, so integration drift is visible; None
-        when the variant does not track energies. ``steps``: for adaptive runs, the
+        the largest |mean(work + noise_work - kinetic - heat)| over the output times (J)
+        and that relative to the largest |mean work|, so integration drift is visible
+        (``contains`` names the terms; noise_work, the random stress's work on the wall,
+        enters when the run has noise); None when the variant does not track energies. ``steps``: for adaptive runs, the
         steps each path took and had rejected (see :meth:`_steps`); else None."""
         out: dict[str, Any] = {"variant": self.plan["variant"]}
         m = self.moments
@@ -145,8 +146,10 @@ class Result:
             bal = m.filter(pl.col("variable") == "balance")["mean"].abs().max()
             work = m.filter(pl.col("variable") == "work")["mean"].abs().max()
             rel = float(bal) / float(work) if work else float("nan")  # type: ignore[arg-type]
+            terms = "work + noise_work" if "noise_work" in self.variables else "work"
             out["energy_balance"] = {"max_abs_residual_J": float(bal),  # type: ignore[arg-type]
-                                     "relative": rel}
+                                     "relative": rel,
+                                     "contains": f"{terms} - kinetic - heat"}
         else:
             out["energy_balance"] = None
         out["steps"] = self._steps()

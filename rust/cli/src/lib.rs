@@ -728,8 +728,13 @@ pub fn summary(plan: &Plan, t: &Tables, threads: usize, secs: f64) -> String {
         rows_for(t, "work").last().copied(),
     ) {
         let mean = f64s(&t.moments, "mean");
+        let terms = if rows_for(t, "noise_work").is_empty() {
+            "work"
+        } else {
+            "work + noise_work"
+        };
         s.push_str(&format!(
-            "energy balance at t_end: mean(work - kinetic - heat) = {:.4e} J ({:.3e} of the mean work)\n",
+            "energy balance at t_end: mean({terms} - kinetic - heat) = {:.4e} J ({:.3e} of the mean work)\n",
             mean[b],
             mean[b] / mean[w]
         ));

@@ -190,6 +190,7 @@ fn thermal_shells_take_adaptive_heun_steps() {
     s.output.variables = vec![Var::A, Var::TSurface];
     let mut f = s.clone();
     f.solver.method = Method::Heun;
+    f.solver.adaptive = false;
     f.solver.dt = 2e-13;
     let (ra, rt) = (finals(&f, "a", 1)[0], finals(&f, "T_surface", 1)[0]);
     let a = adaptive(s, Method::Heun, 1e-10, 1e-6);
@@ -221,8 +222,10 @@ fn adaptive_steps_close_the_energy_of_a_near_total_collapse() {
     let mut fixed = s.clone();
     fixed.solver.method = Method::Heun;
     fixed.solver.dt = 1e-14;
-    let mut a = adaptive(s, Method::Heun, 2e-11, 1e-6);
-    a.solver.dt_min = Some(2e-11 / (1u64 << 21) as f64);
+    // The path stops at the crossing a = a_min, where the wall moves its own
+    // radius in a_min / |v| ~ 5e-17 s: dt_min must lie well below that.
+    let mut a = adaptive(s, Method::Heun, 2e-12, 1e-6);
+    a.solver.dt_min = Some(2e-12 / (1u64 << 21) as f64);
     let (r_fixed, r_adaptive) = (residual(&fixed), residual(&a));
     let steps = finals(&a, "steps", 1)[0];
     eprintln!(

@@ -125,6 +125,7 @@ fn thermal_strong_orders_match_the_declared_ones() {
     // Viscous heating only (no dry friction: see `iso`).
     s.material.y1 = Some(0.0);
     s.solver.brownian = BrownianKind::Tree;
+    s.solver.adaptive = false;
     s.physics.shells = 12;
     s.output.t_end = 6e-9;
     s.output.times = Times::Count(2);

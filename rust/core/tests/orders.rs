@@ -264,6 +264,7 @@ fn thermal(method: Method, t_end: f64, sigma0: f64) -> Scene {
     s.noise.sigma0 = Some(sigma0);
     s.solver.method = method;
     s.solver.brownian = BrownianKind::Tree;
+    s.solver.adaptive = false;
     s.physics.shells = 12;
     s.output.t_end = t_end;
     s.output.times = Times::Count(2);

@@ -7,7 +7,7 @@ mod common;
 use common::*;
 use stochpore_core::ensemble::pore_path::PathModel;
 use stochpore_core::scene::plan::Variant;
-use stochpore_core::scene::{Inertia, LoadingKind, NoiseKind, Times, Var};
+use stochpore_core::scene::{Discretization, Inertia, LoadingKind, NoiseKind, Times, Var};
 use stochpore_core::{Plan, Scene};
 
 /// hmx-hotspot without noise, shortened: HMX-draft, 10 um, 1 GPa step.
@@ -17,6 +17,8 @@ fn hot(shells: u32, dt: f64, t_end: f64) -> Scene {
     s.noise.sigma0 = None;
     s.noise.spatial = None;
     s.physics.shells = shells;
+    s.physics.discretization = Discretization::Cells;
+    s.solver.adaptive = false;
     s.solver.dt = dt;
     s.output.t_end = t_end;
     s.output.times = Times::Count(5);

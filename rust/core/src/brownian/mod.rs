@@ -84,6 +84,15 @@ impl PathBrownian {
         }
     }
 
+    /// How many times the refiner of a step may halve it: the stream's
+    /// per-step block, or what the segment tree's depth leaves.
+    pub fn refine_levels(&self) -> u32 {
+        match &self.tree {
+            Some(t) => tree::MAX_REFINE.min(tree::MAX_DEPTH.saturating_sub(t.depth())),
+            None => tree::MAX_REFINE,
+        }
+    }
+
     /// Start grid segment `index` of `length` (s) in `steps` equal steps (a
     /// power of 2 for the tree).
     pub fn start_segment(&mut self, index: usize, length: f64, steps: u64) {

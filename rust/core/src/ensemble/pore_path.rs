@@ -48,6 +48,8 @@ struct PathState {
     temps: Vec<f64>,
     /// Work done by P (J).
     work: f64,
+    /// Work done by the random stress, int M g v o dW (J).
+    noise_work: f64,
     /// Heat of an isothermal path: the dissipated energy (J).
     heat: f64,
     alive: bool,
@@ -73,6 +75,7 @@ struct Committed {
     a: f64,
     v: f64,
     work: f64,
+    noise_work: f64,
     heat: f64,
     temps: Vec<f64>,
 }
@@ -80,16 +83,19 @@ struct Committed {
 impl Committed {
     fn save(&mut self, s: &PathState) {
         (self.a, self.v, self.work, self.heat) = (s.a, s.v, s.work, s.heat);
+        self.noise_work = s.noise_work;
         self.temps.copy_from_slice(&s.temps);
     }
 
     fn restore(&self, s: &mut PathState) {
         (s.a, s.v, s.work, s.heat) = (self.a, self.v, self.work, self.heat);
+        s.noise_work = self.noise_work;
         s.temps.copy_from_slice(&self.temps);
     }
 }
 
-/// Adaptive steps of one path (see `solvers::adaptive`).
+/// Adaptive steps of one path (see `solvers::adaptive`), or with `locate`
+/// fixed steps that halve only to locate an event inside a base step.
 struct PathStepper<'s, 'p, 'r> {
     pp: &'s PorePath<'p>,
     path: u64,
@@ -99,6 +105,7 @@ struct PathStepper<'s, 'p, 'r> {
     tol: Tolerance,
     rec: &'s mut Recorder<'r>,
     failure: Option<Error>,
+    locate: bool,
 }
 
 impl Stepper for PathStepper<'_, '_, '_> {
@@ -106,6 +113,12 @@ impl Stepper for PathStepper<'_, '_, '_> {
         self.committed.restore(self.s);
         self.pp
             .full_step(self.s, t, h, dw, self.load.at(t), self.load.at(t + h));
+        if self.pp.crosses_event(self.s) {
+            return f64::INFINITY;
+        }
+        if self.locate {
+            return 0.0;
+        }
         let c = &self.committed;
         let e = self.tol.error(
             State { a: c.a, v: c.v },
@@ -188,6 +201,31 @@ impl<'p> PorePath<'p> {
         }
     }
 
+    /// Effective mass of the shell M (kg), kinetic energy M v^2 / 2.
+    fn wall_mass(&self, a: f64) -> f64 {
+        4.0 * PI * a * a / self.plan.model.shell(a).inv_m
+    }
+
+    /// Whether the state just stepped to leaves the domain, is not finite,
+    /// or has T_surface past a threshold it had not reached: an event inside
+    /// the step, to be located rather than stepped over.
+    fn crosses_event(&self, s: &PathState) -> bool {
+        if !(s.a > self.plan.model.a_min && s.v.is_finite()) {
+            return true;
+        }
+        let Some(th) = self.thermal() else {
+            return false;
+        };
+        let ts = th.surface_temperature(&s.temps);
+        (!s.reached[MELTING] && ts >= th.mat.tm)
+            || self
+                .plan
+                .scene
+                .output
+                .t_ign
+                .is_some_and(|thr| !s.reached[IGNITION] && ts >= thr)
+    }
+
     /// Dissipated power of the isothermal model (W): a^2 |v| 2 int s dr/r.
     fn iso_dissipation(&self, f: &Forces<f64>, a: f64, v: f64) -> f64 {
         let mass = 1.0 / self.plan.model.shell(a).inv_m;
@@ -221,6 +259,8 @@ impl<'p> PorePath<'p> {
                 let v = (s.v + f0.drift(s.v) * hr + f0.noise * dw).coulomb(f0.friction * hr);
                 s.a += s.v * hr;
                 s.work += -4.0 * PI * old.0 * old.0 * old.1 * p0 * hr;
+                // Stratonovich: the velocity at the step's midpoint.
+                s.noise_work += self.wall_mass(old.0) * f0.noise * 0.5 * (old.1 + v) * dw;
                 if matches!(self.model, PathModel::Isothermal) {
                     s.heat += self.iso_dissipation(&f0, old.0, old.1) * hr;
                 }
@@ -236,6 +276,7 @@ impl<'p> PorePath<'p> {
                 let v = w.coulomb(f0.friction * hr) / (1.0 + f0.damping * hr);
                 s.a += v * hr;
                 s.work += -4.0 * PI * old.0 * old.0 * v * p0 * hr;
+                s.noise_work += self.wall_mass(old.0) * f0.noise * 0.5 * (old.1 + v) * dw;
                 // Heating at the new (damped) velocity: the step's motion.
                 match self.model {
                     PathModel::Isothermal => {
@@ -255,10 +296,19 @@ impl<'p> PorePath<'p> {
                 let v_pred = (s.v + f0.drift(s.v) * hr + f0.noise * dw).coulomb(f0.friction * hr);
                 let a_pred = s.a + s.v * hr;
                 if a_pred <= self.plan.model.a_min {
-                    // Outside the domain: end the path with the predictor.
+                    // Outside the domain, where the rates are singular: end
+                    // with the Euler step, which the collapse interpolates.
                     s.a = a_pred;
                     s.v = v_pred;
                     s.pred = (a_pred, v_pred);
+                    s.work += -4.0 * PI * old.0 * old.0 * old.1 * p0 * hr;
+                    s.noise_work += self.wall_mass(old.0) * f0.noise * 0.5 * (old.1 + v_pred) * dw;
+                    if matches!(self.model, PathModel::Isothermal) {
+                        s.heat += self.iso_dissipation(&f0, old.0, old.1) * hr;
+                    }
+                    for (t, r) in s.temps.iter_mut().zip(&heat0) {
+                        *t += r * hr;
+                    }
                     s.scratch[0] = heat0;
                     return;
                 }
@@ -280,6 +330,9 @@ impl<'p> PorePath<'p> {
                 s.a += 0.5 * (s.v + v_pred) * hr;
                 s.work +=
                     -2.0 * PI * (old.0 * old.0 * old.1 * p0 + a_pred * a_pred * v_pred * p1) * hr;
+                let gain =
+                    0.5 * (self.wall_mass(old.0) * f0.noise + self.wall_mass(a_pred) * f1.noise);
+                s.noise_work += gain * 0.5 * (old.1 + v) * dw;
                 if matches!(self.model, PathModel::Isothermal) {
                     s.heat += 0.5
                         * (self.iso_dissipation(&f0, old.0, old.1)
@@ -336,7 +389,8 @@ impl<'p> PorePath<'p> {
             Var::Heat => self.heat(s),
             Var::Kinetic => self.kinetic(s),
             Var::Work => s.work,
-            Var::Balance => s.work - self.kinetic(s) - self.heat(s),
+            Var::NoiseWork => s.noise_work,
+            Var::Balance => s.work + s.noise_work - self.kinetic(s) - self.heat(s),
             Var::Steps => s.counts.accepted as f64,
             Var::Rejected => s.counts.rejected as f64,
             _ => self.plan.model.observe(s.a, s.v, p, var),
@@ -427,19 +481,23 @@ impl<'p> PorePath<'p> {
         let plan = self.plan;
         let a_min = plan.model.a_min;
         if s.a <= a_min {
-            // The step's end state is outside the domain (1/a terms): a
-            // collapsed path keeps the temperatures, work and kinetic
-            // energy of its last state inside it, so the balance and
-            // T_surface state the stopping point a > a_min.
-            s.impact = kinetic_energy(&plan.model, before.a, before.v);
-            s.work = before.work;
-            s.heat = before.heat;
-            s.temps.copy_from_slice(&before.temps);
+            // The path stops at the crossing a = a_min (MODEL.md): its
+            // temperatures and energies there, linear in a within the step,
+            // which the caller has refined until it is short.
             let frac = ((before.a - a_min) / (before.a - s.a)).clamp(0.0, 1.0);
+            let at = |x0: f64, x1: f64| x0 + frac * (x1 - x0);
+            let v = at(before.v, s.v);
+            s.work = at(before.work, s.work);
+            s.noise_work = at(before.noise_work, s.noise_work);
+            s.heat = at(before.heat, s.heat);
+            for (x, x0) in s.temps.iter_mut().zip(&before.temps) {
+                *x = at(*x0, *x);
+            }
+            s.impact = kinetic_energy(&plan.model, a_min, v);
+            self.temperature_events(path, s, t, frac * h, rec);
             rec.event(path, COLLAPSE, t + frac * h);
             s.alive = false;
-            // Frozen at the collapse radius: T_surface is the value
-            // reached there, the stopping criterion of the model.
+            // Frozen at the collapse radius, with the impact energy kept.
             s.a = a_min;
             s.v = 0.0;
             return Ok(false);
@@ -468,6 +526,7 @@ impl<'p> PorePath<'p> {
             v: 0.0,
             temps: vec![plan.scene.physics.t0; n],
             work: 0.0,
+            noise_work: 0.0,
             heat: 0.0,
             alive: true,
             impact: 0.0,
@@ -485,6 +544,7 @@ impl<'p> PorePath<'p> {
             a: s.a,
             v: s.v,
             work: 0.0,
+            noise_work: 0.0,
             heat: 0.0,
             temps: s.temps.clone(),
         };
@@ -507,7 +567,8 @@ impl<'p> PorePath<'p> {
                     0.0
                 };
                 let (p0, p1) = (seg.load.at(t), seg.load.at(t + seg.h));
-                if let Some(tol) = tol {
+                if let Some(mut tol) = tol {
+                    tol.locate_level = noise.refine_levels().max(tol.max_level);
                     committed.save(&s);
                     let mut refiner = noise.refiner(seg.h);
                     let mut counts = s.counts;
@@ -521,6 +582,7 @@ impl<'p> PorePath<'p> {
                         tol,
                         rec,
                         failure: None,
+                        locate: false,
                     };
                     adaptive::walk(&mut st, t, seg.h, &tol, &mut refiner, 0, &mut counts);
                     let failure = st.failure.take();
@@ -533,8 +595,40 @@ impl<'p> PorePath<'p> {
                 }
                 committed.save(&s);
                 self.full_step(&mut s, t, seg.h, dw, p0, p1);
-                s.counts.accepted += 1;
-                self.settle(path, &mut s, &committed, t, seg.h, rec)?;
+                if !self.crosses_event(&s) {
+                    s.counts.accepted += 1;
+                    self.settle(path, &mut s, &committed, t, seg.h, rec)?;
+                    continue;
+                }
+                // An event inside the step: halve it on the same Brownian
+                // path until the crossing step is 2^-levels of it.
+                let locate = Tolerance {
+                    rtol: 1.0,
+                    atol: 1.0,
+                    tau: seg.h,
+                    max_level: 0,
+                    locate_level: noise.refine_levels(),
+                };
+                let mut refiner = noise.refiner(seg.h);
+                let mut counts = s.counts;
+                let mut st = PathStepper {
+                    pp: self,
+                    path,
+                    s: &mut s,
+                    committed: std::mem::take(&mut committed),
+                    load: seg.load,
+                    tol: locate,
+                    rec,
+                    failure: None,
+                    locate: true,
+                };
+                adaptive::walk(&mut st, t, seg.h, &locate, &mut refiner, 1, &mut counts);
+                let failure = st.failure.take();
+                committed = st.committed;
+                if let Some(e) = failure {
+                    return Err(e);
+                }
+                s.counts = counts;
             }
             if let Some(k) = seg.record {
                 self.record(path, &s, k, rec)?;

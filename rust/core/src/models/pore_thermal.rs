@@ -14,7 +14,18 @@
 //!
 //! Cells are uniform in xi = ln(m + m_s), m_s = a_min^3: the heating rate
 //! falls like (a^3 + m)^-2, so the hot layer at the surface (m ~ a^3) stays
-//! resolved down to the collapse radius.
+//! resolved down to the collapse radius. This field is second order in N.
+//!
+//! The default field (`Discretization::Nodes`) is high order instead. With no
+//! conduction every material point heats on its own, so the temperatures at
+//! the 4-point Gauss-Legendre nodes of panels uniform in xi follow the
+//! pointwise ODE exactly, and only the integrals are approximated, by the
+//! nodes' quadrature (weights omega_j in m):
+//!   w_j = omega_j / (a^3 + m_j),  u_j = omega_j / (a^3 + m_j)^2,
+//!   dT_j/dt = [2 Y_j a^2 |a'| / (a^3 + m_j) + 12 eta_j a^4 a'^2 / (a^3 + m_j)^2] / (rho Cv).
+//! The same sums give the heat, so the balance still closes exactly in the
+//! semi-discrete system. One more node sits on the pore surface (m = 0,
+//! weight 0): T_surface is its temperature, not an extrapolation.
 
 use super::Forces;
 use super::SecondOrder;
@@ -131,22 +142,94 @@ impl FieldNoise {
     }
 }
 
-/// The shell discretisation: N cells between m = 0 and m = V.
+/// How the temperature field across the shell is discretised.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Discretization {
+    /// Temperatures at Gauss-Legendre nodes (4 per panel) plus the surface:
+    /// high order in the number of points.
+    #[default]
+    Nodes,
+    /// Piecewise-constant temperature per Lagrangian cell: second order.
+    Cells,
+}
+
+/// Gauss-Legendre abscissae and weights of 4 points on [-1, 1].
+const GL4: [(f64, f64); 4] = [
+    (-0.861_136_311_594_052_6, 0.347_854_845_137_453_9),
+    (-0.339_981_043_584_856_3, 0.652_145_154_862_546_1),
+    (0.339_981_043_584_856_3, 0.652_145_154_862_546_1),
+    (0.861_136_311_594_052_6, 0.347_854_845_137_453_9),
+];
+
+/// Points per Gauss-Legendre panel.
+pub const PANEL: usize = 4;
+
+/// The shell discretisation between m = 0 and m = V: N cells, or the nodes
+/// of N / 4 panels and the surface.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cells {
-    /// Cell edges m_0 = 0 < ... < m_N = V (m^3).
+    pub kind: Discretization,
+    /// Cell (or panel) edges m_0 = 0 < ... < m_N = V (m^3).
     pub edges: Vec<f64>,
-    /// Cell volumes dm_i (m^3, per 4 pi / 3).
+    /// Cell volumes dm_i, or node weights omega_j (m^3, per 4 pi / 3); the
+    /// surface node weighs 0.
     pub dm: Vec<f64>,
-    /// Centres in m (m^3): midpoints in xi.
+    /// Points in m (m^3): cell midpoints in xi, or the nodes (m = 0 first).
     pub centres: Vec<f64>,
     /// Initial radius of each cell centre, (a0^3 + m)^(1/3) (m).
     pub r0: Vec<f64>,
     /// m_s (m^3): the offset of the grid coordinate xi = ln(m + m_s).
     pub m_s: f64,
+    /// Width of a panel in xi (nodes only).
+    pub dxi: f64,
 }
 
 impl Cells {
+    /// `n` cells, or (nodes) n rounded up to whole panels, plus the surface.
+    pub fn with(kind: Discretization, n: usize, vol: f64, a0: f64, a_min: f64) -> Self {
+        match kind {
+            Discretization::Cells => Self::new(n, vol, a0, a_min),
+            Discretization::Nodes => Self::nodes(n.div_ceil(PANEL), vol, a0, a_min),
+        }
+    }
+
+    /// The surface and 4 Gauss-Legendre nodes in each of `panels` panels
+    /// uniform in xi = ln(m + m_s); dm/dxi = m + m_s.
+    pub fn nodes(panels: usize, vol: f64, a0: f64, a_min: f64) -> Self {
+        let m_s = a_min * a_min * a_min;
+        let span = Real::ln_1p(vol / m_s);
+        let dxi = span / panels as f64;
+        let edges: Vec<f64> = (0..=panels)
+            .map(|j| {
+                if j == panels {
+                    vol
+                } else {
+                    m_s * Real::exp_m1(dxi * j as f64)
+                }
+            })
+            .collect();
+        let (mut centres, mut dm) = (vec![0.0], vec![0.0]);
+        for p in 0..panels {
+            for (x, w) in GL4 {
+                let xi = dxi * (p as f64 + 0.5 * (1.0 + x));
+                let m = m_s * Real::exp_m1(xi);
+                centres.push(m);
+                dm.push(0.5 * dxi * w * (m + m_s));
+            }
+        }
+        let r0 = centres.iter().map(|m| cbrt(a0 * a0 * a0 + m)).collect();
+        Cells {
+            kind: Discretization::Nodes,
+            edges,
+            dm,
+            centres,
+            r0,
+            m_s,
+            dxi,
+        }
+    }
+
     pub fn new(n: usize, vol: f64, a0: f64, a_min: f64) -> Self {
         let m_s = a_min * a_min * a_min;
         let span = Real::ln_1p(vol / m_s);
@@ -164,11 +247,13 @@ impl Cells {
             .collect();
         let r0 = centres.iter().map(|m| cbrt(a0 * a0 * a0 + m)).collect();
         Cells {
+            kind: Discretization::Cells,
             edges,
             dm,
             centres,
             r0,
             m_s,
+            dxi: span / n as f64,
         }
     }
 
@@ -203,7 +288,7 @@ impl PoreThermal {
         vol: f64,
         a0: f64,
         a_min: f64,
-        shells: usize,
+        field: (Discretization, usize),
         noise: FieldNoise,
     ) -> Self {
         PoreThermal {
@@ -212,7 +297,7 @@ impl PoreThermal {
             vol,
             a0,
             a_min,
-            cells: Cells::new(shells, vol, a0, a_min),
+            cells: Cells::with(field.0, field.1, vol, a0, a_min),
             noise,
             bare: PoreIso::new(
                 mat.rho,
@@ -237,6 +322,133 @@ impl PoreThermal {
         temps: &[f64],
         heating: &mut Vec<f64>,
     ) -> Forces<f64> {
+        let (fric, visc, fd) = match self.cells.kind {
+            Discretization::Cells => self.cell_sums(a, v, temps, heating),
+            Discretization::Nodes => self.node_sums(a, v, temps, heating),
+        };
+        let shell = self.bare.shell(a);
+        let base = self.bare.forces(a, v, p);
+        let gain = match self.noise {
+            FieldNoise::None => 0.0,
+            FieldNoise::Constant { sigma, white } => structure(white, sigma, a, shell.ln_ba),
+            FieldNoise::DraftFd {
+                c_fd,
+                sigma_m,
+                white,
+            } => structure(
+                white,
+                Real::sqrt(c_fd * fd + sigma_m * sigma_m),
+                a,
+                shell.ln_ba,
+            ),
+            // gamma / (16 pi a^4) = sum eta_i u_i
+            FieldNoise::Fdt { theta } => Real::sqrt(2.0 * theta * visc / std::f64::consts::PI),
+        };
+        Forces {
+            accel: base.accel,
+            // 4 a^2 v sum eta_i u_i over rho a (1 - a/b)
+            damping: 4.0 * a * a * visc * shell.inv_m,
+            friction: (2.0 / 3.0) * fric * shell.inv_m,
+            noise: -gain * shell.inv_m,
+        }
+    }
+
+    /// The field's sums at a nodal field: (sum Y_j w_j, sum eta_j u_j,
+    /// int 2 T eta dr (K Pa s m)), heating rates into `heating`.
+    fn node_sums(&self, a: f64, v: f64, temps: &[f64], heating: &mut Vec<f64>) -> (f64, f64, f64) {
+        let a3 = a * a * a;
+        let (mut fric, mut visc, mut fd) = (0.0, 0.0, 0.0);
+        let rc = 1.0 / (self.mat.rho * self.mat.cv);
+        let a2v = a * a * v.abs();
+        let draft = matches!(self.noise, FieldNoise::DraftFd { .. });
+        heating.clear();
+        let n = temps.len();
+        for c in (0..n).step_by(WIDTH) {
+            let k = WIDTH.min(n - c);
+            let mut tt = [self.mat.tm; WIDTH];
+            tt[..k].copy_from_slice(&temps[c..c + k]);
+            let eta = self.mat.viscosity_lanes(Lanes::new(tt)).to_array();
+            for j in 0..k {
+                let (m, w) = (self.cells.centres[c + j], self.cells.dm[c + j]);
+                let q = 1.0 / (a3 + m);
+                let y = self.mat.yield_stress(tt[j]);
+                fric += y * w * q;
+                visc += eta[j] * w * q * q;
+                heating.push((2.0 * y * a2v * q + 12.0 * eta[j] * a2v * a2v * q * q) * rc);
+                if draft {
+                    // dr = dm / (3 r^2)
+                    let r = cbrt(a3 + m);
+                    fd += 2.0 * tt[j] * eta[j] * w / (3.0 * r * r);
+                }
+            }
+        }
+        // Y(T) has a kink at Tm: a panel across the melt front is split there
+        // (on the panel's cubic T) so the quadrature keeps its order.
+        for (p, tp) in temps[1..].chunks_exact(PANEL).enumerate() {
+            let hot = tp.iter().filter(|&&t| t >= self.mat.tm).count();
+            let (lo, hi) = (cubic(tp, -1.0), cubic(tp, 1.0));
+            let ends = usize::from(lo >= self.mat.tm) + usize::from(hi >= self.mat.tm);
+            if hot + ends == 0 || hot + ends == PANEL + 2 {
+                continue;
+            }
+            let first = 1 + p * PANEL;
+            let nodal: f64 = (0..PANEL)
+                .map(|k| {
+                    let (m, w) = (self.cells.centres[first + k], self.cells.dm[first + k]);
+                    self.mat.yield_stress(tp[k]) * w / (a3 + m)
+                })
+                .sum();
+            fric += self.split_panel(p, tp, a3) - nodal;
+        }
+        (fric, visc, fd)
+    }
+
+    /// int Y(T) dm / (a^3 + m) over panel `p` with the nodes' temperatures
+    /// `tp` (K), T the cubic through them, cut at every crossing of Tm.
+    fn split_panel(&self, p: usize, tp: &[f64], a3: f64) -> f64 {
+        let lagrange = |x: f64| cubic(tp, x);
+        let tm = self.mat.tm;
+        let f = |x: f64| lagrange(x) - tm;
+        // Crossings between the panel ends and the nodes, by bisection.
+        let mut cuts = vec![-1.0];
+        let samples = [-1.0, GL4[0].0, GL4[1].0, GL4[2].0, GL4[3].0, 1.0];
+        for w in samples.windows(2) {
+            let (mut lo, mut hi) = (w[0], w[1]);
+            let flo = f(lo);
+            if (flo < 0.0) == (f(hi) < 0.0) {
+                continue;
+            }
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if (f(mid) < 0.0) == (flo < 0.0) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            cuts.push(0.5 * (lo + hi));
+        }
+        cuts.push(1.0);
+        let dxi = self.cells.dxi;
+        let mut sum = 0.0;
+        for c in cuts.windows(2) {
+            let (u, w) = (c[0], c[1]);
+            if w <= u || f(0.5 * (u + w)) >= 0.0 {
+                continue; // melted: Y = 0
+            }
+            for (x, wt) in GL4 {
+                let xx = 0.5 * (u + w) + 0.5 * (w - u) * x;
+                let xi = dxi * (p as f64 + 0.5 * (1.0 + xx));
+                let m = self.cells.m_s * Real::exp_m1(xi);
+                let dm = 0.25 * (w - u) * dxi * wt * (m + self.cells.m_s);
+                sum += self.mat.yield_stress(lagrange(xx)) * dm / (a3 + m);
+            }
+        }
+        sum
+    }
+
+    /// The same sums at piecewise-constant cells (exact cell integrals).
+    fn cell_sums(&self, a: f64, v: f64, temps: &[f64], heating: &mut Vec<f64>) -> (f64, f64, f64) {
         let a3 = a * a * a;
         let (mut fric, mut visc, mut fd) = (0.0, 0.0, 0.0);
         let rc = 1.0 / (self.mat.rho * self.mat.cv);
@@ -273,31 +485,7 @@ impl PoreThermal {
                 }
             }
         }
-        let shell = self.bare.shell(a);
-        let base = self.bare.forces(a, v, p);
-        let gain = match self.noise {
-            FieldNoise::None => 0.0,
-            FieldNoise::Constant { sigma, white } => structure(white, sigma, a, shell.ln_ba),
-            FieldNoise::DraftFd {
-                c_fd,
-                sigma_m,
-                white,
-            } => structure(
-                white,
-                Real::sqrt(c_fd * fd + sigma_m * sigma_m),
-                a,
-                shell.ln_ba,
-            ),
-            // gamma / (16 pi a^4) = sum eta_i u_i
-            FieldNoise::Fdt { theta } => Real::sqrt(2.0 * theta * visc / std::f64::consts::PI),
-        };
-        Forces {
-            accel: base.accel,
-            // 4 a^2 v sum eta_i u_i over rho a (1 - a/b)
-            damping: 4.0 * a * a * visc * shell.inv_m,
-            friction: (2.0 / 3.0) * fric * shell.inv_m,
-            noise: -gain * shell.inv_m,
-        }
+        (fric, visc, fd)
     }
 
     /// Heat stored in the cells (J per pore): 4 pi / 3 sum rho Cv (T_i - T0) dm_i.
@@ -317,7 +505,11 @@ impl PoreThermal {
 
     /// Pore-surface temperature (K): the two innermost cells extrapolated
     /// linearly in xi to the surface, half a cell inside the first centre.
+    /// At nodes, the surface node's own temperature.
     pub fn surface_temperature(&self, temps: &[f64]) -> f64 {
+        if self.cells.kind == Discretization::Nodes {
+            return temps.first().copied().unwrap_or(self.t0);
+        }
         match temps {
             [] => self.t0,
             [t] => *t,
@@ -340,6 +532,21 @@ impl PoreThermal {
         let f = (temps[i] - hot) / (temps[i] - temps[i + 1]);
         r(i) + f * (r(i + 1) - r(i))
     }
+}
+
+/// The cubic through a panel's 4 nodal values `tp` at GL abscissa x in [-1, 1].
+fn cubic(tp: &[f64], x: f64) -> f64 {
+    let mut t = 0.0;
+    for (k, &(xk, _)) in GL4.iter().enumerate() {
+        let mut l = 1.0;
+        for (j, &(xj, _)) in GL4.iter().enumerate() {
+            if j != k {
+                l *= (x - xj) / (xk - xj);
+            }
+        }
+        t += l * tp[k];
+    }
+    t
 }
 
 /// x^(1/3) with the crate's kernel (the same bits on every machine).
@@ -373,7 +580,15 @@ mod tests {
     #[test]
     fn uniform_temperature_gives_the_closed_forms() {
         let (a0, vol) = (1e-6, 1e-18 / 0.3);
-        let m = PoreThermal::new(hmx(), 300.0, vol, a0, 1e-8, 48, FieldNoise::None);
+        let m = PoreThermal::new(
+            hmx(),
+            300.0,
+            vol,
+            a0,
+            1e-8,
+            (Discretization::Cells, 48),
+            FieldNoise::None,
+        );
         let iso = PoreIso::new(
             1903.0,
             hmx().yield_stress(300.0),
@@ -405,7 +620,15 @@ mod tests {
         // sum_i rho Cv dT_i/dt dm_i / 3 = -a^2 v 2 int s dr/r (per 4 pi), at
         // any temperatures: the discrete energy balance.
         let (a0, vol) = (1e-6, 1e-18 / 0.3);
-        let m = PoreThermal::new(hmx(), 300.0, vol, a0, 1e-8, 32, FieldNoise::None);
+        let m = PoreThermal::new(
+            hmx(),
+            300.0,
+            vol,
+            a0,
+            1e-8,
+            (Discretization::Cells, 32),
+            FieldNoise::None,
+        );
         let temps: Vec<f64> = (0..32).map(|i| 300.0 + 400.0 / (1.0 + i as f64)).collect();
         let (a, v) = (4e-7, -150.0);
         let mut heating = Vec::new();

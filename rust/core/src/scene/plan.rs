@@ -245,6 +245,7 @@ fn adaptive_tolerance(
         atol: s.atol.unwrap_or(1e-3 * rtol * a0),
         tau: base,
         max_level,
+        locate_level: max_level,
     }))
 }
 
@@ -604,7 +605,7 @@ fn choose_variant(scene: &Scene, model: &PoreIso, noise: &Noise, grid: &Grid) ->
             model.vol,
             model.a0,
             model.a_min,
-            shells,
+            (scene.physics.discretization, shells),
             field,
         );
         let closed = mat.eta_m == 0.0 && noise_free && p_min >= 0.0;
@@ -853,6 +854,11 @@ impl Plan {
         let mut implied = Vec::new();
         if matches!(variant, Variant::ThermalShells | Variant::ThermalClosedForm) {
             implied.extend([Var::Work, Var::Balance]);
+            // The random stress works on the wall: without it the balance
+            // would read as an energy error.
+            if !choice.noise_free {
+                implied.push(Var::NoiseWork);
+            }
         }
         if adaptive.is_some() {
             implied.extend([Var::Steps, Var::Rejected]);

@@ -2,6 +2,7 @@
 //! Parsing checks keys and types; `validate` checks values; `plan` decides
 //! what the scene needs.
 
+pub use crate::models::pore_thermal::Discretization;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::collections::BTreeMap;
 
@@ -152,9 +153,13 @@ pub struct Physics {
     /// Temperature shells: Y(T), eta(T) and adiabatic heating per shell.
     #[serde(default)]
     pub thermal: bool,
-    /// Lagrangian shells of the thermal variant.
+    /// Lagrangian shells of the thermal variant: cells, or nodal points
+    /// (rounded up to whole 4-point panels, plus the surface node).
     #[serde(default = "default_shells")]
     pub shells: u32,
+    /// The temperature field: Gauss-Legendre "nodes" (high order) or "cells".
+    #[serde(default)]
+    pub discretization: Discretization,
     #[serde(default)]
     pub inertia: Inertia,
     /// Initial (and, isothermal, constant) temperature (K).
@@ -167,6 +172,7 @@ impl Default for Physics {
         Physics {
             thermal: false,
             shells: default_shells(),
+            discretization: Discretization::default(),
             inertia: Inertia::Yes,
             t0: room_temperature(),
         }
@@ -511,7 +517,11 @@ pub enum Var {
     /// Work done by the applied pressure on the pore (J per pore).
     #[serde(rename = "work")]
     Work,
-    /// Energy balance residual work - kinetic - heat (J per pore).
+    /// Work of the random stress on the pore wall, a Stratonovich integral
+    /// (J per pore).
+    #[serde(rename = "noise_work")]
+    NoiseWork,
+    /// Energy balance residual work + noise_work - kinetic - heat (J per pore).
     #[serde(rename = "balance")]
     Balance,
     /// Steps the path has taken so far (accepted ones).
@@ -523,7 +533,7 @@ pub enum Var {
 }
 
 impl Var {
-    pub const ALL: [Var; 15] = [
+    pub const ALL: [Var; 16] = [
         Var::A,
         Var::V,
         Var::Alpha,
@@ -536,6 +546,7 @@ impl Var {
         Var::Heat,
         Var::Kinetic,
         Var::Work,
+        Var::NoiseWork,
         Var::Balance,
         Var::Steps,
         Var::Rejected,
@@ -555,6 +566,7 @@ impl Var {
             Var::Heat => "heat",
             Var::Kinetic => "kinetic",
             Var::Work => "work",
+            Var::NoiseWork => "noise_work",
             Var::Balance => "balance",
             Var::Steps => "steps",
             Var::Rejected => "rejected",
@@ -568,7 +580,10 @@ impl Var {
 
     /// Needs per-path energy accounting.
     pub fn is_energy(self) -> bool {
-        matches!(self, Var::Heat | Var::Kinetic | Var::Work | Var::Balance)
+        matches!(
+            self,
+            Var::Heat | Var::Kinetic | Var::Work | Var::NoiseWork | Var::Balance
+        )
     }
 }
 

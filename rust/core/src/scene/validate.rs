@@ -59,7 +59,7 @@ fn material(m: &Material) -> Result<()> {
         ("material.eta", m.eta, "Pa s", false),
         ("material.Y1", m.y1, "Pa", false),
         ("material.Tm", m.tm, "K", true),
-        ("material.eta_m", m.eta_m, "Pa s", true),
+        ("material.eta_m", m.eta_m, "Pa s", false),
         ("material.B", m.b, "K", false),
         ("material.cv", m.cv, "J/(kg K)", true),
     ];

@@ -8,8 +8,10 @@
 //! breakpoints exactly, and after an accepted step the next one doubles
 //! (while aligned) when the error leaves room.
 //!
-//! A step that ends at or below the collapse radius counts as rejected until
-//! the finest level: collapse is located to within `dt_min`.
+//! A step that ends at or below the collapse radius (or that a stepper
+//! marks as crossing an event, by an infinite error) counts as rejected down
+//! to `locate_level`, which may lie below `dt_min`: events are located on
+//! the same Brownian path, not stepped over.
 
 use super::{Scheme, State};
 use crate::brownian::tree::Refiner;
@@ -31,8 +33,11 @@ pub struct Tolerance {
     /// Velocity errors count as the displacement they make over tau (s), so
     /// atol / tau is the absolute tolerance on v (m/s). tau is the base step.
     pub tau: f64,
-    /// Finest level: steps never go below base / 2^max_level.
+    /// Finest level: steps never go below base / 2^max_level for accuracy.
     pub max_level: u32,
+    /// Finest level for a step that leaves the domain or crosses an event
+    /// (infinite error), >= max_level: events are located below dt_min.
+    pub locate_level: u32,
 }
 
 /// Steps of a path or a run.
@@ -99,7 +104,12 @@ pub fn walk(
         let ts = t + i as f64 * h;
         let n = refiner.node(l, i);
         let e = stepper.attempt(ts, h, n.dw, h * (n.area + 0.5 * n.dw));
-        if e > 1.0 && l < tol.max_level {
+        let deepest = if e.is_infinite() {
+            tol.locate_level.max(tol.max_level)
+        } else {
+            tol.max_level
+        };
+        if e > 1.0 && l < deepest {
             counts.rejected += 1;
             l += 1;
             i *= 2;
@@ -115,6 +125,11 @@ pub fn walk(
         i += 1;
         if i == 1u64 << l {
             return true;
+        }
+        // Below dt_min only to locate an event: back up as soon as aligned.
+        while l > tol.max_level && i % 2 == 0 {
+            l -= 1;
+            i /= 2;
         }
         let mut grown = e * GROWTH;
         while l > 0 && i % 2 == 0 && grown < GROW_BELOW {
