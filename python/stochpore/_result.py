@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import polars as pl
 
 if TYPE_CHECKING:
@@ -20,6 +22,48 @@ UNITS = {
     "p": "Pa", "q": "Pa", "f": "Pa", "W_p": "Pa", "lambda": "1/s", "angle": "rad",
     **{f"sigma_{c}": "Pa" for c in ("xx", "yy", "zz", "yz", "xz", "xy")},
 }
+
+# The physical domain of the variables that have one: a plotted band is clipped to
+# it (a mean - std below a = 0 is no radius a path can have).
+DOMAIN: dict[str, tuple[float, float]] = {
+    "a": (0.0, math.inf), "b": (0.0, math.inf), "alpha": (1.0, math.inf),
+    "porosity": (0.0, 1.0), "T_surface": (0.0, math.inf), "T_max": (0.0, math.inf),
+    "hotspot_radius": (0.0, math.inf), "heat": (0.0, math.inf), "kinetic": (0.0, math.inf),
+    "steps": (0.0, math.inf), "rejected": (0.0, math.inf),
+    # flow model
+    "q": (0.0, math.inf), "lambda": (0.0, math.inf), "kappa": (0.0, math.inf),
+    "eps_p_eq": (0.0, math.inf), "angle": (0.0, math.pi),
+}
+
+# SI prefixes for axis labels; only units that read well with one get scaled.
+_PREFIXES = {-15: "f", -12: "p", -9: "n", -6: "µ", -3: "m", 0: "", 3: "k", 6: "M", 9: "G",
+             12: "T"}
+_SCALED = {"m", "s", "Pa", "J"}
+
+
+def unit_scale(unit: str, values: Any, largest: int = 12) -> tuple[float, str]:
+    """(factor, label) that shows ``values`` (in ``unit``) as numbers from 1 to 1000
+    with an SI prefix: 2e-6 m -> (1e6, "µm"). Units without a natural prefix (K,
+    m/s, -) are left as they are; ``largest`` caps the prefix (3 for time: no ks)."""
+    if unit not in _SCALED:
+        return 1.0, unit
+    x = np.asarray(values, dtype=float)
+    x = np.abs(x[np.isfinite(x)])
+    top = float(x.max()) if x.size else 0.0
+    if top == 0.0:
+        return 1.0, unit
+    k = int(math.floor(math.log10(top) / 3)) * 3
+    k = max(min(k, largest), min(_PREFIXES))
+    return 10.0 ** -k, f"{_PREFIXES[k]}{unit}"
+
+
+def _nan_to_null(frame: pl.DataFrame) -> pl.DataFrame:
+    """Empty cells (n = 0, an event no path reached, a statistic that needs spread)
+    as null, as polars users expect, rather than NaN."""
+    floats = [c for c, t in frame.schema.items() if t in (pl.Float64, pl.Float32)]
+    if not floats or frame.height == 0:
+        return frame
+    return frame.with_columns(pl.col(floats).fill_nan(None))
 
 
 def _frame(columns: dict[str, Any], schema: dict[str, Any]) -> pl.DataFrame:
@@ -39,13 +83,14 @@ class Result:
         (std/sqrt(n)),
         ``skew`` (g1), ``kurt`` (excess, g2), ``min``, ``max``, and one column per
         requested quantile named ``q`` + percent: q05, q50, q95, q02.5, q99.9.
-        Values are in the variable's SI unit. Undefined statistics are NaN.
+        Values are in the variable's SI unit. Undefined statistics (no path in the
+        cell, or no spread for skew and kurt) are null.
     events : polars.DataFrame
         One row per (t, event): ``count`` and ``fraction`` of the ``n`` paths that
         reached the event by t, and the binomial standard error ``sem``; then the
         hitting time (s) among the paths that reached it by t: ``t_hit_mean``,
         ``t_hit_std``, ``t_hit_sem`` and the quantile columns ``t_hit_q05``, ...
-        (NaN while no path has). Events: ``collapse`` (a <= collapse * a0), and for
+        (null while no path has). Events: ``collapse`` (a <= collapse * a0), and for
         thermal scenes ``melting`` (T_surface >= Tm) and ``ignition`` (T_surface >=
         ``output.T_ign``, when given).
     paths : polars.DataFrame
@@ -54,7 +99,7 @@ class Result:
         With ``[output] histogram_bins > 0``: per (t, variable) one row per bin with
         ``bin_lo, bin_hi`` (the variable's unit), ``count``, ``density`` (count/(n
         width), 1/unit) and its binomial ``sem``; plus a row below the range
-        (bin_lo = -inf) and one above (bin_hi = inf) whose density is NaN.
+        (bin_lo = -inf) and one above (bin_hi = inf) whose density is null.
     work : polars.DataFrame
         Flow scenes with ``[output] work_windows``: per window and output time t >= w,
         ``t``, ``window`` (s), ``n``, ``p_neg`` (the fraction of paths whose plastic
@@ -80,15 +125,17 @@ class Result:
         (the bound on sem) and ``met`` (bool), at the stop. Empty otherwise.
     """
 
-    def __init__(self, raw: dict[str, Any]) -> None:
+    def __init__(self, raw: dict[str, Any], scene: str | None = None) -> None:
+        #: The scene's name (built-in name or file stem), for titles; None if unnamed.
+        self.scene: str | None = scene
         self.plan: dict[str, Any] = raw["plan"]
-        self.moments: pl.DataFrame = _frame(raw["moments"], {"t": pl.Float64})
-        self.events: pl.DataFrame = _frame(
+        self.moments: pl.DataFrame = _nan_to_null(_frame(raw["moments"], {"t": pl.Float64}))
+        self.events: pl.DataFrame = _nan_to_null(_frame(
             raw["events"],
             {"t": pl.Float64, "event": pl.String, "count": pl.UInt64, "n": pl.UInt64,
              "fraction": pl.Float64, "sem": pl.Float64, "t_hit_mean": pl.Float64,
              "t_hit_std": pl.Float64, "t_hit_sem": pl.Float64},
-        )
+        ))
         self.paths: pl.DataFrame = _frame(
             raw["paths"],
             {"path": pl.UInt64, "t": pl.Float64, "variable": pl.String, "value": pl.Float64},
@@ -102,16 +149,16 @@ class Result:
         if target.height:
             target = target.with_columns(pl.col("met").cast(pl.Boolean))
         self.target: pl.DataFrame = target
-        self.work: pl.DataFrame = _frame(raw.get("work", {}), {"t": pl.Float64})
-        self.histograms: pl.DataFrame = _frame(
+        self.work: pl.DataFrame = _nan_to_null(_frame(raw.get("work", {}), {"t": pl.Float64}))
+        self.histograms: pl.DataFrame = _nan_to_null(_frame(
             raw["histograms"],
             {"t": pl.Float64, "variable": pl.String, "bin_lo": pl.Float64,
              "bin_hi": pl.Float64, "count": pl.UInt64, "density": pl.Float64,
              "sem": pl.Float64},
-        )
-        self.profile_table: pl.DataFrame = _frame(
+        ))
+        self.profile_table: pl.DataFrame = _nan_to_null(_frame(
             raw.get("profiles", {}), {"t": pl.Float64, "shell": pl.UInt64}
-        )
+        ))
 
     def profiles(self, t: float) -> pl.DataFrame:
         """The temperature profile T(r) at output time ``t`` (s): one row per
@@ -209,8 +256,10 @@ class Result:
         band: tuple[str, str] | None = None,
         paths: bool = True,
     ) -> Axes:
-        """Plot one variable against time: the mean, a +-1 std band, a quantile
-        band (default: the outermost requested quantiles) and the sampled paths."""
+        """Plot one variable against time: the mean, a +-1 std band (clipped to the
+        variable's physical domain, e.g. a >= 0, 0 <= porosity <= 1), a quantile band
+        (default: the outermost requested quantiles) and the sampled paths. Axes are
+        in readable units (ns, µm, GPa, ...); the title names the scene."""
         import matplotlib.pyplot as plt
 
         if variable not in self.variables:
@@ -218,26 +267,43 @@ class Result:
         if ax is None:
             _, ax = plt.subplots(figsize=(7, 4))
         m = self.moments.filter(pl.col("variable") == variable).sort("t")
-        # Pore runs last nanoseconds; flow scenes are on laboratory time scales.
-        scale, tunit = (1.0, "s") if self.plan.get("model") == "flow" else (1e9, "ns")
-        t = m["t"].to_numpy() * scale
+        t_raw = m["t"].to_numpy()
+        tscale, tunit = unit_scale("s", t_raw, largest=0)
+        t = t_raw * tscale
         mean, std = m["mean"].to_numpy(), m["std"].to_numpy()
-        ax.fill_between(t, mean - std, mean + std, alpha=0.25, color="C0", label="mean ± std")
+        lo_dom, hi_dom = DOMAIN.get(variable, (-math.inf, math.inf))
+        lower = np.clip(mean - std, lo_dom, hi_dom)
+        upper = np.clip(mean + std, lo_dom, hi_dom)
+        clipped = bool(np.any(lower > mean - std) | np.any(upper < mean + std))
         qs = self.quantile_columns
         band = band or ((qs[0], qs[-1]) if len(qs) >= 2 else None)
+        sp = (self.paths.filter(pl.col("variable") == variable)
+              if paths and self.paths.height else None)
+        shown = [mean, lower, upper]
+        if band is not None:
+            shown += [m[band[0]].to_numpy(), m[band[1]].to_numpy()]
+        if sp is not None:
+            shown.append(sp["value"].to_numpy())
+        unit = UNITS.get(variable, "")
+        yscale, yunit = unit_scale(unit, np.concatenate(shown))
+        label = "mean ± std" + (" (clipped to the domain)" if clipped else "")
+        ax.fill_between(t, lower * yscale, upper * yscale, alpha=0.25, color="C0", label=label)
         if band is not None:
             lo, hi = band
-            ax.plot(t, m[lo].to_numpy(), "--", color="C1", lw=1)
-            ax.plot(t, m[hi].to_numpy(), "--", color="C1", lw=1, label=f"{lo}-{hi}")
-        if paths and self.paths.height:
-            sp = self.paths.filter(pl.col("variable") == variable)
+            ax.plot(t, m[lo].to_numpy() * yscale, "--", color="C1", lw=1)
+            ax.plot(t, m[hi].to_numpy() * yscale, "--", color="C1", lw=1, label=f"{lo}-{hi}")
+        if sp is not None:
             for i, (_, g) in enumerate(sp.group_by("path", maintain_order=True)):
                 g = g.sort("t")
-                ax.plot(g["t"].to_numpy() * scale, g["value"].to_numpy(), color="0.4", lw=0.6,
-                        label="sample paths" if i == 0 else None)
-        ax.plot(t, mean, color="C0", lw=2, label="mean")
+                ax.plot(g["t"].to_numpy() * tscale, g["value"].to_numpy() * yscale,
+                        color="0.4", lw=0.6, label="sample paths" if i == 0 else None)
+        ax.plot(t, mean * yscale, color="C0", lw=2, label="mean")
         ax.set_xlabel(f"t ({tunit})")
-        ax.set_ylabel(f"{variable} ({UNITS.get(variable, '')})")
+        ax.set_ylabel(f"{variable} ({yunit})" if yunit else variable)
+        ax.ticklabel_format(axis="y", useOffset=False)
+        n = self.stop.get("paths") or self.plan.get("paths")
+        name = self.scene or self.plan.get("variant", "run")
+        ax.set_title(f"{name}: {variable}, {n} paths" if n else f"{name}: {variable}")
         ax.legend(loc="best", fontsize="small")
         return ax
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 
-from . import _native
+from . import _args, _native
 from ._result import Result
 from ._scene import Scene
 from .errors import SceneError
@@ -14,10 +14,27 @@ def as_scene(scene: Scene | str | os.PathLike[str]) -> Scene:
     """A Scene, from a Scene, a scene file path or a built-in scene name."""
     if isinstance(scene, Scene):
         return scene
+    if not isinstance(scene, (str, os.PathLike)):
+        raise SceneError(f"scene = {scene!r}: must be a Scene, a scene file path or a "
+                         f"built-in scene name ({', '.join(n for n, _ in _native.builtin_scenes())}),"
+                         f" not {type(scene).__name__}")
     spec = os.fspath(scene)
     # As in the CLI: an existing path, or anything that looks like one, is a file.
     looks_like_file = os.path.exists(spec) or spec.endswith(".toml") or os.sep in spec
     return Scene.load(spec) if looks_like_file else Scene.builtin(spec)
+
+
+def fit_samples(scene: Scene, paths: int | None) -> tuple[Scene, str | None]:
+    """The scene with ``output.sample_paths`` capped at ``paths`` (a run of fewer
+    paths than the scene samples records every path it has), and a note saying so."""
+    if paths is None:
+        return scene, None
+    d = scene.to_dict()
+    sampled = int(d.get("output", {}).get("sample_paths", 0))
+    if sampled <= paths:
+        return scene, None
+    note = f"output.sample_paths = {sampled} exceeds paths = {paths}: capped at {paths}"
+    return scene.replace(output={"sample_paths": paths}), note
 
 
 def run(
@@ -53,7 +70,16 @@ def run(
 
     The GIL is released while the paths run; Ctrl-C raises KeyboardInterrupt.
     """
-    scene = as_scene(scene)
+    paths, seed, chunk = _args.paths(paths), _args.seed(seed), _args.chunk(chunk)
+    threads = _args.threads(threads)
+    checkpoint_every = _args.seconds("checkpoint_every", checkpoint_every)
+    resume = _args.flag("resume", resume)
+    if checkpoint is not None and not isinstance(checkpoint, (str, os.PathLike)):
+        raise SceneError(f"checkpoint = {checkpoint!r}: must be a file path (str or "
+                         f"os.PathLike) or None, not {type(checkpoint).__name__}")
+    if resume and checkpoint is None:
+        raise SceneError("resume = True: needs checkpoint = the file to resume from")
+    scene, note = fit_samples(as_scene(scene), paths)
     native = scene._native
     if isinstance(native, _native.NativeFlowScene):
         if checkpoint is not None or resume:
@@ -66,4 +92,7 @@ def run(
                           progress=progress,
                           checkpoint=None if checkpoint is None else os.fspath(checkpoint),
                           checkpoint_every=checkpoint_every, resume=resume)
-    return Result(raw)
+    res = Result(raw, scene=scene.name)
+    if note:
+        res.plan.setdefault("notes", []).append(note)
+    return res

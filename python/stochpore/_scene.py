@@ -3,10 +3,13 @@ ensemble and outputs. All quantities are SI (Pa, m, s, K, kg)."""
 
 from __future__ import annotations
 
+import math
 import os
+import re
+from pathlib import Path
 from typing import Any
 
-from . import _native
+from . import _args, _native
 
 _Native = _native.NativeScene | _native.NativeFlowScene
 
@@ -18,15 +21,56 @@ def _from_toml(text: str, origin: str) -> _Native:
     return _native.NativeScene.from_toml(text, origin)
 
 
+# A float literal outside strings: digits, a point, digits, not part of a key or a word.
+_FLOAT = re.compile(r"(?<![\w.\-])-?\d+\.\d+(?:[eE][+-]?\d+)?(?![\w.])")
+
+
+def format_float(x: float) -> str:
+    """The shortest text that reads back as ``x``, in exponent form outside
+    [1e-3, 1e6): 1e-12 -> "1.0e-12", 1.5e-9 -> "1.5e-9", 300.0 -> "300.0"."""
+    if x == 0.0 or not math.isfinite(x) or 1e-3 <= abs(x) < 1e6:
+        return repr(x)
+    for digits in range(17):
+        text = f"{x:.{digits}e}"
+        if float(text) == x:
+            break
+    mantissa, exp = text.split("e")
+    if "." not in mantissa:
+        mantissa += ".0"
+    return f"{mantissa}e{int(exp)}"
+
+
+def readable_floats(toml_text: str) -> str:
+    """TOML text with its float literals (``0.000000000001``) in readable form
+    (``1.0e-12``); strings are left alone."""
+    out = []
+    for line in toml_text.splitlines(keepends=True):
+        parts = line.split('"')
+        # Even parts lie outside double-quoted strings (the serializer escapes quotes
+        # inside them, and no float is written in a key).
+        for k in range(0, len(parts), 2):
+            parts[k] = _FLOAT.sub(lambda m: format_float(float(m.group(0))), parts[k])
+        out.append('"'.join(parts))
+    return "".join(out)
+
+
 class Scene:
     """A validated scene. Build one with :meth:`load`, :meth:`builtin`,
     :meth:`from_toml` or :meth:`from_dict`; invalid input raises
     :class:`stochpore.SceneError` naming the key and the value."""
 
-    __slots__ = ("_native",)
+    __slots__ = ("_native", "_name")
 
-    def __init__(self, native: _Native) -> None:
+    def __init__(self, native: _Native, name: str | None = None) -> None:
         self._native = native
+        # The built-in name or the file's stem: titles of plots. Not part of equality.
+        self._name = name
+
+    @property
+    def name(self) -> str | None:
+        """The built-in scene's name or the scene file's stem (None for a scene made
+        from a string or a dict)."""
+        return self._name
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Scene:
@@ -35,12 +79,12 @@ class Scene:
         if not os.path.exists(p):
             raise FileNotFoundError(f"{p}: no such scene file")
         with open(p, encoding="utf-8") as f:
-            return cls(_from_toml(f.read(), p))
+            return cls(_from_toml(f.read(), p), Path(p).stem)
 
     @classmethod
     def builtin(cls, name: str) -> Scene:
         """A scene shipped with the package (see :func:`stochpore.builtin_scenes`)."""
-        return cls(_from_toml(_native.builtin_scene_toml(name), name))
+        return cls(_from_toml(_native.builtin_scene_toml(name), name), name)
 
     @classmethod
     def from_toml(cls, text: str) -> Scene:
@@ -60,7 +104,13 @@ class Scene:
         return self._native.to_dict()
 
     def to_toml(self) -> str:
-        return self._native.to_toml()
+        """The scene as TOML text (defaults filled in), floats written readably
+        (``dt = 1.0e-12``, ``P = 1.0e9``); the text parses back to an equal scene."""
+        raw = self._native.to_toml()
+        text = readable_floats(raw)
+        if text != raw and _from_toml(text, "<to_toml>") != self._native:
+            return raw  # never trade exactness for looks
+        return text
 
     def plan(
         self,
@@ -71,7 +121,15 @@ class Scene:
     ) -> dict[str, Any]:
         """What a run of this scene would do: variant, solver, steps, memory (B),
         stability limits (s), static threshold (Pa)."""
-        return self._native.plan(paths=paths, seed=seed, threads=threads, chunk=chunk)
+        from ._run import fit_samples
+
+        paths = _args.paths(paths)
+        scene, note = fit_samples(self, paths)
+        plan = scene._native.plan(paths=paths, seed=_args.seed(seed),
+                                  threads=_args.threads(threads), chunk=_args.chunk(chunk))
+        if note:
+            plan.setdefault("notes", []).append(note)
+        return plan
 
     def replace(self, **sections: dict[str, Any]) -> Scene:
         """A copy with some keys changed, e.g. ``scene.replace(noise={"sigma0": 0.0})``.
@@ -88,7 +146,7 @@ class Scene:
                 d[name] = {**old, **keys}
             else:
                 d[name] = keys
-        return Scene.from_dict(d)
+        return Scene(Scene.from_dict(d)._native, self._name)
 
     def __eq__(self, other: object) -> bool:
         return (

@@ -111,8 +111,17 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    if args.paths < 1 or args.repeat < 1 or any(k < 1 for k in args.threads):
-        print("bench: --paths, --repeat and --threads must be positive", file=sys.stderr)
+    bad = [(f"--{name}", v) for name, v in (("paths", args.paths), ("repeat", args.repeat))
+           if v < 1] + [("--threads", k) for k in args.threads if k < 1]
+    if args.numpy_paths is not None and args.numpy_paths < 1:
+        bad.append(("--numpy-paths", args.numpy_paths))
+    if bad:
+        print("bench: " + "; ".join(f"{n} = {v}: must be a whole number >= 1" for n, v in bad),
+              file=sys.stderr)
+        return 2
+    if not 0 <= args.seed < 2**64:
+        print(f"bench: --seed = {args.seed}: must be a whole number from 0 to 2^64 - 1",
+              file=sys.stderr)
         return 2
     baseline = _load_baseline()
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import os
 from typing import Any
 
-from . import _native
+from . import _args, _native
 from ._run import as_scene
 from ._scene import Scene
 from .errors import SceneError
@@ -36,7 +36,7 @@ def fingerprint(scene: Scene | str | os.PathLike[str], seed: int | None = None) 
     native = as_scene(scene)._native
     if not isinstance(native, _native.NativeScene):
         raise SceneError('model = "flow" scenes do not checkpoint yet')
-    return _native.fingerprint(native, seed=seed)
+    return _native.fingerprint(native, seed=_args.seed(seed))
 
 
 def matches(path: str | os.PathLike[str], scene: Scene | str | os.PathLike[str],

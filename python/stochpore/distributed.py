@@ -19,9 +19,9 @@ from __future__ import annotations
 import os
 from typing import TYPE_CHECKING, Any
 
-from . import _native
+from . import _args, _native
 from ._result import Result
-from ._run import as_scene
+from ._run import as_scene, fit_samples
 from ._scene import Scene
 from .errors import SceneError
 
@@ -78,6 +78,7 @@ class Job:
         self.seed = seed
         self.threads = threads
         self.retries = retries
+        self.note: str | None = None
         plan = scene.plan(paths=paths, seed=seed)
         # What every native call is given, as a local run would be...
         self.requested = paths
@@ -153,7 +154,9 @@ class Job:
         raw["plan"] = self.scene.plan(paths=self.requested, seed=self.seed)
         raw["plan"]["tasks"] = len(self._chunks)
         raw["plan"]["task_paths"] = self.chunk
-        return Result(raw)
+        if self.note:
+            raw["plan"].setdefault("notes", []).append(self.note)
+        return Result(raw, scene=self.scene.name)
 
 
 def _client(client: Client | str) -> tuple[Client, bool]:
@@ -178,11 +181,17 @@ def submit(
     retries: int = 2,
 ) -> Job:
     """Start a distributed run without waiting; see :func:`run`."""
+    paths, seed = _args.paths(paths), _args.seed(seed)
+    threads = _args.count("threads", threads)
+    retries = _args.count("retries", retries, minimum=0)
+    if chunk is not None:
+        chunk = _args.count("chunk", chunk, default="about four tasks per worker")
     _require_dask()
     c, _ = _client(client)
-    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-        raise SceneError(f"threads = {threads!r}: must be >= 1 (engine threads per task)")
-    return Job(as_scene(scene), c, paths, seed, chunk, threads, retries)
+    sc, note = fit_samples(as_scene(scene), paths)
+    job = Job(sc, c, paths, seed, chunk, threads, retries)
+    job.note = note
+    return job
 
 
 def run(

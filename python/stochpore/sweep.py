@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import polars as pl
 
+from . import _args
 from ._result import Result
 from ._run import as_scene, run
 from ._scene import Scene
@@ -100,6 +101,7 @@ def sweep(
     bit for bit. Same seed for every point: common random numbers, so differences
     between points are not blurred by independent noise.
     """
+    paths, seed, threads = _args.paths(paths), _args.seed(seed), _args.threads(threads)
     if table not in TABLES:
         raise ValueError(f"sweep table = {table!r}: choose one of {', '.join(TABLES)}")
     points = scenes(scene, params)

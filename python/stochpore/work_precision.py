@@ -36,7 +36,8 @@ from typing import Any
 import numpy as np
 import polars as pl
 
-from ._run import run
+from . import _args
+from ._run import as_scene, run
 from ._scene import Scene
 
 COLUMNS = [
@@ -141,8 +142,12 @@ def work_precision(
     ``mean_rel`` / ``std_rel``, the weak errors relative to the reference mean
     and std. Adaptive rows are named ``METHOD-adaptive`` and carry ``rtol``.
     """
+    paths = _args.count("paths", paths, minimum=2)
+    seed = _args.seed(seed, default="seed 1")
+    seed = 1 if seed is None else seed
+    threads = _args.threads(threads)
     if not isinstance(scene, Scene):
-        scene = Scene.builtin(scene)
+        scene = as_scene(scene)
     d = scene.to_dict()
     t = float(t if t is not None else d["output"]["t_end"])
     dts = list(dts) if dts is not None else [d["solver"]["dt"] / 2**k for k in range(4)]
