@@ -2,9 +2,17 @@
 
 from __future__ import annotations
 
+import functools
+import json
+import os
+import shutil
 import signal
 import subprocess
+import sys
 import time
+from pathlib import Path
+
+import polars as pl
 
 
 def interrupt(proc: subprocess.Popen[str], after: float = 1.5) -> tuple[str, str, float]:
@@ -21,3 +29,36 @@ def interrupt(proc: subprocess.Popen[str], after: float = 1.5) -> tuple[str, str
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
+
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@functools.cache
+def rust_cli() -> Path:
+    """The Rust `stochpore` binary (rust/cli) for the end-to-end tests, built on first
+    use with `cargo build --release -p stochpore-cli` (a no-op when it is up to date), so
+    that a fresh clone runs these tests instead of skipping them and never tests a stale
+    binary. `STOCHPORE_RUST_BIN` names a prebuilt binary instead."""
+    given = os.environ.get("STOCHPORE_RUST_BIN")
+    if given:
+        assert Path(given).is_file(), f"STOCHPORE_RUST_BIN = {given}: no such file"
+        return Path(given)
+    cargo = shutil.which("cargo") or str(Path.home() / ".cargo" / "bin" / "cargo")
+    assert Path(cargo).is_file(), (
+        "cargo is needed to build the Rust CLI these tests run (or set STOCHPORE_RUST_BIN)")
+    meta = subprocess.run([cargo, "metadata", "--format-version", "1", "--no-deps"],
+                          cwd=REPO, capture_output=True, text=True, check=True)
+    target = Path(json.loads(meta.stdout)["target_directory"])
+    build = subprocess.run([cargo, "build", "--release", "-p", "stochpore-cli"], cwd=REPO,
+                           capture_output=True, text=True, stdin=subprocess.DEVNULL)
+    assert build.returncode == 0, f"cargo build --release -p stochpore-cli:\n{build.stderr}"
+    exe = target / "release" / ("stochpore.exe" if sys.platform == "win32" else "stochpore")
+    assert exe.is_file(), f"{exe}: not there after cargo build"
+    return exe
+
+
+def nan_to_null(frame: pl.DataFrame) -> pl.DataFrame:
+    """A table written by the CLI (NaN in empty cells) as the Python API shows it (null)."""
+    floats = [c for c, t in frame.schema.items() if t == pl.Float64]
+    return frame.with_columns(pl.col(floats).fill_nan(None)) if floats else frame

@@ -11,6 +11,7 @@ import sys
 import polars as pl
 import pytest
 import stochpore
+from _helpers import rust_cli
 from stochpore import work_precision
 from stochpore.errors import SceneError
 from stochpore.work_precision import COLUMNS, speedup
@@ -134,9 +135,7 @@ def test_cli_bench_work_precision(tmp_path: os.PathLike[str]) -> None:
 
 
 def test_rust_cli_bench_runs_the_python_report() -> None:
-    binary = os.path.join(os.path.dirname(__file__), "..", "target", "release", "stochpore")
-    if not os.path.exists(binary):
-        pytest.skip("the release CLI is not built")
+    binary = str(rust_cli())
     env = {**os.environ, "STOCHPORE_PYTHON": sys.executable}
     r = subprocess.run([binary, "bench", "work-precision", "--help"], capture_output=True,
                        text=True, env=env, timeout=60)

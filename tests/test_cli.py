@@ -1,7 +1,8 @@
 """The `stochpore` command line end to end, run as a subprocess: the console
-script that the wheel installs and, when it has been built, the Rust binary at
-target/release/stochpore. Both must print the same plan and write the same
-tables as the Python API, which runs the same engine."""
+script that the wheel installs (which runs the CLI in process, `_native.cli`) and
+the Rust binary of rust/cli, built by the tests if need be (`_helpers.rust_cli`).
+Both must print the same plan and write the same tables as the Python API, which
+runs the same engine."""
 
 from __future__ import annotations
 
@@ -16,12 +17,11 @@ from typing import Any
 import polars as pl
 import pytest
 import stochpore
-from _helpers import interrupt
+from _helpers import interrupt, nan_to_null, rust_cli
 from polars.testing import assert_frame_equal
 from stochpore import Scene
 
 REPO = Path(__file__).resolve().parents[1]
-RUST_BIN = REPO / "target" / "release" / "stochpore"
 SECTIONS = {
     "model", "material", "geometry", "loading", "physics", "noise", "solver", "ensemble",
     "output",
@@ -42,9 +42,7 @@ def console_script() -> str:
 @pytest.fixture(scope="module", params=["console", "rust"])
 def cli(request) -> list[str]:
     if request.param == "rust":
-        if not RUST_BIN.is_file():
-            pytest.skip(f"{RUST_BIN} not built")
-        return [str(RUST_BIN)]
+        return [str(rust_cli())]
     return [console_script()]
 
 
@@ -73,13 +71,10 @@ def py_result() -> stochpore.Result:
 
 def read_json_table(cols: dict[str, list[Any]], like: pl.DataFrame) -> pl.DataFrame:
     """A JSON column dict as a frame with `like`'s column order and dtypes
-    (JSON has no NaN: null stands for it)."""
+    (JSON has no NaN: null stands for it, as in the Python API's tables)."""
     assert set(cols) == set(like.columns)
-    frame = pl.DataFrame({c: cols[c] for c in like.columns},
-                         schema={c: like.schema[c] for c in like.columns})
-    return frame.with_columns(
-        pl.col(c).fill_null(float("nan")) for c, t in like.schema.items() if t == pl.Float64
-    )
+    return pl.DataFrame({c: cols[c] for c in like.columns},
+                        schema={c: like.schema[c] for c in like.columns})
 
 
 # ---------------------------------------------------------------- listing
@@ -199,10 +194,10 @@ def test_run_csv_matches_python(cli: list[str], tmp_path: Path,
     assert not (tmp_path / "iso.paths.csv").exists()  # iso-bench samples no paths
     m = pl.read_csv(out)
     assert m.columns == py_result.moments.columns
-    assert_frame_equal(m.cast(py_result.moments.schema), py_result.moments,
+    assert_frame_equal(nan_to_null(m.cast(py_result.moments.schema)), py_result.moments,
                        rel_tol=1e-12, abs_tol=0.0)
     e = pl.read_csv(tmp_path / "iso.events.csv")
-    assert_frame_equal(e.cast(py_result.events.schema), py_result.events,
+    assert_frame_equal(nan_to_null(e.cast(py_result.events.schema)), py_result.events,
                        rel_tol=1e-12, abs_tol=0.0)
 
 
@@ -214,8 +209,8 @@ def test_run_parquet_matches_python(cli: list[str], tmp_path: Path,
     e = pl.read_parquet(tmp_path / "iso.events.parquet")
     assert m.columns == py_result.moments.columns
     # Exact: the same engine and the same binary doubles.
-    assert m.cast(py_result.moments.schema).equals(py_result.moments)
-    assert e.cast(py_result.events.schema).equals(py_result.events)
+    assert nan_to_null(m.cast(py_result.moments.schema)).equals(py_result.moments)
+    assert nan_to_null(e.cast(py_result.events.schema)).equals(py_result.events)
 
 
 def test_run_parquet_with_sampled_paths(cli: list[str], tmp_path: Path) -> None:
@@ -266,7 +261,7 @@ def test_run_seed_and_paths_overrides(cli: list[str], tmp_path: Path,
                                       py_result: stochpore.Result) -> None:
     sh(cli, "run", "iso-bench", "--paths", PATHS, "--seed", 2, "--threads", 1, "--quiet",
        "--out", tmp_path / "s2.parquet")
-    s2 = pl.read_parquet(tmp_path / "s2.parquet").cast(py_result.moments.schema)
+    s2 = nan_to_null(pl.read_parquet(tmp_path / "s2.parquet").cast(py_result.moments.schema))
     assert not s2.equals(py_result.moments)
     want = stochpore.run("iso-bench", paths=PATHS, seed=2, threads=1, progress=False)
     assert s2.equals(want.moments)

@@ -28,7 +28,6 @@ rust/core/tests/oracles.rs); Perzyna with tiny eta_v (flow_hard.rs).
 from __future__ import annotations
 
 import math
-import time
 from functools import cache
 from typing import Any
 
@@ -271,14 +270,11 @@ def test_long_horizon_inviscid_energy_is_conserved():
     so work = kinetic exactly. A second-order scheme's energy error grows at most
     like t h^2: relative residual <= omega t (omega h)^2 (a unit constant per
     radian). Halving h divides it by 4 at every output time (truncation error,
-    not an instability); V is conserved at every output; and the 1-path run of
-    1e6 steps is fast."""
+    not an instability); and V is conserved at every output. (Its speed is the
+    benchmarks' business, not a test's.)"""
     p0 = 1e6
-    start = time.perf_counter()
     res = run(cyclic_scene("heun", H_LONG, 0.0, 0.0, p0), progress=False)
-    elapsed = time.perf_counter() - start
     assert res.plan["steps"] >= 1_000_000 and res.plan["paths"] == 1
-    assert elapsed < 5.0, elapsed  # measured ~0.1 s in release
     a = series(res, "a")
     # the pore ratchets inwards (the v^2 term) but stays open: a real long run
     assert 0.3 * A0 < a.min() < 0.9 * A0 and res.events["count"].max() == 0

@@ -19,14 +19,25 @@ PATHS = 2000
 DT_IMPLICIT = 1.0e-11  # s
 DT_HEUN = 1.0e-13  # s
 HMX = stochpore.Scene.builtin("hmx-step")
-# rust/core/tests/implicit.rs measured the noise-free error of a at first order,
-# |a err| <= C h with C = 1e-6 m/s (9.7e-18 m at h = 1e-11 s).
-DET_ERROR_PER_STEP = 1.0e-6  # m/s
 
 
-def run(method: str, dt: float) -> stochpore.Result:
+def run(method: str, dt: float, noise: bool = True) -> stochpore.Result:
     sc = HMX.replace(solver={"method": method, "dt": dt})
+    if not noise:
+        sc = sc.replace(noise={"kind": "none"})
     return stochpore.run(sc, paths=PATHS, threads=THREADS, progress=False)
+
+
+def deterministic_error(dt: float) -> np.ndarray:
+    """The noise-free error of implicit's a at step dt, per output time (m), against
+    the oracle of Heun (deterministic order 2) at DT_HEUN, one path each. Implicit is
+    first order, so its error at dt is about twice its change from dt to dt / 2: the
+    bound takes the larger of the direct difference and that estimate."""
+    def a(method: str, h: float) -> np.ndarray:
+        return cells(run(method, h, noise=False), "a")["mean"].to_numpy()
+
+    oracle, coarse, fine = a("heun", DT_HEUN), a("implicit", dt), a("implicit", dt / 2)
+    return np.maximum(np.abs(coarse - oracle), 2.0 * np.abs(coarse - fine))
 
 
 def cells(res: stochpore.Result, var: str) -> pl.DataFrame:
@@ -74,7 +85,7 @@ def test_mean_and_spread_of_a_agree_with_heun(runs):
     a0 = HMX.to_dict()["geometry"]["a0"]
     y = imp.plan["material"]["Y"]
     sigma0 = HMX.to_dict()["noise"]["sigma0"]
-    # Bias allowance of the implicit run: the noise-free O(h) error measured in Rust,
+    # Bias allowance of the implicit run: its noise-free O(h) error (measured here),
     # plus the Coulomb projection of a noise-dominated step impulse w (spread
     # g sqrt(h) >> mean): E coulomb(w, c) = E w (1 - sqrt(2/pi) c / sd(w)) to first
     # order, with c / sd(w) = friction h / (g sqrt(h)) = Y sqrt(h) / sigma0 for uniform
@@ -82,7 +93,7 @@ def test_mean_and_spread_of_a_agree_with_heun(runs):
     # O(sqrt(h)) while lambda h >> 1, and about 0.03 standard errors here.
     frac = math.sqrt(2.0 / math.pi) * y * math.sqrt(DT_IMPLICIT) / sigma0
     disp = np.abs(a0 - ch["mean"].to_numpy())
-    bias = DET_ERROR_PER_STEP * DT_IMPLICIT + frac * disp
+    bias = deterministic_error(DT_IMPLICIT) + frac * disp
     diff = np.abs(ci["mean"].to_numpy() - ch["mean"].to_numpy())
     sem = np.hypot(ci["sem"].to_numpy(), ch["sem"].to_numpy())
     assert disp[-1] > 5.0 * sem[-1], "the creep is not resolved by the ensemble"

@@ -15,9 +15,9 @@ def as_scene(scene: Scene | str | os.PathLike[str]) -> Scene:
     if isinstance(scene, Scene):
         return scene
     if not isinstance(scene, (str, os.PathLike)):
+        names = ", ".join(n for n, _ in _native.builtin_scenes())
         raise SceneError(f"scene = {scene!r}: must be a Scene, a scene file path or a "
-                         f"built-in scene name ({', '.join(n for n, _ in _native.builtin_scenes())}),"
-                         f" not {type(scene).__name__}")
+                         f"built-in scene name ({names}), not {type(scene).__name__}")
     spec = os.fspath(scene)
     # As in the CLI: an existing path, or anything that looks like one, is a file.
     looks_like_file = os.path.exists(spec) or spec.endswith(".toml") or os.sep in spec

@@ -1,7 +1,13 @@
 //! Measured convergence orders of the flow-rule solvers against the orders
-//! they declare (`FlowMethod::strong_order`, `FlowMethod::weak_order`, as the
-//! plan reports them): |measured - declared| <= 0.15 with the fit's standard
-//! error <= 0.1, one test per (solver, strong | weak).
+//! theory gives them (literal values, each with its reason below):
+//! |measured - theory| <= 3 SE + 0.05 with the fit's standard error SE <= 0.1, one test
+//! per (solver, strong | weak); and the plan must declare that same value.
+//!
+//! Theory (Kloeden and Platen, Numerical Solution of SDEs, 1992): Euler-
+//! Maruyama is strong order 1 when the noise is additive (the Milstein
+//! correction vanishes, 10.3) and 1/2 otherwise (10.2.2); weak order 1 (14.1).
+//! The drift-implicit Euler step has the same orders (12.2, 15.4): the
+//! implicitness changes stability, not the truncation order.
 //!
 //! The flow runner draws its normals from the sequential stream, so a new dt
 //! is a new Brownian path there. These tests drive the public step functions
@@ -198,9 +204,11 @@ fn fit(h: &[f64], e: &[(f64, f64)]) -> (f64, f64) {
     (order, birge / sxx.sqrt())
 }
 
-fn check(what: &str, (order, se): (f64, f64), declared: f64, h: &[f64], e: &[(f64, f64)]) {
+/// The measured order against `theory`: within 3 standard errors of the fit
+/// plus 0.05 for what is left of the pre-asymptotic range at these steps.
+fn check(what: &str, (order, se): (f64, f64), theory: f64, h: &[f64], e: &[(f64, f64)]) {
     eprintln!(
-        "ORDER {what}: {order:.3} +- {se:.3} (declared {declared}); h {:.3e}..{:.3e}, errors {:?}",
+        "ORDER {what}: {order:.3} +- {se:.3} (theory {theory}); h {:.3e}..{:.3e}, errors {:?}",
         h[0],
         h[h.len() - 1],
         e.iter()
@@ -216,8 +224,8 @@ fn check(what: &str, (order, se): (f64, f64), declared: f64, h: &[f64], e: &[(f6
     }
     assert!(se <= 0.1, "{what}: order not resolved ({order} +- {se})");
     assert!(
-        (order - declared).abs() <= 0.15,
-        "{what}: measured {order} +- {se} vs declared {declared}"
+        (order - theory).abs() <= 3.0 * se + 0.05,
+        "{what}: measured {order} +- {se} vs theory {theory}"
     );
 }
 
@@ -225,15 +233,26 @@ fn steps_h(lo: u32, hi: u32) -> Vec<f64> {
     (lo..hi).map(|j| T_END / f64::from(1u32 << j)).collect()
 }
 
+/// Strong order of Euler-Maruyama and drift-implicit Euler with additive
+/// noise (Kloeden and Platen 10.3, 12.2).
+const STRONG_ADDITIVE: f64 = 1.0;
+/// ... and with state-dependent, non-commutative noise (10.2.2).
+const STRONG_MULTIPLICATIVE: f64 = 0.5;
+/// Weak order of both (14.1, 15.4).
+const WEAK: f64 = 1.0;
+
 fn strong_test(method: &str, lo: u32, hi: u32, paths: u64) {
     let p = case(method, SIGMA_STRONG);
     assert!(p.additive_noise());
-    strong_fit(&p, method, lo, hi, paths);
+    strong_fit(&p, method, lo, hi, paths, STRONG_ADDITIVE);
 }
 
-fn strong_fit(p: &FlowPlan, method: &str, lo: u32, hi: u32, paths: u64) {
+fn strong_fit(p: &FlowPlan, method: &str, lo: u32, hi: u32, paths: u64, theory: f64) {
     let declared = p.info(1).strong_order;
-    assert_eq!(declared, p.method.strong_order(p.additive_noise()));
+    assert_eq!(
+        declared, theory,
+        "flow {method}: the plan's declared strong order"
+    );
     let r = runs(p, lo, hi, paths);
     let h = steps_h(lo, hi);
     let e: Vec<(f64, f64)> = r
@@ -249,7 +268,7 @@ fn strong_fit(p: &FlowPlan, method: &str, lo: u32, hi: u32, paths: u64) {
         .collect();
     let noise = p.model.noise.map(|n| n.structure);
     let what = format!("flow {method} strong eps_p ({noise:?} noise)");
-    check(&what, fit(&h, &e), declared, &h, &e);
+    check(&what, fit(&h, &e), theory, &h, &e);
 }
 
 /// A scalar of the final state.
@@ -258,6 +277,10 @@ type Observable = fn(&State) -> f64;
 fn weak_test(method: &str, lo: u32, hi: u32, paths: u64) {
     let p = case(method, SIGMA_WEAK);
     let declared = p.info(1).weak_order;
+    assert_eq!(
+        declared, WEAK,
+        "flow {method}: the plan's declared weak order"
+    );
     let r = runs(&p, lo, hi, paths);
     let h = steps_h(lo, hi);
     let observables: [(&str, Observable); 2] = [
@@ -272,7 +295,7 @@ fn weak_test(method: &str, lo: u32, hi: u32, paths: u64) {
             check(
                 &format!("flow {method} weak {moment}({name})"),
                 fit(&h, &ek),
-                declared,
+                WEAK,
                 &h,
                 &ek,
             );
@@ -314,14 +337,14 @@ const SIGMA_STATE: f64 = 1e-3;
 fn flow_euler_strong_state_dependent_noise() {
     let p = case_with("euler", SIGMA_STATE, "normal_plane");
     assert!(!p.additive_noise());
-    strong_fit(&p, "euler", 4, 9, 256);
+    strong_fit(&p, "euler", 4, 9, 256, STRONG_MULTIPLICATIVE);
 }
 
 #[test]
 fn flow_implicit_strong_state_dependent_noise() {
     let p = case_with("implicit", SIGMA_STATE, "normal_plane");
     assert!(!p.additive_noise());
-    strong_fit(&p, "implicit", 4, 9, 256);
+    strong_fit(&p, "implicit", 4, 9, 256, STRONG_MULTIPLICATIVE);
 }
 
 /// Levels 6-10 (64 to 1024 steps over 1 s): at 8-32 steps the relaxation

@@ -309,8 +309,18 @@ fn plan_accepts_implicit_above_the_explicit_limit_only() {
         );
         let info = pl.info(1);
         assert_eq!(info.solver, Method::Implicit);
-        // Dry friction under noise caps every scheme at strong order 1/2.
-        assert_eq!(info.strong_order, Implicit::STRONG_ORDER.min(0.5));
+        // hmx-step has dry friction (Y > 0) under noise: v crosses 0 again and
+        // again, and each crossing is a Moreau step of a set-valued (maximal
+        // monotone) term, whose time-stepping error is O(h^1/2) pathwise and
+        // O(h) in law (in general: Bastien and Schatzman, ESAIM: M2AN 36
+        // (2002), implicit Euler for inclusions with uniqueness; measured on a noisy pulse in tests/test_hard_cases.py). So the plan
+        // must declare the literal orders 1/2 (strong) and 1 (weak), whatever
+        // the scheme's own order on smooth problems.
+        assert_eq!(
+            (info.strong_order, info.weak_order),
+            (0.5, 1.0),
+            "declared orders of implicit with dry friction under noise"
+        );
         assert_eq!(
             serde_json::to_value(info.solver).unwrap(),
             serde_json::json!("implicit")

@@ -149,7 +149,10 @@ fn conversion_message(path: &str, value: Option<&Bound<'_, PyAny>>, inner: &str)
             "must be a number, string, bool, list or dict",
         ),
         ("dict keys must have type str", "must have string keys"),
-        ("str or dict for enum", "must be a string (one of the names the key takes)"),
+        (
+            "str or dict for enum",
+            "must be a string (one of the names the key takes)",
+        ),
     ]
     .iter()
     .find(|(pat, _)| inner.contains(pat))
