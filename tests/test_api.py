@@ -396,7 +396,9 @@ def test_plot(sampled: stochpore.Result) -> None:
         # mean + two quantile lines + two sampled paths
         assert len(lines) >= 5
         mean = sampled.moments.filter(pl.col("variable") == "a").sort("t")["mean"].to_numpy()
-        assert any(np.array_equal(line.get_ydata(), mean) for line in lines)
+        # in µm (tests/test_newcomer.py checks the units, band and title)
+        assert any(np.allclose(line.get_ydata(), mean * 1e6, rtol=1e-15, atol=0)
+                   for line in lines)
         ax2 = sampled.plot("v", ax=ax)
         assert ax2 is ax
         with pytest.raises(ValueError, match="not recorded"):
