@@ -274,3 +274,21 @@ def test_results_know_their_scene(tmp_path) -> None:
     assert Scene.load(f).name == "my-run"
     assert run(Scene.load(f), paths=64).scene == "my-run"
     assert Scene.from_toml(SHORT.to_toml()).name is None
+
+
+# ---------------------------------------------------------------- quickstart
+
+
+def test_quickstart_names_the_time_it_reports(tmp_path) -> None:
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "examples" / "quickstart.py"
+    r = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=300, stdin=subprocess.DEVNULL)
+    assert r.returncode == 0, r.stderr
+    line = next(ln for ln in r.stdout.splitlines() if ln.startswith("collapsed by"))
+    # iso-bench's output times are 0.03 ns apart: 0.99 ns is the nearest to 1 ns.
+    assert line.startswith("collapsed by t = 0.99 ns: "), line
+    assert (tmp_path / "iso-bench.png").is_file()
