@@ -11,7 +11,7 @@ use common::*;
 use stochpore_core::ensemble::{ColumnData, Tables};
 use stochpore_core::error::Error;
 use stochpore_core::scene::{Loading, Method, Noise, Spatial, Times};
-use stochpore_core::solvers::{Implicit, Scheme, State};
+use stochpore_core::solvers::{Implicit, State};
 use stochpore_core::{Overrides, Plan, Scene};
 
 // iso-bench's constants (rust/core/scenes/iso-bench.toml).
