@@ -9,6 +9,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import sysconfig
 import time
 from pathlib import Path
 
@@ -62,3 +63,15 @@ def nan_to_null(frame: pl.DataFrame) -> pl.DataFrame:
     """A table written by the CLI (NaN in empty cells) as the Python API shows it (null)."""
     floats = [c for c, t in frame.schema.items() if t == pl.Float64]
     return frame.with_columns(pl.col(floats).fill_nan(None)) if floats else frame
+
+
+def console_script() -> str:
+    """The `stochpore` console script of this interpreter's environment (beside it, so
+    that a venv that is not activated still finds its own), else the one on PATH."""
+    exe = "stochpore.exe" if sys.platform == "win32" else "stochpore"
+    beside = Path(sysconfig.get_path("scripts")) / exe
+    if beside.is_file():
+        return str(beside)
+    found = shutil.which("stochpore")
+    assert found, "the `stochpore` console script is not installed"
+    return found

@@ -7,17 +7,15 @@ runs the same engine."""
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 import sys
-import sysconfig
 from pathlib import Path
 from typing import Any
 
 import polars as pl
 import pytest
 import stochpore
-from _helpers import interrupt, nan_to_null, rust_cli
+from _helpers import console_script, interrupt, nan_to_null, rust_cli
 from polars.testing import assert_frame_equal
 from stochpore import Scene
 
@@ -27,16 +25,6 @@ SECTIONS = {
     "output",
 }
 PATHS = 500
-
-
-def console_script() -> str:
-    exe = "stochpore.exe" if sys.platform == "win32" else "stochpore"
-    beside = Path(sysconfig.get_path("scripts")) / exe
-    if beside.is_file():
-        return str(beside)
-    found = shutil.which("stochpore")
-    assert found, "the `stochpore` console script is not installed"
-    return found
 
 
 @pytest.fixture(scope="module", params=["console", "rust"])

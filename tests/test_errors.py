@@ -260,8 +260,11 @@ def test_run_threads_zero_is_scene_error():
 
 def test_run_paths_zero_is_scene_error():
     scene = stochpore.Scene.builtin("iso-bench")
-    with pytest.raises(stochpore.SceneError, match="ensemble.paths = 0"):
+    with pytest.raises(stochpore.SceneError, match=r"^paths = 0: must be a whole number >= 1"):
         stochpore.run(scene, paths=0, threads=1, progress=False)
+    # The scene file's own key says its name.
+    with pytest.raises(stochpore.SceneError, match="ensemble.paths = 0"):
+        scene.replace(ensemble={"paths": 0})
 
 
 CLI_BAD_ARGS = [

@@ -306,4 +306,4 @@ def test_result_plot_of_a_flow_variable():
     assert ax.get_xlabel() == "t (s)"
     assert ax.get_ylabel().startswith("eps_p_xy")
     ax = res.plot("q")
-    assert ax.get_ylabel() == "q (Pa)"
+    assert ax.get_ylabel() == "q (MPa)"  # scaled for reading

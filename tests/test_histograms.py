@@ -12,6 +12,7 @@ import numpy as np
 import polars as pl
 import pytest
 import stochpore
+from _helpers import console_script
 
 BASE = stochpore.Scene.builtin("iso-bench").to_dict()
 
@@ -120,7 +121,7 @@ def test_cli_writes_the_histogram_table(tmp_path: Path) -> None:
     p = tmp_path / "h.toml"
     p.write_text(scene(output={"histogram_bins": 8, "times": 5, "t_end": 2e-10}).to_toml(),
                  encoding="utf-8")
-    subprocess.run(["stochpore", "run", str(p), "--paths", "128", "--quiet",
+    subprocess.run([console_script(), "run", str(p), "--paths", "128", "--quiet",
                     "--out", str(tmp_path / "run.csv")], check=True)
     h = pl.read_csv(tmp_path / "run.histograms.csv")
     py = run(stochpore.Scene.load(p), paths=128).histograms
