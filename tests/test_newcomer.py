@@ -139,6 +139,9 @@ def test_bench_argument_errors(capsys: pytest.CaptureFixture[str]) -> None:
                                       "number"),
     ("noise", {"kind": 3}, "scene key `noise.kind` = 3 (int): must be a string"),
     ("solver", {"method": "rk4"}, "scene key `solver.method` = 'rk4': unknown variant `rk4`"),
+    ("physics", {"thermal": "yes"}, "scene key `physics.thermal` = 'yes' (str): must be true "
+                                    "or false"),
+    ("physics", {"thermal": 0}, "scene key `physics.thermal` = 0 (int): must be true or false"),
 ])
 def test_scene_dict_type_errors_name_key_and_value(section: str, keys: dict[str, Any],
                                                    want: str) -> None:

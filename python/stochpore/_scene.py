@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from . import _args, _native
+from .errors import SceneError
 
 _Native = _native.NativeScene | _native.NativeFlowScene
 
@@ -52,6 +53,24 @@ def readable_floats(toml_text: str) -> str:
             parts[k] = _FLOAT.sub(lambda m: format_float(float(m.group(0))), parts[k])
         out.append('"'.join(parts))
     return "".join(out)
+
+
+# The pore scene's bool keys (rust/core/src/scene/schema.rs). The dict converter
+# reads a bool by the value's truthiness ("yes" would be true); a TOML file refuses a
+# non-bool, and so does from_dict, here.
+_BOOL_KEYS = (("physics", "thermal"), ("solver", "adaptive"), ("solver", "richardson"),
+              ("output", "profiles"))
+
+
+def _check_bools(d: dict[str, Any]) -> None:
+    for section, key in _BOOL_KEYS:
+        keys = d.get(section)
+        if not isinstance(keys, dict) or key not in keys:
+            continue
+        v = keys[key]
+        if not (isinstance(v, bool) or type(v).__name__ == "bool_"):
+            raise SceneError(f"scene key `{section}.{key}` = {v!r} ({type(v).__name__}): "
+                             f"must be true or false")
 
 
 class Scene:
@@ -97,6 +116,7 @@ class Scene:
             raise TypeError(f"Scene.from_dict needs a dict, got {type(d).__name__}")
         if d.get("model") == "flow":
             return cls(_native.NativeFlowScene.from_dict(d))
+        _check_bools(d)
         return cls(_native.NativeScene.from_dict(d))
 
     def to_dict(self) -> dict[str, Any]:
