@@ -295,3 +295,17 @@ def test_quickstart_names_the_time_it_reports(tmp_path) -> None:
     # iso-bench's output times are 0.03 ns apart: 0.99 ns is the nearest to 1 ns.
     assert line.startswith("collapsed by t = 0.99 ns: "), line
     assert (tmp_path / "iso-bench.png").is_file()
+
+
+@pytest.mark.parametrize("module", ["flow_bench", "dist_bench"])
+def test_other_bench_argument_errors(module: str, capsys: pytest.CaptureFixture[str]) -> None:
+    import importlib
+
+    main = importlib.import_module(f"stochpore.{module}").main
+    with pytest.raises(SystemExit) as e:
+        main(["--paths", "-1"])
+    assert e.value.code == 2
+    assert "argument --paths: -1: must be a whole number >= 1" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["--repeat", "2.5"])
+    assert "argument --repeat: 2.5: must be a whole number >= 1" in capsys.readouterr().err

@@ -91,3 +91,23 @@ def flag(name: str, value: Any) -> bool:
     if isinstance(value, bool) or type(value).__name__ == "bool_":
         return bool(value)
     raise SceneError(f"{name} = {value!r}: must be True or False, not {type(value).__name__}")
+
+
+def cli_count(text: str) -> int:
+    """An argparse ``type`` for counts: ``--paths -1`` exits 2 with ``argument --paths:
+    -1: must be a whole number >= 1`` (and ``1e3`` counts as 1000)."""
+    import argparse
+
+    try:
+        value: Any = int(text)
+    except ValueError:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text}: must be a whole number >= 1") from None
+    try:
+        n = count("value", value)
+    except SceneError:
+        raise argparse.ArgumentTypeError(f"{text}: must be a whole number >= 1") from None
+    assert n is not None
+    return n

@@ -17,7 +17,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from . import _native
+from . import _args, _native
 from ._run import as_scene, run
 
 
@@ -35,10 +35,10 @@ def _best(fn, repeat: int) -> float:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", default="iso-bench")
-    ap.add_argument("--paths", type=int, nargs="+", default=[2048, 20_000])
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--chunk", type=int, default=None, help="paths per task")
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--paths", type=_args.cli_count, nargs="+", default=[2048, 20_000])
+    ap.add_argument("--workers", type=_args.cli_count, default=2)
+    ap.add_argument("--chunk", type=_args.cli_count, default=None, help="paths per task")
+    ap.add_argument("--repeat", type=_args.cli_count, default=3)
     args = ap.parse_args(argv)
 
     from distributed import Client, LocalCluster

@@ -21,7 +21,7 @@ from typing import Any
 
 import stochpore
 
-from . import flow_baseline
+from . import _args, flow_baseline
 
 
 def _best(fn: Any, repeat: int) -> float:
@@ -36,11 +36,11 @@ def _best(fn: Any, repeat: int) -> float:
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m stochpore.flow_bench", description=__doc__)
     ap.add_argument("--scene", default="j2-creep", help="built-in name or TOML path")
-    ap.add_argument("--paths", type=int, default=20000)
-    ap.add_argument("--numpy-paths", type=int, default=None,
+    ap.add_argument("--paths", type=_args.cli_count, default=20000)
+    ap.add_argument("--numpy-paths", type=_args.cli_count, default=None,
                     help="paths for the numpy run (default: --paths)")
-    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--threads", type=_args.cli_count, nargs="+", default=[1, 2])
+    ap.add_argument("--repeat", type=_args.cli_count, default=3)
     ap.add_argument("--json", action="store_true", help="print the figures as JSON")
     a = ap.parse_args(argv)
     scene = (stochpore.Scene.load(a.scene) if a.scene.endswith(".toml")
