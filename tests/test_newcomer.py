@@ -109,6 +109,8 @@ def test_sweep_and_work_precision_argument_errors() -> None:
 def test_checkpoint_and_distributed_argument_errors() -> None:
     with pytest.raises(SceneError, match="seed = -1"):
         stochpore.checkpoint.fingerprint(SHORT, seed=-1)
+    with pytest.raises(SceneError, match="path = 3: must be a checkpoint file path"):
+        stochpore.checkpoint.info(3)  # type: ignore[arg-type]
     # Checked before any cluster is needed.
     for kw, text in [({"paths": -1}, "paths = -1"), ({"seed": -1}, "seed = -1"),
                      ({"threads": 0}, "threads = 0"), ({"chunk": 0}, "chunk = 0"),

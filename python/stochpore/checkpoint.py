@@ -27,6 +27,9 @@ from .errors import SceneError
 
 def info(path: str | os.PathLike[str]) -> dict[str, Any]:
     """``{"paths": n, "fingerprint": hex, "format_version": v}`` of a checkpoint file."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise SceneError(f"path = {path!r}: must be a checkpoint file path (str or "
+                         f"os.PathLike), not {type(path).__name__}")
     return dict(_native.checkpoint_info(os.fspath(path)))
 
 
