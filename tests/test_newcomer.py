@@ -155,6 +155,8 @@ def test_scene_dict_type_errors_name_key_and_value(section: str, keys: dict[str,
 
 
 def test_scene_dict_must_be_a_dict() -> None:
+    with pytest.raises(SceneError, match=r"Scene.from_dict: d = \[1\]: must be a dict"):
+        Scene.from_dict([1])  # type: ignore[arg-type]
     with pytest.raises(SceneError, match=r"scene = \[1\]: must be a dict of sections"):
         stochpore._native.NativeScene.from_dict([1])  # type: ignore[arg-type]
 

@@ -113,7 +113,8 @@ class Scene:
     def from_dict(cls, d: dict[str, Any]) -> Scene:
         """A scene from a nested dict with the TOML file's layout."""
         if not isinstance(d, dict):
-            raise TypeError(f"Scene.from_dict needs a dict, got {type(d).__name__}")
+            raise SceneError(f"Scene.from_dict: d = {d!r}: must be a dict of sections (the "
+                             f"TOML file's layout), not {type(d).__name__}")
         if d.get("model") == "flow":
             return cls(_native.NativeFlowScene.from_dict(d))
         _check_bools(d)
@@ -128,9 +129,11 @@ class Scene:
         (``dt = 1.0e-12``, ``P = 1.0e9``); the text parses back to an equal scene."""
         raw = self._native.to_toml()
         text = readable_floats(raw)
-        if text != raw and _from_toml(text, "<to_toml>") != self._native:
-            return raw  # never trade exactness for looks
-        return text
+        try:
+            same = text == raw or _from_toml(text, "<to_toml>") == self._native
+        except ValueError:
+            same = False
+        return text if same else raw  # never trade exactness for looks
 
     def plan(
         self,
