@@ -19,7 +19,7 @@ from __future__ import annotations
 import os
 from typing import Any
 
-from . import _native
+from . import _args, _native
 from ._run import as_scene
 from ._scene import Scene
 from .errors import SceneError
@@ -27,6 +27,9 @@ from .errors import SceneError
 
 def info(path: str | os.PathLike[str]) -> dict[str, Any]:
     """``{"paths": n, "fingerprint": hex, "format_version": v}`` of a checkpoint file."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise SceneError(f"path = {path!r}: must be a checkpoint file path (str or "
+                         f"os.PathLike), not {type(path).__name__}")
     return dict(_native.checkpoint_info(os.fspath(path)))
 
 
@@ -36,7 +39,7 @@ def fingerprint(scene: Scene | str | os.PathLike[str], seed: int | None = None) 
     native = as_scene(scene)._native
     if not isinstance(native, _native.NativeScene):
         raise SceneError('model = "flow" scenes do not checkpoint yet')
-    return _native.fingerprint(native, seed=seed)
+    return _native.fingerprint(native, seed=_args.seed(seed))
 
 
 def matches(path: str | os.PathLike[str], scene: Scene | str | os.PathLike[str],
