@@ -141,16 +141,25 @@ HMX_LIKE = Pore(rho=1900.0, cv=1500.0, y1=2.6e8, tm=550.0, eta_m=1.0, b_arr=5765
                 a0=1e-6, b0=2e-6, p=1e9, a_min=1e-8)
 HOTSPOT = Pore(rho=1903.0, cv=1444.0, y1=4.0e8, tm=550.0, eta_m=2e-3, b_arr=5765.0, t0=300.0,
                a0=1e-5, b0=1e-5 * (1.3 / 0.3) ** (1 / 3), p=1e9, a_min=1e-7)
+
+
+def times(t_end: float, tail: float) -> np.ndarray:
+    """Output times (s): every 0.1 ns, and every 5 ps over the final approach."""
+    t = np.concatenate([np.arange(1, int(t_end / 1e-10) + 1) * 1e-10,
+                        np.linspace(t_end - tail, t_end, 41)])
+    return np.unique(np.round(t, 15))
+
+
 CASES: dict[str, tuple[Pore, np.ndarray]] = {
-    "hmx-like": (HMX_LIKE, np.linspace(0.0, 7.8e-9, 79)[1:]),
-    "hmx-hotspot": (HOTSPOT, np.linspace(0.0, 1.29e-8, 130)[1:]),
+    "hmx-like": (HMX_LIKE, times(7.8e-9, 2e-10)),
+    "hmx-hotspot": (HOTSPOT, times(1.29e-8, 2e-10)),
 }
 
 
 @pytest.fixture(scope="module", params=list(CASES))
 def case(request: Any) -> tuple[Pore, tuple[np.ndarray, ...]]:
-    c, times = CASES[request.param]
-    ref = reference(c, times, 0.05 * c.a0)
+    c, ts = CASES[request.param]
+    ref = reference(c, ts, 0.05 * c.a0)
     assert ref[1][-1] < 0.1 * c.a0  # the comparison reaches deep into the collapse
     return c, ref
 

@@ -5,10 +5,9 @@
 mod common;
 
 use common::*;
-use stochpore_core::ensemble::pore_path::PathModel;
+use stochpore_core::Scene;
 use stochpore_core::scene::plan::Variant;
 use stochpore_core::scene::{Discretization, Method, NoiseKind, Times, Var};
-use stochpore_core::{Plan, Scene};
 
 /// hmx-hotspot without noise, to t_end = 20 ns (collapse at ~12.9 ns).
 fn quiet(method: Method, dt: f64, adaptive: Option<f64>) -> Scene {
@@ -181,28 +180,7 @@ fn nodal_closed_form_gap(shells: u32) -> (f64, f64, usize) {
     s.output.t_end = 6e-9;
     s.output.times = Times::Count(4);
     s.output.profiles = true;
-    let closed: Plan = plan(&s, None, None, None);
-    assert_eq!(closed.variant, Variant::ThermalClosedForm);
-    let Some(PathModel::ClosedForm(th)) = closed.path_model.clone() else {
-        panic!("closed form plan without its model")
-    };
-    let mut stepped = closed.clone();
-    stepped.path_model = Some(PathModel::Shells(th.clone()));
-    stepped.variant = Variant::ThermalShells;
-    let (tc, ts) = (run(&closed, 1), run(&stepped, 1));
-    let k = th.mat.closed_form_exponent();
-    let p = &ts.profiles;
-    let (tm, r, r0) = (f64s(p, "T_mean"), f64s(p, "r_mean"), f64s(p, "R0"));
-    let (mut worst, mut heated) = (0.0_f64, 0);
-    for i in 0..tm.len() {
-        let expect = th.mat.tm - (th.mat.tm - th.t0) * (r[i] / r0[i]).powf(k);
-        if expect - th.t0 > 1.0 {
-            heated += 1;
-            worst = worst.max((tm[i] - expect).abs() / (expect - th.t0));
-        }
-    }
-    let (ac, as_) = (last(&tc, "a"), last(&ts, "a"));
-    (worst, (ac - as_).abs() / ac, heated)
+    closed_form_gap(&s)
 }
 
 #[test]

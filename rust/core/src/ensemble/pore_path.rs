@@ -94,6 +94,16 @@ impl Committed {
     }
 }
 
+/// How `PorePath::walk` steps a base step from time `t` (s): from `level`,
+/// with `locate` only halving to find an event.
+#[derive(Clone, Copy)]
+struct Walk {
+    t: f64,
+    tol: Tolerance,
+    level: u32,
+    locate: bool,
+}
+
 /// Adaptive steps of one path (see `solvers::adaptive`), or with `locate`
 /// fixed steps that halve only to locate an event inside a base step.
 struct PathStepper<'s, 'p, 'r> {
@@ -515,6 +525,48 @@ impl<'p> PorePath<'p> {
         Ok(true)
     }
 
+    /// The base step from `t` by `adaptive::walk` on the Brownian path below
+    /// it, from the committed state.
+    #[allow(clippy::too_many_arguments)]
+    fn walk(
+        &self,
+        path: u64,
+        s: &mut PathState,
+        committed: &mut Committed,
+        seg: &crate::scene::plan::Segment,
+        noise: &PathBrownian,
+        w: Walk,
+        rec: &mut Recorder<'_>,
+    ) -> Result<()> {
+        let mut refiner = noise.refiner(seg.h);
+        let mut counts = s.counts;
+        let mut st = PathStepper {
+            pp: self,
+            path,
+            s,
+            // Moved in and back: no allocation per base step.
+            committed: std::mem::take(committed),
+            load: seg.load,
+            tol: w.tol,
+            rec,
+            failure: None,
+            locate: w.locate,
+        };
+        adaptive::walk(
+            &mut st,
+            w.t,
+            seg.h,
+            &w.tol,
+            &mut refiner,
+            w.level,
+            &mut counts,
+        );
+        let failure = st.failure.take();
+        *committed = st.committed;
+        s.counts = counts;
+        failure.map_or(Ok(()), Err)
+    }
+
     fn simulate_path(&self, path: u64, rec: &mut Recorder<'_>) -> Result<()> {
         let plan = self.plan;
         let stochastic = plan.paths > 1 || !plan.noise_free();
@@ -570,27 +622,13 @@ impl<'p> PorePath<'p> {
                 if let Some(mut tol) = tol {
                     tol.locate_level = noise.refine_levels().max(tol.max_level);
                     committed.save(&s);
-                    let mut refiner = noise.refiner(seg.h);
-                    let mut counts = s.counts;
-                    let mut st = PathStepper {
-                        pp: self,
-                        path,
-                        s: &mut s,
-                        // Moved in and back: no allocation per base step.
-                        committed: std::mem::take(&mut committed),
-                        load: seg.load,
+                    let walk = Walk {
+                        t,
                         tol,
-                        rec,
-                        failure: None,
+                        level: 0,
                         locate: false,
                     };
-                    adaptive::walk(&mut st, t, seg.h, &tol, &mut refiner, 0, &mut counts);
-                    let failure = st.failure.take();
-                    committed = st.committed;
-                    if let Some(e) = failure {
-                        return Err(e);
-                    }
-                    s.counts = counts;
+                    self.walk(path, &mut s, &mut committed, seg, &noise, walk, rec)?;
                     continue;
                 }
                 committed.save(&s);
@@ -602,33 +640,20 @@ impl<'p> PorePath<'p> {
                 }
                 // An event inside the step: halve it on the same Brownian
                 // path until the crossing step is 2^-levels of it.
-                let locate = Tolerance {
+                let tol = Tolerance {
                     rtol: 1.0,
                     atol: 1.0,
                     tau: seg.h,
                     max_level: 0,
                     locate_level: noise.refine_levels(),
                 };
-                let mut refiner = noise.refiner(seg.h);
-                let mut counts = s.counts;
-                let mut st = PathStepper {
-                    pp: self,
-                    path,
-                    s: &mut s,
-                    committed: std::mem::take(&mut committed),
-                    load: seg.load,
-                    tol: locate,
-                    rec,
-                    failure: None,
+                let walk = Walk {
+                    t,
+                    tol,
+                    level: 1,
                     locate: true,
                 };
-                adaptive::walk(&mut st, t, seg.h, &locate, &mut refiner, 1, &mut counts);
-                let failure = st.failure.take();
-                committed = st.committed;
-                if let Some(e) = failure {
-                    return Err(e);
-                }
-                s.counts = counts;
+                self.walk(path, &mut s, &mut committed, seg, &noise, walk, rec)?;
             }
             if let Some(k) = seg.record {
                 self.record(path, &s, k, rec)?;

@@ -166,3 +166,35 @@ pub fn assert_events_finite(t: &Tables, what: &str) {
         }
     }
 }
+
+/// For a scene whose plan is the eta = 0 closed form: the same plan through
+/// the temperature ODEs, against T = Tm - (Tm - T0)(r/R)^k. Returns the
+/// largest |T - T_closed| / (T_closed - T0) over heated profile rows, the
+/// relative gap in a at t_end, and how many rows were heated.
+pub fn closed_form_gap(s: &Scene) -> (f64, f64, usize) {
+    use stochpore_core::ensemble::pore_path::PathModel;
+    use stochpore_core::scene::plan::Variant;
+    let closed = plan(s, None, None, None);
+    assert_eq!(closed.variant, Variant::ThermalClosedForm);
+    let Some(PathModel::ClosedForm(th)) = closed.path_model.clone() else {
+        panic!("closed form plan without its model")
+    };
+    let mut stepped = closed.clone();
+    stepped.path_model = Some(PathModel::Shells(th.clone()));
+    stepped.variant = Variant::ThermalShells;
+    let (tc, ts) = (run(&closed, 1), run(&stepped, 1));
+    let k = th.mat.closed_form_exponent();
+    let p = &ts.profiles;
+    let (tm, r, r0) = (f64s(p, "T_mean"), f64s(p, "r_mean"), f64s(p, "R0"));
+    let (mut worst, mut heated) = (0.0_f64, 0);
+    for i in 0..tm.len() {
+        let expect = th.mat.tm - (th.mat.tm - th.t0) * (r[i] / r0[i]).powf(k);
+        if expect - th.t0 > 1.0 {
+            heated += 1;
+            worst = worst.max((tm[i] - expect).abs() / (expect - th.t0));
+        }
+    }
+    let last = |t: &Tables| *series(&t.moments, "mean", "a").last().unwrap();
+    let (ac, as_) = (last(&tc), last(&ts));
+    (worst, (ac - as_).abs() / ac, heated)
+}
