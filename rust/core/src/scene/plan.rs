@@ -4,7 +4,7 @@
 //! loading breakpoint is a step boundary.
 
 use super::material::IsothermalMaterial;
-use super::schema::{BrownianKind, Collapsed, Inertia, Method, Noise, Scene, Var};
+use super::schema::{BrownianKind, Collapsed, Discretization, Inertia, Method, Noise, Scene, Var};
 use super::validate::validate;
 use crate::ensemble::LEAF;
 use crate::ensemble::pore_path::PathModel;
@@ -624,9 +624,19 @@ fn choose_variant(scene: &Scene, model: &PoreIso, noise: &Noise, grid: &Grid) ->
             } else {
                 "P(t) < 0 somewhere"
             };
+            let field = match scene.physics.discretization {
+                Discretization::Nodes => format!(
+                    "{} Gauss-Legendre nodes ({} panels uniform in ln(m + a_min^3)) and the \
+                     surface point",
+                    th.cells.len() - 1,
+                    (th.cells.len() - 1) / crate::models::pore_thermal::PANEL
+                ),
+                Discretization::Cells => {
+                    format!("{shells} Lagrangian cells uniform in ln(m + a_min^3)")
+                }
+            };
             reasons.push(format!(
-                "thermal: {shells} Lagrangian shells, uniform in ln(m + a_min^3), each with its \
-                 heating ODE ({why}, so no closed form)"
+                "thermal: {field}, each point with its heating ODE ({why}, so no closed form)"
             ));
             (Variant::ThermalShells, PathModel::Shells(th))
         };
