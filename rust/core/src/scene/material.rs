@@ -112,7 +112,11 @@ pub struct IsothermalMaterial {
 /// Built-in values first, then the scene's own keys on top.
 pub fn merged(m: &Material) -> Result<Material> {
     let base = match &m.name {
-        Some(n) => find_material(n)?.values,
+        Some(n) => {
+            find_material(n)
+                .map_err(|e| Error::invalid("material.name", format!("\"{n}\""), e.to_string()))?
+                .values
+        }
         None => Material::default(),
     };
     let pick = |own: Option<f64>, b: Option<f64>| own.or(b);

@@ -18,6 +18,8 @@ pub struct Scene {
     pub physics: Physics,
     #[serde(default)]
     pub noise: NoiseSpec,
+    /// Optional: without it (or without `dt`) the plan chooses the step.
+    #[serde(default)]
     pub solver: Solver,
     #[serde(default)]
     pub ensemble: Ensemble,
@@ -150,10 +152,10 @@ impl From<Loading> for LoadingSpec {
 #[serde(deny_unknown_fields)]
 pub struct Physics {
     /// Temperature shells: Y(T), eta(T) and adiabatic heating per shell.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "strict_bool")]
     pub thermal: bool,
     /// Lagrangian shells of the thermal variant.
-    #[serde(default = "default_shells")]
+    #[serde(default = "default_shells", deserialize_with = "count_u32")]
     pub shells: u32,
     #[serde(default)]
     pub inertia: Inertia,
@@ -208,7 +210,8 @@ impl<'de> Deserialize<'de> for Inertia {
                 match v {
                     "auto" => Ok(Inertia::Auto),
                     _ => Err(E::custom(format!(
-                        "unknown value \"{v}\", expected true, false or \"auto\""
+                        "{}\"{v}\": must be true, false or \"auto\"",
+                        super::parse::VALUE_MARK
                     ))),
                 }
             }
@@ -337,40 +340,119 @@ pub enum Method {
     Auto,
 }
 
+/// `[solver]`. Every key is optional: `method` defaults to "auto" and a
+/// missing `dt` is chosen by the plan from the scene's time scales
+/// (`plan::auto_dt`). A scene that gives `dt` runs exactly as written.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(from = "SolverSpec", into = "SolverSpec")]
 pub struct Solver {
-    /// "euler" | "heun" | "implicit".
+    /// "euler" | "heun" | "implicit" | "platen15" | "auto".
     pub method: Method,
     /// Largest step (s); each interval between output times is split evenly.
+    /// 0 with `dt_given = false`: not given, the plan chooses it.
     pub dt: f64,
     /// Where the Wiener increments come from.
-    #[serde(default, skip_serializing_if = "BrownianKind::is_stream")]
     pub brownian: BrownianKind,
     /// Per-path adaptive steps: each base step of dt_max is halved where
     /// the embedded error estimate exceeds the tolerance, on the same path.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub adaptive: bool,
     /// Relative tolerance of adaptive steps (default 1e-3).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rtol: Option<f64>,
     /// Absolute tolerance on a (m; default 1e-3 rtol a0).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub atol: Option<f64>,
     /// Smallest adaptive step (s; default dt_max / 2^16).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dt_min: Option<f64>,
     /// Base step of adaptive runs (s; default dt).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dt_max: Option<f64>,
     /// Weak Richardson extrapolation (Talay and Tubaro 1990): the run is made
     /// at dt and at dt/2 on the same Brownian paths, and the moments table
     /// reports 2 m(dt/2) - m(dt) and sqrt(2 var(dt/2) - var(dt)).
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub richardson: bool,
+    /// Whether the scene gave `dt` (else the plan chooses it).
+    pub dt_given: bool,
+    /// Whether the scene gave `adaptive` (a thermal scene whose step the
+    /// plan chooses takes adaptive steps unless it says `adaptive = false`).
+    pub adaptive_given: bool,
+}
+
+impl Default for Solver {
+    fn default() -> Self {
+        SolverSpec::default().into()
+    }
+}
+
+/// `[solver]` as written: every key optional.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverSpec {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub method: Option<Method>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
+    #[serde(default, skip_serializing_if = "BrownianKind::is_stream")]
+    pub brownian: BrownianKind,
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict_opt_bool"
+    )]
+    pub adaptive: Option<bool>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rtol: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub atol: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_min: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_max: Option<f64>,
+    #[serde(
+        default,
+        skip_serializing_if = "std::ops::Not::not",
+        deserialize_with = "strict_bool"
+    )]
     pub richardson: bool,
 }
 
+impl From<SolverSpec> for Solver {
+    fn from(s: SolverSpec) -> Self {
+        Solver {
+            method: s.method.unwrap_or(Method::Auto),
+            dt: s.dt.unwrap_or(0.0),
+            brownian: s.brownian,
+            adaptive: s.adaptive.unwrap_or(false),
+            rtol: s.rtol,
+            atol: s.atol,
+            dt_min: s.dt_min,
+            dt_max: s.dt_max,
+            richardson: s.richardson,
+            dt_given: s.dt.is_some(),
+            adaptive_given: s.adaptive.is_some(),
+        }
+    }
+}
+
+impl From<Solver> for SolverSpec {
+    fn from(s: Solver) -> Self {
+        SolverSpec {
+            method: Some(s.method),
+            dt: (s.dt_given || s.dt != 0.0).then_some(s.dt),
+            brownian: s.brownian,
+            adaptive: (s.adaptive_given || s.adaptive).then_some(s.adaptive),
+            rtol: s.rtol,
+            atol: s.atol,
+            dt_min: s.dt_min,
+            dt_max: s.dt_max,
+            richardson: s.richardson,
+        }
+    }
+}
+
 impl Solver {
+    /// Whether the plan chooses dt (the scene gave none).
+    pub fn dt_is_auto(&self) -> bool {
+        !self.dt_given && self.dt == 0.0
+    }
+
     /// The grid's step (s): dt, or dt_max for adaptive runs.
     pub fn base_dt(&self) -> f64 {
         if self.adaptive {
@@ -410,12 +492,12 @@ impl BrownianKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Ensemble {
-    #[serde(default = "default_paths")]
+    #[serde(default = "default_paths", deserialize_with = "count_u64")]
     pub paths: u64,
-    #[serde(default = "default_seed")]
+    #[serde(default = "default_seed", deserialize_with = "count_u64")]
     pub seed: u64,
     /// Paths per parallel work item (rounded up to a whole number of leaves).
-    #[serde(default = "default_chunk")]
+    #[serde(default = "default_chunk", deserialize_with = "count_u64")]
     pub chunk: u64,
     /// Stop adding paths once the standard error is this small; `paths` is
     /// then the cap.
@@ -454,7 +536,7 @@ pub struct TargetSem {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub times: Vec<f64>,
     /// Paths between two checks, a multiple of 64.
-    #[serde(default = "default_batch")]
+    #[serde(default = "default_batch", deserialize_with = "count_u64")]
     pub batch: u64,
 }
 
@@ -633,9 +715,21 @@ impl<'de> Deserialize<'de> for Times {
                 Ok(Times::Count(n))
             }
             fn visit_i64<E: serde::de::Error>(self, n: i64) -> Result<Times, E> {
-                u64::try_from(n)
-                    .map(Times::Count)
-                    .map_err(|_| E::custom(format!("a count of times must be >= 2, got {n}")))
+                u64::try_from(n).map(Times::Count).map_err(|_| {
+                    E::custom(format!(
+                        "{}{n}: a count of output times must be >= 2 (it includes 0 and t_end)",
+                        super::parse::VALUE_MARK
+                    ))
+                })
+            }
+            fn visit_f64<E: serde::de::Error>(self, x: f64) -> Result<Times, E> {
+                whole(x).map(Times::Count).ok_or_else(|| {
+                    E::custom(format!(
+                        "{}{x}: must be a count of output times (a whole number >= 2) or a \
+                         list of times (s)",
+                        super::parse::VALUE_MARK
+                    ))
+                })
             }
             fn visit_seq<A: serde::de::SeqAccess<'de>>(
                 self,
@@ -664,7 +758,7 @@ pub struct Output {
     #[serde(default = "default_quantiles")]
     pub quantiles: Vec<f64>,
     /// How many paths (the first ones by index) to record in full.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "count_u64")]
     pub sample_paths: u64,
     /// Absorbing collapse at a <= collapse * a0 (dimensionless fraction).
     #[serde(default = "default_collapse")]
@@ -675,7 +769,7 @@ pub struct Output {
     #[serde(default = "default_quantile_accuracy")]
     pub quantile_accuracy: f64,
     /// Bins of the per-(t, variable) histograms; 0 records none.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "count_u32")]
     pub histogram_bins: u32,
     /// Fixed histogram ranges [lo, hi] per variable (its unit). A variable
     /// without one gets, per output time, the range of the first 64 paths
@@ -690,7 +784,11 @@ pub struct Output {
     #[serde(rename = "T_ign", default, skip_serializing_if = "Option::is_none")]
     pub t_ign: Option<f64>,
     /// Record temperature profiles T(shell) at the output times (thermal).
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    #[serde(
+        default,
+        skip_serializing_if = "std::ops::Not::not",
+        deserialize_with = "strict_bool"
+    )]
     pub profiles: bool,
 }
 
@@ -708,4 +806,61 @@ fn default_collapse() -> f64 {
 }
 fn default_quantile_accuracy() -> f64 {
     0.005
+}
+
+/// `x` as a whole number >= 0 if it is one (1e5 is a count; 1.5 is not).
+pub fn whole(x: f64) -> Option<u64> {
+    (x.is_finite() && x >= 0.0 && x.fract() == 0.0 && x < 1.8e19).then_some(x as u64)
+}
+
+/// A count: a whole number >= 0, given as an integer or as an integral float
+/// (`paths = 1e5`).
+fn count_u64<'de, D: Deserializer<'de>>(d: D) -> Result<u64, D::Error> {
+    struct V;
+    impl serde::de::Visitor<'_> for V {
+        type Value = u64;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a whole number")
+        }
+        fn visit_u64<E: serde::de::Error>(self, n: u64) -> Result<u64, E> {
+            Ok(n)
+        }
+        fn visit_i64<E: serde::de::Error>(self, n: i64) -> Result<u64, E> {
+            u64::try_from(n).map_err(|_| {
+                E::invalid_value(serde::de::Unexpected::Signed(n), &"a whole number >= 0")
+            })
+        }
+        fn visit_f64<E: serde::de::Error>(self, x: f64) -> Result<u64, E> {
+            whole(x)
+                .ok_or_else(|| E::invalid_value(serde::de::Unexpected::Float(x), &"a whole number"))
+        }
+    }
+    d.deserialize_any(V)
+}
+
+fn count_u32<'de, D: Deserializer<'de>>(d: D) -> Result<u32, D::Error> {
+    let n = count_u64(d)?;
+    u32::try_from(n).map_err(|_| {
+        serde::de::Error::invalid_value(serde::de::Unexpected::Unsigned(n), &"a smaller number")
+    })
+}
+
+/// true or false only: a Python dict's "no" or 1 is not a boolean (pythonize
+/// would take any object's truth value).
+fn strict_bool<'de, D: Deserializer<'de>>(d: D) -> Result<bool, D::Error> {
+    struct V;
+    impl serde::de::Visitor<'_> for V {
+        type Value = bool;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("true or false")
+        }
+        fn visit_bool<E: serde::de::Error>(self, b: bool) -> Result<bool, E> {
+            Ok(b)
+        }
+    }
+    d.deserialize_any(V)
+}
+
+fn strict_opt_bool<'de, D: Deserializer<'de>>(d: D) -> Result<Option<bool>, D::Error> {
+    strict_bool(d).map(Some)
 }

@@ -260,23 +260,16 @@ pub fn validate(s: &Scene) -> Result<()> {
         }
         Noise::None => {}
     }
-    positive("solver.dt", s.solver.dt, "s")?;
-    positive("output.t_end", o.t_end, "s")?;
-    adaptive(&s.solver)?;
-    let steps = o.t_end / s.solver.base_dt();
-    if steps > MAX_STEPS {
-        return Err(Error::invalid(
-            if s.solver.adaptive && s.solver.dt_max.is_some() {
-                "solver.dt_max"
-            } else {
-                "solver.dt"
-            },
-            num(s.solver.base_dt()),
-            format!(
-                "needs {steps:.3e} steps to reach output.t_end = {}; the limit is {MAX_STEPS:e}",
-                num(o.t_end)
-            ),
-        ));
+    if s.solver.dt_is_auto() {
+        positive("output.t_end", o.t_end, "s")?;
+        // The plan chooses dt and then checks the steps (`steps`).
+        for (key, x) in [("solver.dt_min", s.solver.dt_min), ("solver.dt_max", s.solver.dt_max)] {
+            if let Some(x) = x {
+                positive(key, x, "s")?;
+            }
+        }
+    } else {
+        steps(s)?;
     }
     if s.ensemble.paths == 0 || s.ensemble.paths > MAX_PATHS {
         return Err(Error::invalid(
@@ -445,6 +438,32 @@ pub fn validate(s: &Scene) -> Result<()> {
                 ),
             ));
         }
+    }
+    Ok(())
+}
+
+/// The solver's step against the window: dt > 0, the adaptive keys, and a
+/// step count within `MAX_STEPS`. Run by `validate` for a scene that gives
+/// dt, and by the plan once it has chosen one.
+pub fn steps(s: &Scene) -> Result<()> {
+    let o = &s.output;
+    positive("solver.dt", s.solver.dt, "s")?;
+    positive("output.t_end", o.t_end, "s")?;
+    adaptive(&s.solver)?;
+    let steps = o.t_end / s.solver.base_dt();
+    if steps > MAX_STEPS {
+        return Err(Error::invalid(
+            if s.solver.adaptive && s.solver.dt_max.is_some() {
+                "solver.dt_max"
+            } else {
+                "solver.dt"
+            },
+            num(s.solver.base_dt()),
+            format!(
+                "needs {steps:.3e} steps to reach output.t_end = {}; the limit is {MAX_STEPS:e}",
+                num(o.t_end)
+            ),
+        ));
     }
     Ok(())
 }
