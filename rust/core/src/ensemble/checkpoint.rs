@@ -27,6 +27,76 @@ pub fn fingerprint(plan: &Plan) -> u64 {
     })
 }
 
+/// A checkpoint file: `MAGIC`, `FORMAT_VERSION` (u16 LE), the payload's
+/// length (u64 LE), the XXH64 (seed 0) of everything after the checksum
+/// field (u64 LE), then the payload: the run accumulators in the binary form
+/// of `accum::encode`. Resuming verifies the checksum first, so any changed
+/// bit past the magic is refused as corrupt.
+pub const MAGIC: &[u8; 8] = b"STOCHCKP";
+pub const FORMAT_VERSION: u16 = 2;
+const HEADER: usize = 8 + 2 + 8 + 8;
+
+fn checksum(version: u16, payload: &[u8]) -> u64 {
+    let mut h = twox_hash::XxHash64::with_seed(0);
+    std::hash::Hasher::write(&mut h, &version.to_le_bytes());
+    std::hash::Hasher::write(&mut h, &(payload.len() as u64).to_le_bytes());
+    std::hash::Hasher::write(&mut h, payload);
+    std::hash::Hasher::finish(&h)
+}
+
+/// The file bytes of a checkpoint with `payload`.
+pub fn seal(payload: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(HEADER + payload.len());
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    out.extend_from_slice(&checksum(FORMAT_VERSION, payload).to_le_bytes());
+    out.extend_from_slice(payload);
+    out
+}
+
+/// The payload of checkpoint file bytes, verified; `what` names the file.
+pub fn unseal<'a>(bytes: &'a [u8], what: &str) -> Result<&'a [u8]> {
+    let bad = |reason: String| Error::invalid(what, format!("<{} bytes>", bytes.len()), reason);
+    if bytes.starts_with(super::accum::MAGIC) {
+        return Err(bad(
+            "is a checkpoint of an older stochpore (format 1, without a checksum), which this \
+             build does not resume: it cannot tell a damaged file from a good one. Start the \
+             run again without --resume (resume=False)"
+                .into(),
+        ));
+    }
+    if bytes.len() < HEADER || &bytes[..8] != MAGIC {
+        return Err(bad(format!(
+            "is not a stochpore checkpoint (it does not start with {})",
+            String::from_utf8_lossy(MAGIC)
+        )));
+    }
+    let version = u16::from_le_bytes([bytes[8], bytes[9]]);
+    let mut n = [0u8; 8];
+    n.copy_from_slice(&bytes[10..18]);
+    let len = u64::from_le_bytes(n);
+    let payload = &bytes[HEADER..];
+    if len != payload.len() as u64 {
+        return Err(bad(format!(
+            "corrupt (truncated or extended: the header gives {len} payload bytes, the file \
+             holds {})",
+            payload.len()
+        )));
+    }
+    let mut c = [0u8; 8];
+    c.copy_from_slice(&bytes[18..26]);
+    if u64::from_le_bytes(c) != checksum(version, payload) {
+        return Err(bad("corrupt (checksum mismatch)".into()));
+    }
+    if version != FORMAT_VERSION {
+        return Err(bad(format!(
+            "has checkpoint format version {version}; this build reads version {FORMAT_VERSION}"
+        )));
+    }
+    Ok(payload)
+}
+
 fn io(path: &Path, source: std::io::Error) -> Error {
     Error::Io {
         path: path.to_path_buf(),
@@ -37,7 +107,7 @@ fn io(path: &Path, source: std::io::Error) -> Error {
 /// Write `acc` to `path` atomically: into a temporary file beside it, synced,
 /// then renamed over `path`. An interrupted write leaves the old file whole.
 pub fn save(path: &Path, fingerprint: u64, acc: &RunAcc) -> Result<()> {
-    let bytes = encode(Kind::Run, fingerprint, acc);
+    let bytes = seal(&encode(Kind::Run, fingerprint, acc));
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(format!(".tmp{}", std::process::id()));
     let tmp = PathBuf::from(tmp);
@@ -58,7 +128,7 @@ pub fn save(path: &Path, fingerprint: u64, acc: &RunAcc) -> Result<()> {
 pub fn load(path: &Path, plan: &Plan) -> Result<RunAcc> {
     let bytes = std::fs::read(path).map_err(|e| io(path, e))?;
     let what = format!("checkpoint {}", path.display());
-    let (fp, acc): (u64, RunAcc) = decode(&bytes, Kind::Run, &what)?;
+    let (fp, acc): (u64, RunAcc) = decode(unseal(&bytes, &what)?, Kind::Run, &what)?;
     let want = fingerprint(plan);
     if fp != want {
         return Err(Error::invalid(
@@ -77,7 +147,7 @@ pub fn load(path: &Path, plan: &Plan) -> Result<RunAcc> {
 pub fn peek(path: &Path) -> Result<(u64, u64)> {
     let bytes = std::fs::read(path).map_err(|e| io(path, e))?;
     let what = format!("checkpoint {}", path.display());
-    let (fp, acc): (u64, RunAcc) = decode(&bytes, Kind::Run, &what)?;
+    let (fp, acc): (u64, RunAcc) = decode(unseal(&bytes, &what)?, Kind::Run, &what)?;
     Ok((fp, acc.paths))
 }
 
