@@ -34,19 +34,25 @@ struct Cli {
 enum Command {
     /// Run a scene (a TOML file or a built-in name) and print or write its tables.
     Run {
+        /// The scene: a TOML file, or a built-in name (`stochpore scenes` lists them).
+        #[arg(value_name = "SCENE")]
         scene: String,
-        #[arg(long)]
+        /// Paths to simulate (a whole number >= 1; 1e5 is accepted) [default: the
+        /// scene's ensemble.paths, 1000 if it gives none].
+        #[arg(long, value_name = "N", value_parser = paths_arg, allow_hyphen_values = true)]
         paths: Option<u64>,
-        #[arg(long)]
+        /// Seed of the noise (a whole number >= 0): the same seed gives the same
+        /// tables [default: the scene's ensemble.seed, 1 if it gives none].
+        #[arg(long, value_name = "N", value_parser = seed_arg, allow_hyphen_values = true)]
         seed: Option<u64>,
-        /// Worker threads (default: all cores).
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        /// Worker threads (a whole number >= 1) [default: all cores].
+        #[arg(long, value_name = "N", value_parser = threads_arg, allow_hyphen_values = true)]
         threads: Option<u64>,
-        /// Paths per parallel work item.
-        #[arg(long)]
+        /// Paths per parallel work item (>= 1) [default: the scene's ensemble.chunk, 256].
+        #[arg(long, value_name = "N", value_parser = chunk_arg, allow_hyphen_values = true)]
         chunk: Option<u64>,
-        /// Output file: .csv, .parquet or .json.
-        #[arg(long)]
+        /// Output file: .csv, .parquet or .json [default: print a summary].
+        #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
         /// No progress bar and no summary.
         #[arg(long, short)]
@@ -55,12 +61,14 @@ enum Command {
         /// when it ends.
         #[arg(long, value_name = "FILE")]
         checkpoint: Option<PathBuf>,
-        /// Least seconds between two checkpoint saves.
+        /// Least seconds between two checkpoint saves (a number >= 0).
         #[arg(
             long,
             value_name = "SECS",
             default_value_t = 60.0,
-            requires = "checkpoint"
+            requires = "checkpoint",
+            value_parser = seconds_arg,
+            allow_hyphen_values = true
         )]
         checkpoint_every: f64,
         /// Continue from the checkpoint FILE (to --paths, which may exceed its paths).
@@ -70,17 +78,23 @@ enum Command {
     /// Run a scene over every combination of --set values; one tidy table
     /// (moments by default) with the parameters as its first columns.
     Sweep {
+        /// The scene: a TOML file, or a built-in name (`stochpore scenes` lists them).
+        #[arg(value_name = "SCENE")]
         scene: String,
         /// A dotted scene key and its values: --set loading.P=1e9,2e9 (repeatable).
         #[arg(long = "set", value_name = "KEY=V1,V2", required = true)]
         set: Vec<String>,
-        #[arg(long)]
+        /// Paths per point (a whole number >= 1) [default: the scene's ensemble.paths].
+        #[arg(long, value_name = "N", value_parser = paths_arg, allow_hyphen_values = true)]
         paths: Option<u64>,
-        #[arg(long)]
+        /// Seed of the noise, the same for every point [default: the scene's ensemble.seed].
+        #[arg(long, value_name = "N", value_parser = seed_arg, allow_hyphen_values = true)]
         seed: Option<u64>,
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        /// Worker threads (>= 1) [default: all cores].
+        #[arg(long, value_name = "N", value_parser = threads_arg, allow_hyphen_values = true)]
         threads: Option<u64>,
-        #[arg(long)]
+        /// Paths per parallel work item (>= 1) [default: the scene's ensemble.chunk].
+        #[arg(long, value_name = "N", value_parser = chunk_arg, allow_hyphen_values = true)]
         chunk: Option<u64>,
         /// Output file: .csv, .parquet or .json.
         #[arg(long)]
@@ -93,10 +107,14 @@ enum Command {
     },
     /// Validate a scene and print its plan.
     Check {
+        /// The scene: a TOML file, or a built-in name (`stochpore scenes` lists them).
+        #[arg(value_name = "SCENE")]
         scene: String,
-        #[arg(long)]
+        /// Paths to plan for (a whole number >= 1) [default: the scene's ensemble.paths].
+        #[arg(long, value_name = "N", value_parser = paths_arg, allow_hyphen_values = true)]
         paths: Option<u64>,
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        /// Threads of the memory estimate (>= 1) [default: all cores].
+        #[arg(long, value_name = "N", value_parser = threads_arg, allow_hyphen_values = true)]
         threads: Option<u64>,
         /// Print the plan as JSON.
         #[arg(long)]
@@ -130,6 +148,83 @@ enum ScenesAction {
     Show { name: String },
 }
 
+/// A count given on the command line: a whole number, written as an
+/// integer or as an integral float (`1e5`); what is allowed in the message.
+pub fn parse_count(text: &str, least: u64, what: &str) -> Result<u64, String> {
+    let t = text.trim().replace('_', "");
+    let n = match t.parse::<u64>() {
+        Ok(n) => Some(n),
+        Err(_) => match t.parse::<f64>() {
+            Ok(x) if x.is_finite() && x < 0.0 => {
+                return Err(format!("must be {what} >= {least}, not negative"));
+            }
+            Ok(x) if x.is_finite() && x.fract() != 0.0 => {
+                return Err(format!("must be {what} (a whole number >= {least})"));
+            }
+            Ok(x) => stochpore_core::scene::schema::whole(x),
+            Err(_) => None,
+        },
+    };
+    match n {
+        Some(n) if n >= least => Ok(n),
+        Some(_) => Err(format!("must be {what} >= {least}")),
+        None => Err(format!(
+            "must be {what} (a whole number >= {least}, e.g. 1000 or 1e5)"
+        )),
+    }
+}
+
+fn paths_arg(s: &str) -> Result<u64, String> {
+    parse_count(s, 1, "a number of paths")
+}
+fn seed_arg(s: &str) -> Result<u64, String> {
+    parse_count(s, 0, "a seed")
+}
+fn threads_arg(s: &str) -> Result<u64, String> {
+    parse_count(s, 1, "a number of threads")
+}
+fn chunk_arg(s: &str) -> Result<u64, String> {
+    parse_count(s, 1, "a number of paths per work item")
+}
+fn seconds_arg(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+        _ => Err("must be a number of seconds >= 0".into()),
+    }
+}
+
+/// A clap error in the project's words: a bad value names the flag, the
+/// value and what is allowed (no clap internals such as `use '-- -5'`).
+fn usage_error(e: &clap::Error) -> Option<String> {
+    use clap::error::{ContextKind, ContextValue, ErrorKind};
+    let ctx = |k| match e.get(k) {
+        Some(ContextValue::String(s)) => Some(s.clone()),
+        Some(ContextValue::Strings(v)) => Some(v.join(", ")),
+        _ => None,
+    };
+    let flag = |a: String| a.split_whitespace().next().unwrap_or("").to_string();
+    match e.kind() {
+        ErrorKind::ValueValidation | ErrorKind::InvalidValue => {
+            let arg = flag(ctx(ContextKind::InvalidArg)?);
+            let value = ctx(ContextKind::InvalidValue).unwrap_or_default();
+            let reason = match (e.kind(), ctx(ContextKind::ValidValue)) {
+                (ErrorKind::InvalidValue, Some(valid)) => format!("must be one of {valid}"),
+                (ErrorKind::InvalidValue, None) => "needs a value".into(),
+                _ => {
+                    use std::error::Error as _;
+                    e.source().map_or("is not allowed".into(), |s| s.to_string())
+                }
+            };
+            Some(if value.is_empty() {
+                format!("{arg}: {reason}")
+            } else {
+                format!("{arg} = {value}: {reason}")
+            })
+        }
+        _ => None,
+    }
+}
+
 pub const EXIT_OK: i32 = 0;
 pub const EXIT_FAILURE: i32 = 1;
 pub const EXIT_BAD_INPUT: i32 = 2;
@@ -143,16 +238,28 @@ fn threads_or_default(t: Option<u64>) -> usize {
 /// Run the CLI on `args` (including the program name). `interrupted` is
 /// polled about every 100 ms during a run; when it says true, the run stops.
 pub fn main_with(args: Vec<OsString>, interrupted: &mut dyn FnMut() -> bool) -> i32 {
+    let sub = args
+        .get(1)
+        .map(|a| a.to_string_lossy().into_owned())
+        .filter(|a| !a.starts_with('-'));
+    let help = match &sub {
+        Some(c) => format!("stochpore {c} --help"),
+        None => "stochpore --help".into(),
+    };
     let cli = match Cli::try_parse_from(args) {
         Ok(c) => c,
         Err(e) => {
-            let code = if e.use_stderr() {
-                EXIT_BAD_INPUT
-            } else {
-                EXIT_OK
-            };
-            let _ = e.print();
-            return code;
+            if !e.use_stderr() {
+                let _ = e.print();
+                return EXIT_OK;
+            }
+            match usage_error(&e) {
+                Some(m) => eprintln!("stochpore: error: {m} (see `{help}`)"),
+                None => {
+                    let _ = e.print();
+                }
+            }
+            return EXIT_BAD_INPUT;
         }
     };
     // The report's own exit code (0, 2 for bad input, 1 otherwise).
@@ -200,6 +307,7 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
                     "must be a number of seconds >= 0",
                 ));
             }
+            let name = scene.clone();
             let scene = match AnyScene::load(&scene)? {
                 AnyScene::Pore(s) => s,
                 AnyScene::Flow(f) => {
@@ -264,7 +372,7 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
                     }
                 }
                 None if !quiet => {
-                    print!("{}", summary(&plan, tables, threads, secs));
+                    print!("{}", summary_of(&name, &plan, tables, threads, secs));
                     print!("{}", stop_line(&outcome.stop));
                 }
                 None => {}
@@ -411,30 +519,106 @@ fn dispatch(cli: Cli, interrupted: &mut dyn FnMut() -> bool) -> stochpore_core::
         }
         Command::Bench { .. } => unreachable!("main_with runs bench"),
         Command::Materials => {
-            println!(
-                "{:<10} {:>8} {:>8} {:>10} {:>7} {:>9} {:>8}  source",
-                "name", "rho", "cv", "Y1", "Tm", "eta_m", "B"
-            );
-            let f = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.4}"));
-            let e = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.3e}"));
-            for m in builtin_materials() {
-                let v = &m.values;
-                println!(
-                    "{:<10} {:>8} {:>8} {:>10} {:>7} {:>9} {:>8}  {}",
-                    m.name,
-                    f(v.rho),
-                    f(v.cv),
-                    e(v.y1),
-                    f(v.tm),
-                    e(v.eta_m),
-                    f(v.b),
-                    m.source
-                );
-            }
-            println!("units: rho kg/m^3, cv J/(kg K), Y1 Pa, Tm K, eta_m Pa s, B K");
+            print!("{}", materials_table());
             Ok(())
         }
     }
+}
+
+/// `x` with `digits` significant digits, plain where that reads well
+/// (1903, 0.45, 5765.26) and in exponent form otherwise (5.72e8).
+fn sig(x: f64, digits: usize) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let e = x.abs().log10().floor() as i32;
+    let s = format!("{:.*e}", digits.saturating_sub(1), x);
+    let r: f64 = s.parse().unwrap_or(x);
+    if (-3..6).contains(&e) {
+        format!("{r}")
+    } else {
+        let (m, ex) = s.split_once('e').unwrap_or((&s, "0"));
+        let m = if m.contains('.') {
+            m.trim_end_matches('0').trim_end_matches('.')
+        } else {
+            m
+        };
+        format!("{m}e{ex}")
+    }
+}
+
+/// The built-in materials as an aligned table, units in the header.
+pub fn materials_table() -> String {
+    let head = [
+        "name",
+        "rho (kg/m^3)",
+        "cv (J/(kg K))",
+        "Y1 (Pa)",
+        "Tm (K)",
+        "eta_m (Pa s)",
+        "B (K)",
+        "source",
+    ];
+    let f = |x: Option<f64>| x.map_or("-".to_string(), |x| sig(x, 6));
+    let rows: Vec<[String; 8]> = builtin_materials()
+        .iter()
+        .map(|m| {
+            let v = &m.values;
+            [
+                m.name.to_string(),
+                f(v.rho),
+                f(v.cv),
+                f(v.y1),
+                f(v.tm),
+                f(v.eta_m),
+                f(v.b),
+                m.source.to_string(),
+            ]
+        })
+        .collect();
+    let mut w = head.map(str::len);
+    for r in &rows {
+        for (i, c) in r.iter().enumerate() {
+            w[i] = w[i].max(c.chars().count());
+        }
+    }
+    let fmt = |cells: &[String]| -> String {
+        let mut line = String::new();
+        for (i, c) in cells.iter().enumerate() {
+            let pad = w[i].saturating_sub(c.chars().count());
+            match i {
+                0 => line.push_str(&format!("{c}{}", " ".repeat(pad))),
+                7 => line.push_str(&format!("  {c}")),
+                _ => line.push_str(&format!("  {}{c}", " ".repeat(pad))),
+            }
+        }
+        line.trim_end().to_string() + "\n"
+    };
+    let mut out = fmt(&head.map(String::from));
+    for r in &rows {
+        out.push_str(&fmt(r));
+    }
+    out.push_str(
+        "units: rho kg/m^3, cv J/(kg K), Y1 Pa, Tm K, eta_m Pa s, B K; \
+         Y(T) = Y1 (1 - T/Tm), eta(T) = eta_m exp[B (1/T - 1/Tm)]\n",
+    );
+    out
+}
+
+/// `check`'s note for a dt that is explicitly stable except near collapse.
+fn collapse_limit_note(plan: &Plan) -> String {
+    let st = &plan.stability;
+    format!(
+        "the explicit dt limit binds only below a = {:.3e} m ({:.3} a0), near the collapse \
+         radius {:.3} a0: the viscous rate 4 eta (1 + x + x^2)/(rho a^2) grows as the pore \
+         closes, so any fixed explicit step is exceeded just before collapse. That is expected \
+         for a collapsing pore (the path is absorbed at the collapse radius) and does not \
+         mean the scene is wrong; adaptive = true (steps halve there) or method = \"implicit\" \
+         resolves the last approach",
+        st.unstable_below,
+        st.unstable_below / plan.model.a0,
+        plan.model.a_min / plan.model.a0
+    )
 }
 
 /// Write one table in the format of `path`'s suffix.
@@ -553,6 +737,9 @@ pub fn describe(plan: &Plan, info: &stochpore_core::scene::plan::PlanInfo) -> St
         .to_lowercase(),
     );
     line("dt", format!("{:e} s (largest step)", info.dt_max));
+    if let Some(r) = &info.dt_rule {
+        line("dt chosen", r.clone());
+    }
     if let Some(a) = &info.adaptive {
         line(
             "adaptive",
@@ -623,14 +810,7 @@ pub fn describe(plan: &Plan, info: &stochpore_core::scene::plan::PlanInfo) -> St
             "the viscous term is implicit: the explicit dt limit does not apply".to_string(),
         );
     } else if st.unstable_below > 0.0 && st.unstable_below <= 2.0 * plan.model.a_min {
-        line(
-            "note",
-            format!(
-                "dt exceeds the explicit limit for a < {:.3e} m ({:.3} a0)",
-                st.unstable_below,
-                st.unstable_below / plan.model.a0
-            ),
-        );
+        line("note", collapse_limit_note(plan));
     }
     for w in &info.warnings {
         s.push_str(&format!("warning: {w}\n"));
@@ -645,8 +825,70 @@ fn f64s<'a>(t: &'a stochpore_core::ensemble::Table, name: &str) -> &'a [f64] {
     }
 }
 
+/// The SI unit and meaning of an output variable, for the summary.
+pub fn unit_of(var: &str) -> (&'static str, &'static str) {
+    match var {
+        "a" => ("m", "pore radius"),
+        "v" => ("m/s", "pore wall velocity"),
+        "alpha" => ("-", "distension"),
+        "b" => ("m", "outer radius"),
+        "porosity" => ("-", "porosity a^3/b^3"),
+        "P" => ("Pa", "applied pressure"),
+        "T_surface" => ("K", "pore-surface temperature"),
+        "T_max" => ("K", "hottest shell temperature"),
+        "hotspot_radius" => ("m", "outer radius of the hot spot"),
+        "heat" => ("J", "heat in the shell, per pore"),
+        "kinetic" => ("J", "kinetic energy, per pore"),
+        "work" => ("J", "work of the applied pressure, per pore"),
+        "balance" => ("J", "work - kinetic - heat, per pore"),
+        "noise_work" => ("J", "work of the noise, per pore"),
+        "steps" => ("steps", "steps taken per path"),
+        "rejected" => ("steps", "rejected adaptive steps per path"),
+        _ => ("", ""),
+    }
+}
+
+/// The time unit that reads best for a window ending at `t_end` (s).
+pub fn time_unit(t_end: f64) -> (f64, &'static str) {
+    let m = t_end.abs();
+    if m < 1e-12 {
+        (1e15, "fs")
+    } else if m < 1e-9 {
+        (1e12, "ps")
+    } else if m < 1e-6 {
+        (1e9, "ns")
+    } else if m < 1e-3 {
+        (1e6, "µs")
+    } else if m < 1.0 {
+        (1e3, "ms")
+    } else {
+        (1.0, "s")
+    }
+}
+
+/// A time (s) in `unit` (from `time_unit`), e.g. `0.3 ns`, `1.25 µs`.
+pub fn fmt_time(t: f64, unit: (f64, &str)) -> String {
+    let x = t * unit.0;
+    let digits = if x == 0.0 { 0 } else { 4 };
+    let s = format!("{x:.digits$}");
+    let s = if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    };
+    format!("{s} {}", unit.1)
+}
+
 /// A readable digest: each variable at up to six output times, and collapses.
 pub fn summary(plan: &Plan, t: &Tables, threads: usize, secs: f64) -> String {
+    let name = plan.scene.description.clone().unwrap_or_else(|| "scene".into());
+    summary_of(&name, plan, t, threads, secs)
+}
+
+/// The digest of a run of the scene `name` (a file or a built-in name): the
+/// scene, variant, solver, seed and paths first, then each variable in its
+/// unit at up to six output times, the events and the energy balance.
+pub fn summary_of(name: &str, plan: &Plan, t: &Tables, threads: usize, secs: f64) -> String {
     let nt = plan.grid.times.len();
     let nv = plan.vars.len();
     let (mean, std) = (f64s(&t.moments, "mean"), f64s(&t.moments, "std"));
@@ -660,7 +902,43 @@ pub fn summary(plan: &Plan, t: &Tables, threads: usize, secs: f64) -> String {
     // Richardson runs dt/2 and dt: three base grids' worth of steps.
     let runs = if plan.richardson { 3.0 } else { 1.0 };
     let steps = counted(Var::Steps).unwrap_or(runs * plan.grid.total_steps as f64);
+    let tu = time_unit(plan.grid.times[nt - 1]);
+    let dt_unit = time_unit(plan.scene.solver.base_dt());
+    let variant = serde_json::to_value(plan.variant)
+        .ok()
+        .and_then(|v| v.as_str().map(String::from))
+        .unwrap_or_default();
+    let solver = format!(
+        "{}{}, dt {}{}{}",
+        format!("{:?}", plan.method).to_lowercase(),
+        if plan.adaptive.is_some() {
+            " (adaptive)"
+        } else {
+            ""
+        },
+        fmt_time(plan.scene.solver.base_dt(), dt_unit),
+        if plan.dt_rule.is_some() {
+            " (chosen by the plan)"
+        } else {
+            ""
+        },
+        if plan.richardson {
+            ", Richardson"
+        } else {
+            ""
+        }
+    );
     let mut s = format!(
+        "scene {name}: {variant}, solver {solver}, seed {}, {} paths{}\n",
+        plan.seed,
+        plan.paths,
+        if plan.paths < plan.scene.ensemble.paths {
+            format!(" (one path stands for the {} asked: no noise)", plan.scene.ensemble.paths)
+        } else {
+            String::new()
+        }
+    );
+    s.push_str(&format!(
         "{} paths x {:.0} steps{} on {} threads in {:.2} s ({:.1} ns per path-step)\n",
         plan.paths,
         steps,
@@ -675,7 +953,7 @@ pub fn summary(plan: &Plan, t: &Tables, threads: usize, secs: f64) -> String {
         threads,
         secs,
         secs * 1e9 / (plan.paths as f64 * steps).max(1.0)
-    );
+    ));
     let picks: Vec<usize> = if nt <= 6 {
         (0..nt).collect()
     } else {
@@ -687,6 +965,7 @@ pub fn summary(plan: &Plan, t: &Tables, threads: usize, secs: f64) -> String {
         .map(|&q| stochpore_core::ensemble::quantile_column(q))
         .collect();
     for (vi, var) in plan.vars.iter().enumerate() {
+        let (unit, meaning) = unit_of(var.name());
         s.push_str(&format!(
             "\n{:<12} {:>12} {:>12}",
             var.name(),
@@ -696,12 +975,19 @@ pub fn summary(plan: &Plan, t: &Tables, threads: usize, secs: f64) -> String {
         for q in &qnames {
             s.push_str(&format!(" {q:>12}"));
         }
+        match (unit, meaning) {
+            ("", _) => {}
+            ("-", m) => s.push_str(&format!("   (dimensionless: {m})")),
+            (u, m) => s.push_str(&format!("   (in {u}: {m})")),
+        }
         s.push('\n');
         for &k in &picks {
             let r = k * nv + vi;
             s.push_str(&format!(
-                "t={:<10.4e} {:>12.5e} {:>12.5e}",
-                plan.grid.times[k], mean[r], std[r]
+                "t = {:<8} {:>12.5e} {:>12.5e}",
+                fmt_time(plan.grid.times[k], tu),
+                mean[r],
+                std[r]
             ));
             for q in &qnames {
                 s.push_str(&format!(" {:>12.5e}", f64s(&t.moments, q)[r]));
