@@ -212,13 +212,14 @@ fn usage_error(e: &clap::Error) -> Option<String> {
                 (ErrorKind::InvalidValue, None) => "needs a value".into(),
                 _ => {
                     use std::error::Error as _;
-                    e.source().map_or("is not allowed".into(), |s| s.to_string())
+                    e.source()
+                        .map_or("is not allowed".into(), |s| s.to_string())
                 }
             };
             Some(if value.is_empty() {
                 format!("{arg}: {reason}")
             } else {
-                format!("{arg} = {value}: {reason}")
+                format!("{arg} = '{value}': {reason}")
             })
         }
         _ => None,
@@ -881,7 +882,11 @@ pub fn fmt_time(t: f64, unit: (f64, &str)) -> String {
 
 /// A readable digest: each variable at up to six output times, and collapses.
 pub fn summary(plan: &Plan, t: &Tables, threads: usize, secs: f64) -> String {
-    let name = plan.scene.description.clone().unwrap_or_else(|| "scene".into());
+    let name = plan
+        .scene
+        .description
+        .clone()
+        .unwrap_or_else(|| "scene".into());
     summary_of(&name, plan, t, threads, secs)
 }
 
@@ -922,18 +927,17 @@ pub fn summary_of(name: &str, plan: &Plan, t: &Tables, threads: usize, secs: f64
         } else {
             ""
         },
-        if plan.richardson {
-            ", Richardson"
-        } else {
-            ""
-        }
+        if plan.richardson { ", Richardson" } else { "" }
     );
     let mut s = format!(
         "scene {name}: {variant}, solver {solver}, seed {}, {} paths{}\n",
         plan.seed,
         plan.paths,
         if plan.paths < plan.scene.ensemble.paths {
-            format!(" (one path stands for the {} asked: no noise)", plan.scene.ensemble.paths)
+            format!(
+                " (one path stands for the {} asked: no noise)",
+                plan.scene.ensemble.paths
+            )
         } else {
             String::new()
         }

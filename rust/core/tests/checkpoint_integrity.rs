@@ -4,9 +4,9 @@
 
 use std::path::Path;
 use std::time::Duration;
+use stochpore_core::ensemble::Control;
 use stochpore_core::ensemble::accum::{Kind, encode};
 use stochpore_core::ensemble::checkpoint::{self, Options};
-use stochpore_core::ensemble::Control;
 use stochpore_core::{Error, Overrides, Plan, Scene};
 
 fn plan() -> Plan {
@@ -67,7 +67,10 @@ fn every_flipped_bit_is_refused() {
             assert!(msg.contains("corrupt ("), "bit {bit}: {msg}");
             corrupt += 1;
         } else {
-            assert!(msg.contains("is not a stochpore checkpoint"), "bit {bit}: {msg}");
+            assert!(
+                msg.contains("is not a stochpore checkpoint"),
+                "bit {bit}: {msg}"
+            );
         }
         // peek (Python's checkpoint.info) refuses it too.
         assert!(checkpoint::peek(&bad).is_err());
@@ -95,7 +98,10 @@ fn every_flipped_bit_is_refused() {
     let fp = checkpoint::fingerprint(&p);
     std::fs::write(&bad, encode(Kind::Run, fp, &out.acc)).unwrap();
     let msg = refused(&bad, &p);
-    assert!(msg.contains("older stochpore (format 1, without a checksum)"), "{msg}");
+    assert!(
+        msg.contains("older stochpore (format 1, without a checksum)"),
+        "{msg}"
+    );
     assert!(msg.contains("without --resume"), "{msg}");
 
     // Resuming through the runner refuses a damaged file before any work.

@@ -32,15 +32,36 @@ fn scratch_print() {
         ("inertia = true", "inertia = \"maybe\""),
         ("thermal = false", "thermal = 0"),
         ("a0 = 1.0e-6", "a0 = 1.0e-6 = 3"),
-        ("variables = [\"a\", \"v\", \"alpha\"]", "variables = [\"a\", \"q\"]"),
+        (
+            "variables = [\"a\", \"v\", \"alpha\"]",
+            "variables = [\"a\", \"q\"]",
+        ),
     ] {
         let t = base.replacen(from, to, 1);
-        println!("{from} -> {to}: {:?}", Scene::from_toml(&t, "scene.toml").err().map(|e| e.to_string()));
+        println!(
+            "{from} -> {to}: {:?}",
+            Scene::from_toml(&t, "scene.toml")
+                .err()
+                .map(|e| e.to_string())
+        );
     }
-    let no_mat: String = base.split("[geometry]").nth(1).map(|r| format!("model = \"pore\"\n[geometry]{r}")).unwrap();
-    println!("{:?}", Scene::from_toml(&no_mat, "scene.toml").err().map(|e| e.to_string()));
+    let no_mat: String = base
+        .split("[geometry]")
+        .nth(1)
+        .map(|r| format!("model = \"pore\"\n[geometry]{r}"))
+        .unwrap();
+    println!(
+        "{:?}",
+        Scene::from_toml(&no_mat, "scene.toml")
+            .err()
+            .map(|e| e.to_string())
+    );
     let no_solver = base.replace("[solver]\nmethod = \"euler\"\ndt = 1.0e-12   # s\n", "");
-    let p = Plan::new(&Scene::from_toml(&no_solver, "x").unwrap(), &Overrides::default()).unwrap();
+    let p = Plan::new(
+        &Scene::from_toml(&no_solver, "x").unwrap(),
+        &Overrides::default(),
+    )
+    .unwrap();
     println!("{:?} {:?} {}", p.dt_rule, p.method, p.scene.solver.dt);
     let _ = err("");
 }

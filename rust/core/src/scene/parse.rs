@@ -41,7 +41,11 @@ pub fn to_toml(scene: &Scene) -> String {
 /// 1-based line of byte `pos` of `text`.
 fn line_of(text: &str, pos: usize) -> usize {
     let pos = pos.min(text.len());
-    text.as_bytes()[..pos].iter().filter(|&&b| b == b'\n').count() + 1
+    text.as_bytes()[..pos]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
 }
 
 /// A TOML syntax error (not a scene problem): where it is and what the
@@ -67,7 +71,11 @@ pub(crate) const VALUE_MARK: &str = "@ ";
 /// The sections of a pore scene and what each holds (for unknown-key and
 /// missing-section messages).
 const SECTIONS: &[(&str, &str, &str)] = &[
-    ("model", "", "give model = \"pore\", or \"flow\" for the flow rule"),
+    (
+        "model",
+        "",
+        "give model = \"pore\", or \"flow\" for the flow rule",
+    ),
     ("description", "", "a string"),
     (
         "material",
@@ -116,13 +124,17 @@ pub fn allowed(path: &str) -> Option<String> {
     match key.as_str() {
         "model" => s("\"pore\" (or \"flow\" for the flow rule)"),
         "description" => s("a string"),
-        "material" | "geometry" | "loading" | "physics" | "noise" | "solver" | "ensemble"
-        | "output" | "ensemble.target_sem" => Some(format!(
+        "material"
+        | "geometry"
+        | "loading"
+        | "physics"
+        | "noise"
+        | "solver"
+        | "ensemble"
+        | "output"
+        | "ensemble.target_sem" => Some(format!(
             "a table of {}",
-            SECTIONS
-                .iter()
-                .find(|x| x.0 == key)
-                .map_or("keys", |x| x.1)
+            SECTIONS.iter().find(|x| x.0 == key).map_or("keys", |x| x.1)
         )),
         "material.name" => Some(format!(
             "the name of a built-in material ({})",
@@ -161,9 +173,7 @@ pub fn allowed(path: &str) -> Option<String> {
         "noise.c_fd" => s("a number (Pa s/(K m))"),
         "noise.sigma_m" => s("a number (Pa s^0.5)"),
         "noise.theta" => s("a number (J, the fluctuation energy)"),
-        "solver.method" => {
-            s("one of \"euler\", \"heun\", \"implicit\", \"platen15\", \"auto\"")
-        }
+        "solver.method" => s("one of \"euler\", \"heun\", \"implicit\", \"platen15\", \"auto\""),
         "solver.dt" => s("a number (s, the largest step)"),
         "solver.brownian" => s("\"stream\" or \"tree\""),
         "solver.adaptive" | "solver.richardson" | "output.profiles" => s("true or false"),
@@ -184,9 +194,7 @@ pub fn allowed(path: &str) -> Option<String> {
         "ensemble.target_sem.times[]" | "output.times[]" => s("a number (s)"),
         "ensemble.target_sem.batch" => s("a whole number of paths, a multiple of 64"),
         "output.t_end" => s("a number (s, the end of the simulated window)"),
-        "output.times" => {
-            s("a count of output times (a whole number >= 2) or a list of times (s)")
-        }
+        "output.times" => s("a count of output times (a whole number >= 2) or a list of times (s)"),
         "output.variables" => Some(format!("a list of variable names ({VARIABLES})")),
         "output.quantiles" => s("a list of numbers strictly between 0 and 1"),
         "output.quantiles[]" => s("a number strictly between 0 and 1"),
@@ -469,7 +477,10 @@ mod tests {
             "geometry.a0 = \"big\": must be a number (m, the initial pore radius)"
         );
         assert_eq!(
-            d("ensemble.paths", "invalid value: integer `-64`, expected u64"),
+            d(
+                "ensemble.paths",
+                "invalid value: integer `-64`, expected u64"
+            ),
             "ensemble.paths = -64: must be a whole number of paths (>= 1)"
         );
         assert_eq!(
@@ -489,8 +500,11 @@ mod tests {
             "s.toml: missing key model (give model = \"pore\", or \"flow\" for the flow rule)"
         );
         assert!(
-            d("noise.color", "unknown field `color`, expected one of `kind`, `sigma0`")
-                .starts_with("noise.color: unknown key; [noise] takes kind, sigma0, spatial")
+            d(
+                "noise.color",
+                "unknown field `color`, expected one of `kind`, `sigma0`"
+            )
+            .starts_with("noise.color: unknown key; [noise] takes kind, sigma0, spatial")
         );
         assert_eq!(
             d(
@@ -510,7 +524,10 @@ mod tests {
              \"constant\", \"draft_fd\", \"fdt\""
         );
         assert_eq!(
-            d("output.quantiles[2]", "invalid type: string \"x\", expected f64"),
+            d(
+                "output.quantiles[2]",
+                "invalid type: string \"x\", expected f64"
+            ),
             "output.quantiles[2] = \"x\": must be a number strictly between 0 and 1"
         );
     }

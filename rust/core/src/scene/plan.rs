@@ -528,7 +528,12 @@ fn auto_dt(
     let p_max = g
         .segments
         .iter()
-        .flat_map(|s| [s.load.at(s.t0).abs(), s.load.at(s.t0 + s.h * s.steps as f64).abs()])
+        .flat_map(|s| {
+            [
+                s.load.at(s.t0).abs(),
+                s.load.at(s.t0 + s.h * s.steps as f64).abs(),
+            ]
+        })
         .fold(0.0_f64, f64::max);
     let variant = choose_variant(&probe, model, noise, &g)?.variant;
     let limit = 2.0 / model.viscous_rate(model.a0);
@@ -591,7 +596,7 @@ fn auto_dt(
         if dt > limit && sv.method == Method::Auto {
             sv.method = Method::Implicit;
             how = format!(
-                "; stiff (a quarter of the explicit viscous limit, {:.3e} s, is below the                  inertial resolution {:.3e} s): method implicit, fixed steps",
+                "; stiff (a quarter of the explicit viscous limit, {:.3e} s, is below the inertial resolution {:.3e} s): method implicit, fixed steps",
                 AUTO_DT_LIMIT_FRACTION * limit,
                 AUTO_DT_INERTIAL_FIXED * t_in
             );
@@ -640,10 +645,10 @@ fn auto_dt(
     }
     // Two significant digits, rounded down: a step that reads like a scene's.
     let e = dt.log10().floor() as i32;
-    let mantissa = (dt / 10f64.powi(e) * 10.0).floor() / 10.0;
+    let mantissa = (dt / 10f64.powi(e) * 10.0 * (1.0 + 1e-9)).floor() / 10.0;
     let dt = format!("{mantissa:.1}e{e}")
         .parse::<f64>()
-        .map_or(dt, |r| if r > 0.0 { r.min(dt) } else { dt });
+        .map_or(dt, |r| if r > 0.0 && r <= dt * (1.0 + 1e-8) { r } else { dt });
     sv.dt = dt;
     Ok(format!(
         "solver.dt not given: dt = {} s from {why} (rounded down to two digits), the smallest \
@@ -691,7 +696,7 @@ fn choose_variant(scene: &Scene, model: &PoreIso, noise: &Noise, grid: &Grid) ->
             let verdict = if negligible && eligible {
                 "inertia is negligible: quasi-static"
             } else if negligible {
-                "inertia is negligible, but the scene is thermal, asks for energies, or has noise                  with Y > 0, which the quasi-static variant does not model: inertial"
+                "inertia is negligible, but the scene is thermal, asks for energies, or has noise with Y > 0, which the quasi-static variant does not model: inertial"
             } else {
                 "inertia matters: inertial"
             };

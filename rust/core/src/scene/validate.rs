@@ -263,7 +263,10 @@ pub fn validate(s: &Scene) -> Result<()> {
     if s.solver.dt_is_auto() {
         positive("output.t_end", o.t_end, "s")?;
         // The plan chooses dt and then checks the steps (`steps`).
-        for (key, x) in [("solver.dt_min", s.solver.dt_min), ("solver.dt_max", s.solver.dt_max)] {
+        for (key, x) in [
+            ("solver.dt_min", s.solver.dt_min),
+            ("solver.dt_max", s.solver.dt_max),
+        ] {
             if let Some(x) = x {
                 positive(key, x, "s")?;
             }
