@@ -646,9 +646,13 @@ fn auto_dt(
     // Two significant digits, rounded down: a step that reads like a scene's.
     let e = dt.log10().floor() as i32;
     let mantissa = (dt / 10f64.powi(e) * 10.0 * (1.0 + 1e-9)).floor() / 10.0;
-    let dt = format!("{mantissa:.1}e{e}")
-        .parse::<f64>()
-        .map_or(dt, |r| if r > 0.0 && r <= dt * (1.0 + 1e-8) { r } else { dt });
+    let dt = format!("{mantissa:.1}e{e}").parse::<f64>().map_or(dt, |r| {
+        if r > 0.0 && r <= dt * (1.0 + 1e-8) {
+            r
+        } else {
+            dt
+        }
+    });
     sv.dt = dt;
     Ok(format!(
         "solver.dt not given: dt = {} s from {why} (rounded down to two digits), the smallest \
