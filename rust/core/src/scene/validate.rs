@@ -379,6 +379,21 @@ pub fn validate(s: &Scene) -> Result<()> {
             "the collapse radius is a fraction of a0 strictly between 0 and 1",
         ));
     }
+    // The collapse radius a_min = collapse a0 enters as a_min^3 (the
+    // thermal grid's ln(m + a_min^3), the model's b^3 - a^3): a normal double.
+    let a_min = o.collapse * g.a0;
+    if !(a_min.powi(3) >= f64::MIN_POSITIVE) {
+        return Err(Error::invalid(
+            "output.collapse",
+            num(o.collapse),
+            format!(
+                "gives a collapse radius collapse * a0 = {} m whose cube is below the smallest \
+                 normal double; use collapse >= {}",
+                num(a_min),
+                num(f64::MIN_POSITIVE.cbrt() / g.a0 * 1.0001)
+            ),
+        ));
+    }
     finite("output.quantile_accuracy", o.quantile_accuracy)?;
     if o.quantile_accuracy < 1e-4 || o.quantile_accuracy > 0.1 {
         return Err(Error::invalid(
