@@ -162,7 +162,9 @@ fn apply(text: &str, m: &Mutation) -> String {
             return String::from_utf8_lossy(&bytes).into_owned();
         }
         Mutation::SetDigit(p, b) => {
-            let digits: Vec<usize> = (0..bytes.len()).filter(|&i| bytes[i].is_ascii_digit()).collect();
+            let digits: Vec<usize> = (0..bytes.len())
+                .filter(|&i| bytes[i].is_ascii_digit())
+                .collect();
             if !digits.is_empty() {
                 bytes[digits[p % digits.len()]] = b;
             }
@@ -206,8 +208,10 @@ fn check_message(e: &Error, input: &str) -> Result<(), TestCaseError> {
     // An unknown key is the key the message concerns.
     let first = m.split([' ', ':', '=']).next().unwrap_or("");
     let unknown = m.starts_with(&format!("{first}: unknown key;"))
-        || m.starts_with(&format!("fuzz.toml: {}", &m["fuzz.toml: ".len().min(m.len())..]))
-            && m.contains(": unknown key;");
+        || m.starts_with(&format!(
+            "fuzz.toml: {}",
+            &m["fuzz.toml: ".len().min(m.len())..]
+        )) && m.contains(": unknown key;");
     let ok_start = m.starts_with("fuzz.toml: ")
         || unknown
         || KEYS.iter().any(|k| {

@@ -249,8 +249,12 @@ fn unexpected(desc: &str) -> std::result::Result<String, String> {
     }
     for p in ["integer ", "floating point ", "boolean ", "character "] {
         if let Some(v) = d.strip_prefix(p) {
-            return Ok(v.trim_matches('`').to_string());
+            // `5`, or `1180591620717411303424` as u128
+            return Ok(between(v, "`", "`").unwrap_or(v).to_string());
         }
+    }
+    if d.contains("variant") {
+        return Err("a table".into());
     }
     Err(match d {
         "sequence" => "a list".into(),

@@ -289,6 +289,14 @@ pub fn validate(s: &Scene) -> Result<()> {
     }
     match &o.times {
         Times::Count(n) => {
+            // Uniform times are t_end i / (n - 1): t_end (n - 1) must be finite.
+            if !(o.t_end * (*n as f64 - 1.0)).is_finite() {
+                return Err(Error::invalid(
+                    "output.t_end",
+                    num(o.t_end),
+                    format!("is too large for {n} uniform output times (s)"),
+                ));
+            }
             if *n < 2 || *n > MAX_OUTPUT_TIMES {
                 return Err(Error::invalid(
                     "output.times",
