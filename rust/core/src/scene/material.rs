@@ -114,7 +114,21 @@ pub fn merged(m: &Material) -> Result<Material> {
     let base = match &m.name {
         Some(n) => {
             find_material(n)
-                .map_err(|e| Error::invalid("material.name", format!("\"{n}\""), e.to_string()))?
+                .map_err(|_| {
+                    Error::invalid(
+                        "material.name",
+                        format!("{n:?}"),
+                        format!(
+                            "unknown built-in material '{}'; available: {}",
+                            n.escape_debug(),
+                            builtin_materials()
+                                .iter()
+                                .map(|m| m.name)
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                    )
+                })?
                 .values
         }
         None => Material::default(),

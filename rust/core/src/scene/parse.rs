@@ -51,11 +51,12 @@ fn line_of(text: &str, pos: usize) -> usize {
 /// A TOML syntax error (not a scene problem): where it is and what the
 /// parser says, without the parser's source excerpt.
 fn syntax_error(origin: &str, text: &str, e: &toml::de::Error) -> Error {
-    let msg = e.message().trim_end();
+    let msg = e.message().trim_end().replace('\n', "; ");
+    let msg = one_line(&msg);
     match e.span() {
         Some(s) => {
             let line = line_of(text, s.start);
-            let src = text.lines().nth(line - 1).unwrap_or("").trim();
+            let src = one_line(text.lines().nth(line - 1).unwrap_or("").trim());
             Error::Parse(format!(
                 "{origin}: line {line}: not valid TOML ({msg}): `{src}`"
             ))
@@ -298,6 +299,23 @@ fn between<'a>(s: &'a str, open: &str, close: &str) -> Option<&'a str> {
 /// form, "." at the top) whose underlying message is `inner`. With an
 /// `origin` (a TOML file) the message starts with it; otherwise with the key.
 pub fn describe(path: &str, inner: &str, origin: Option<&str>, line: Option<usize>) -> String {
+    one_line(&describe_raw(path, inner, origin, line))
+}
+
+/// `s` on one line: control characters (a newline in a value) escaped.
+fn one_line(s: &str) -> String {
+    s.chars()
+        .flat_map(|c| {
+            if c.is_control() {
+                c.escape_default().collect::<Vec<_>>()
+            } else {
+                vec![c]
+            }
+        })
+        .collect()
+}
+
+fn describe_raw(path: &str, inner: &str, origin: Option<&str>, line: Option<usize>) -> String {
     let inner = inner.trim();
     let at = |key: &str, text: String| -> String {
         let located = match line {
@@ -346,7 +364,7 @@ pub fn describe(path: &str, inner: &str, origin: Option<&str>, line: Option<usiz
         let field = rest.split('`').next().unwrap_or("");
         // serde_path_to_error puts the unknown key itself at the path's end.
         let path = match path.strip_suffix(field) {
-            Some(p) if p.is_empty() => ".",
+            Some("") => ".",
             Some(p) if p.ends_with('.') => &p[..p.len() - 1],
             _ => path,
         };

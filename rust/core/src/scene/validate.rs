@@ -390,7 +390,7 @@ pub fn validate(s: &Scene) -> Result<()> {
     // The collapse radius a_min = collapse a0 enters as a_min^3 (the
     // thermal grid's ln(m + a_min^3), the model's b^3 - a^3): a normal double.
     let a_min = o.collapse * g.a0;
-    if !(a_min.powi(3) >= f64::MIN_POSITIVE) {
+    if a_min.powi(3).is_nan() || a_min.powi(3) < f64::MIN_POSITIVE {
         return Err(Error::invalid(
             "output.collapse",
             num(o.collapse),
