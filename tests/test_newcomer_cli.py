@@ -39,11 +39,11 @@ def sh(*args: object, code: int = 0) -> subprocess.CompletedProcess[str]:
 
 @pytest.mark.parametrize(("args", "start"), [
     (["--threads", "0"], "stochpore: error: --threads = '0': must be a number of threads >= 1"),
-    (["--paths", "-5"], "stochpore: error: --paths = '-5': must be a number of paths >= 1"),
+    (["--paths", "-5"], "stochpore: error: --paths = '-5': must be a number of paths >= 1, not"),
     (["--paths", "1.5"], "stochpore: error: --paths = '1.5': must be a number of paths (a whole"),
     (["--paths", "abc"], "stochpore: error: --paths = 'abc': must be a number of paths (a whole"),
     (["--seed", "-1"], "stochpore: error: --seed = '-1': must be a seed >= 0"),
-    (["--chunk", "0"], "stochpore: error: --chunk = '0': must be a number of paths per work"),
+    (["--chunk", "x"], "stochpore: error: --chunk = 'x': must be a number of paths per work"),
 ])
 def test_bad_flags_say_flag_value_and_what_is_allowed(args: list[str], start: str) -> None:
     err = sh("run", "iso-bench", *args, "--quiet", code=2).stderr
@@ -51,6 +51,11 @@ def test_bad_flags_say_flag_value_and_what_is_allowed(args: list[str], start: st
     assert "(see `stochpore run --help`)" in err
     for w in CLAP_WORDS:
         assert w not in err, err
+
+
+def test_zero_paths_names_the_scene_key() -> None:
+    err = sh("run", "iso-bench", "--paths", "0", "--quiet", code=2).stderr
+    assert err.startswith("stochpore: error: ensemble.paths = 0: must be between 1 and"), err
 
 
 def test_integral_float_counts_are_accepted() -> None:

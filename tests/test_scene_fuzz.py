@@ -212,7 +212,8 @@ def test_missing_sections_and_optional_solver() -> None:
 def test_strict_booleans_and_integral_counts() -> None:
     d = stochpore.Scene.builtin("iso-bench").to_dict()
     d["physics"]["thermal"] = "no"  # a truthy string is not a boolean
-    with pytest.raises(stochpore.SceneError, match=r'^physics.thermal = "no": must be true or false'):
+    with pytest.raises(stochpore.SceneError,
+                       match=r'^physics.thermal = "no": must be true or false'):
         stochpore.Scene.from_dict(d)
     d = stochpore.Scene.builtin("iso-bench").to_dict()
     d["ensemble"]["paths"] = 1e4

@@ -174,8 +174,10 @@ pub fn parse_count(text: &str, least: u64, what: &str) -> Result<u64, String> {
     }
 }
 
+// 0 paths or chunk passes to the plan, which names the scene key
+// (`ensemble.paths = 0: must be between 1 and ...`).
 fn paths_arg(s: &str) -> Result<u64, String> {
-    parse_count(s, 1, "a number of paths")
+    parse_count(s, 0, "a number of paths").or_else(|_| parse_count(s, 1, "a number of paths"))
 }
 fn seed_arg(s: &str) -> Result<u64, String> {
     parse_count(s, 0, "a seed")
@@ -184,7 +186,8 @@ fn threads_arg(s: &str) -> Result<u64, String> {
     parse_count(s, 1, "a number of threads")
 }
 fn chunk_arg(s: &str) -> Result<u64, String> {
-    parse_count(s, 1, "a number of paths per work item")
+    let what = "a number of paths per work item";
+    parse_count(s, 0, what).or_else(|_| parse_count(s, 1, what))
 }
 fn seconds_arg(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
