@@ -84,13 +84,19 @@ def test_summary_names_the_context_and_units() -> None:
     assert "t = 0.3 ns" in out and "t = 1.5 ns" in out
 
 
-def test_check_explains_the_collapse_radius_limit() -> None:
-    for name in ("iso-bench", "hmx-hotspot"):
+def test_check_explains_the_collapse_radius_limit(tmp_path: Path) -> None:
+    fixed = tmp_path / "hot-fixed.toml"
+    fixed.write_text(stochpore.Scene.builtin("hmx-hotspot").to_toml()
+                     .replace("adaptive = true\n", ""))
+    for name in ("iso-bench", fixed):
         out = sh("check", name).stdout
         note = next(ln for ln in out.splitlines() if ln.startswith("note"))
         assert "binds only below a = " in note and "near the collapse radius" in note, note
         assert "expected" in note and "adaptive = true" in note and "implicit" in note, note
         assert not any(ln.startswith("warning:") for ln in out.splitlines()), out
+    # The shipped hot-spot scene steps adaptively: neither a note nor a warning.
+    out = sh("check", "hmx-hotspot").stdout
+    assert not any(ln.startswith(("warning:", "note")) for ln in out.splitlines()), out
 
 
 def test_materials_table_is_aligned() -> None:

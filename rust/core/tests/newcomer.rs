@@ -70,7 +70,8 @@ fn builtin_scenes_keep_their_solver() {
         assert!(s.solver.dt_given && !s.solver.dt_is_auto());
         let p = Plan::new(&s, &Overrides::default()).unwrap();
         assert_eq!((p.method, p.scene.solver.dt), (method, dt), "{name}");
-        assert!(p.dt_rule.is_none() && p.adaptive.is_none(), "{name}");
+        assert!(p.dt_rule.is_none(), "{name}");
+        assert_eq!(p.adaptive.is_some(), s.solver.adaptive, "{name}");
         // Through TOML and back: the same scene, the same plan grid.
         let again = Scene::from_toml(&s.to_toml(), name).unwrap();
         assert_eq!(again, s);
@@ -147,7 +148,9 @@ fn thermal_scenes_default_to_adaptive_heun() {
     let p = plan_of(&fixed);
     assert!(p.adaptive.is_none());
     // A thermal scene that gives dt keeps its fixed steps.
-    let p = plan_of(&builtin("hmx-hotspot"));
+    let given = builtin("hmx-hotspot").replace("adaptive = true\n", "");
+    assert!(given.contains("dt = 2.0e-12"));
+    let p = plan_of(&given);
     assert!(p.adaptive.is_none() && p.dt_rule.is_none());
 }
 

@@ -93,7 +93,11 @@ const SECTIONS: &[(&str, &str, &str)] = &[
         "kind, P, rise, duration, times, values",
         "give kind = \"step\" and P (Pa)",
     ),
-    ("physics", "thermal, shells, inertia, T0", ""),
+    (
+        "physics",
+        "thermal, shells, discretization, inertia, T0",
+        "",
+    ),
     ("noise", "kind, sigma0, spatial, c_fd, sigma_m, theta", ""),
     (
         "solver",
@@ -115,7 +119,7 @@ const SECTIONS: &[(&str, &str, &str)] = &[
 ];
 
 const VARIABLES: &str = "a, v, alpha, b, porosity, P, T_surface, T_max, hotspot_radius, heat, \
-                         kinetic, work, balance, steps, rejected";
+                         kinetic, work, noise_work, balance, steps, rejected";
 
 /// What a key of the pore schema allows, in the project's words. Indices
 /// (`[2]`) are looked up as `[]`.
@@ -167,6 +171,7 @@ pub fn allowed(path: &str) -> Option<String> {
         "physics.thermal" => s("true or false"),
         "physics.shells" => s("a whole number of shells (2 to 4096)"),
         "physics.inertia" => s("true, false or \"auto\""),
+        "physics.discretization" => s("\"nodes\" or \"cells\""),
         "physics.T0" => s("a number (K, the initial temperature)"),
         "noise.kind" => s("one of \"none\", \"constant\", \"draft_fd\", \"fdt\""),
         "noise.sigma0" => s("a number (Pa s^0.5, or Pa m^0.5 s^0.5 for white noise)"),
