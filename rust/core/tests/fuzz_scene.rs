@@ -333,7 +333,7 @@ fn toml_texts_through_parse_validate_and_plan() {
     let started = Instant::now();
     let accepted = std::cell::Cell::new(0u32);
     let refused = std::cell::Cell::new(0u32);
-    runner(cases(280_000))
+    runner(cases(500_000))
         .run(&strategy, |(k, ms)| {
             let text = ms.iter().fold(texts[k].to_string(), |t, m| apply(&t, m));
             let r = front(&text, || {
@@ -448,7 +448,7 @@ fn dicts_through_parse_validate_and_plan() {
     let strategy = (0..bases.len(), prop::collection::vec(m, 1..3));
     let started = Instant::now();
     let n = std::cell::Cell::new(0u32);
-    runner(cases(220_000))
+    runner(cases(400_000))
         .run(&strategy, |(k, ms)| {
             let mut d = bases[k].clone();
             let ps = &all_paths[k];

@@ -402,6 +402,30 @@ pub fn validate(s: &Scene) -> Result<()> {
             ),
         ));
     }
+    // The model works with x^3 = a^3 / b^3 down to the collapse radius: it
+    // must stay a normal double with room to spare (fuzz: b0 = 2e96 m).
+    let vol = match (g.b0, g.alpha0) {
+        (Some(b0), _) => b0.powi(3) - g.a0.powi(3),
+        (None, Some(al)) => g.a0.powi(3) / (al - 1.0),
+        (None, None) => 0.0,
+    };
+    let x3 = a_min.powi(3) / (a_min.powi(3) + vol);
+    if x3.is_nan() || x3 < 1e-290 {
+        let (key, value) = match (g.b0, g.alpha0) {
+            (Some(b0), _) => ("geometry.b0", b0),
+            (_, al) => ("geometry.alpha0", al.unwrap_or(f64::NAN)),
+        };
+        return Err(Error::invalid(
+            key,
+            num(value),
+            format!(
+                "makes the shell too large against the collapse radius collapse * a0 = {} m: \
+                 (a/b)^3 there would be {}, below what the model computes with (1e-290)",
+                num(a_min),
+                num(x3)
+            ),
+        ));
+    }
     finite("output.quantile_accuracy", o.quantile_accuracy)?;
     if o.quantile_accuracy < 1e-4 || o.quantile_accuracy > 0.1 {
         return Err(Error::invalid(
