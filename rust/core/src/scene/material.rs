@@ -112,7 +112,25 @@ pub struct IsothermalMaterial {
 /// Built-in values first, then the scene's own keys on top.
 pub fn merged(m: &Material) -> Result<Material> {
     let base = match &m.name {
-        Some(n) => find_material(n)?.values,
+        Some(n) => {
+            find_material(n)
+                .map_err(|_| {
+                    Error::invalid(
+                        "material.name",
+                        format!("{n:?}"),
+                        format!(
+                            "unknown built-in material '{}'; available: {}",
+                            n.escape_debug(),
+                            builtin_materials()
+                                .iter()
+                                .map(|m| m.name)
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                    )
+                })?
+                .values
+        }
         None => Material::default(),
     };
     let pick = |own: Option<f64>, b: Option<f64>| own.or(b);

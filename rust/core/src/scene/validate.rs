@@ -260,23 +260,19 @@ pub fn validate(s: &Scene) -> Result<()> {
         }
         Noise::None => {}
     }
-    positive("solver.dt", s.solver.dt, "s")?;
-    positive("output.t_end", o.t_end, "s")?;
-    adaptive(&s.solver)?;
-    let steps = o.t_end / s.solver.base_dt();
-    if steps > MAX_STEPS {
-        return Err(Error::invalid(
-            if s.solver.adaptive && s.solver.dt_max.is_some() {
-                "solver.dt_max"
-            } else {
-                "solver.dt"
-            },
-            num(s.solver.base_dt()),
-            format!(
-                "needs {steps:.3e} steps to reach output.t_end = {}; the limit is {MAX_STEPS:e}",
-                num(o.t_end)
-            ),
-        ));
+    if s.solver.dt_is_auto() {
+        positive("output.t_end", o.t_end, "s")?;
+        // The plan chooses dt and then checks the steps (`steps`).
+        for (key, x) in [
+            ("solver.dt_min", s.solver.dt_min),
+            ("solver.dt_max", s.solver.dt_max),
+        ] {
+            if let Some(x) = x {
+                positive(key, x, "s")?;
+            }
+        }
+    } else {
+        steps(s)?;
     }
     if s.ensemble.paths == 0 || s.ensemble.paths > MAX_PATHS {
         return Err(Error::invalid(
@@ -293,6 +289,14 @@ pub fn validate(s: &Scene) -> Result<()> {
     }
     match &o.times {
         Times::Count(n) => {
+            // Uniform times are t_end i / (n - 1): t_end (n - 1) must be finite.
+            if !(o.t_end * (*n as f64 - 1.0)).is_finite() {
+                return Err(Error::invalid(
+                    "output.t_end",
+                    num(o.t_end),
+                    format!("is too large for {n} uniform output times (s)"),
+                ));
+            }
             if *n < 2 || *n > MAX_OUTPUT_TIMES {
                 return Err(Error::invalid(
                     "output.times",
@@ -383,6 +387,45 @@ pub fn validate(s: &Scene) -> Result<()> {
             "the collapse radius is a fraction of a0 strictly between 0 and 1",
         ));
     }
+    // The collapse radius a_min = collapse a0 enters as a_min^3 (the
+    // thermal grid's ln(m + a_min^3), the model's b^3 - a^3): a normal double.
+    let a_min = o.collapse * g.a0;
+    if a_min.powi(3).is_nan() || a_min.powi(3) < f64::MIN_POSITIVE {
+        return Err(Error::invalid(
+            "output.collapse",
+            num(o.collapse),
+            format!(
+                "gives a collapse radius collapse * a0 = {} m whose cube is below the smallest \
+                 normal double; use collapse >= {}",
+                num(a_min),
+                num(f64::MIN_POSITIVE.cbrt() / g.a0 * 1.0001)
+            ),
+        ));
+    }
+    // The model works with x^3 = a^3 / b^3 down to the collapse radius: it
+    // must stay a normal double with room to spare (fuzz: b0 = 2e96 m).
+    let vol = match (g.b0, g.alpha0) {
+        (Some(b0), _) => b0.powi(3) - g.a0.powi(3),
+        (None, Some(al)) => g.a0.powi(3) / (al - 1.0),
+        (None, None) => 0.0,
+    };
+    let x3 = a_min.powi(3) / (a_min.powi(3) + vol);
+    if x3.is_nan() || x3 < 1e-290 {
+        let (key, value) = match (g.b0, g.alpha0) {
+            (Some(b0), _) => ("geometry.b0", b0),
+            (_, al) => ("geometry.alpha0", al.unwrap_or(f64::NAN)),
+        };
+        return Err(Error::invalid(
+            key,
+            num(value),
+            format!(
+                "makes the shell too large against the collapse radius collapse * a0 = {} m: \
+                 (a/b)^3 there would be {}, below what the model computes with (1e-290)",
+                num(a_min),
+                num(x3)
+            ),
+        ));
+    }
     finite("output.quantile_accuracy", o.quantile_accuracy)?;
     if o.quantile_accuracy < 1e-4 || o.quantile_accuracy > 0.1 {
         return Err(Error::invalid(
@@ -445,6 +488,32 @@ pub fn validate(s: &Scene) -> Result<()> {
                 ),
             ));
         }
+    }
+    Ok(())
+}
+
+/// The solver's step against the window: dt > 0, the adaptive keys, and a
+/// step count within `MAX_STEPS`. Run by `validate` for a scene that gives
+/// dt, and by the plan once it has chosen one.
+pub fn steps(s: &Scene) -> Result<()> {
+    let o = &s.output;
+    positive("solver.dt", s.solver.dt, "s")?;
+    positive("output.t_end", o.t_end, "s")?;
+    adaptive(&s.solver)?;
+    let steps = o.t_end / s.solver.base_dt();
+    if steps > MAX_STEPS {
+        return Err(Error::invalid(
+            if s.solver.adaptive && s.solver.dt_max.is_some() {
+                "solver.dt_max"
+            } else {
+                "solver.dt"
+            },
+            num(s.solver.base_dt()),
+            format!(
+                "needs {steps:.3e} steps to reach output.t_end = {}; the limit is {MAX_STEPS:e}",
+                num(o.t_end)
+            ),
+        ));
     }
     Ok(())
 }
