@@ -69,7 +69,7 @@ def _check_bools(d: dict[str, Any]) -> None:
             continue
         v = keys[key]
         if not (isinstance(v, bool) or type(v).__name__ == "bool_"):
-            raise SceneError(f"scene key `{section}.{key}` = {v!r} ({type(v).__name__}): "
+            raise SceneError(f"{section}.{key} = {v!r} ({type(v).__name__}): "
                              f"must be true or false")
 
 

@@ -158,21 +158,18 @@ fn conversion_message(path: &str, value: Option<&Bound<'_, PyAny>>, inner: &str)
     .find(|(pat, _)| inner.contains(pat))
     .map(|(_, allowed)| *allowed);
     let key = if path == "." || path.is_empty() {
-        "scene".to_string()
+        "scene"
     } else {
-        format!("scene key `{path}`")
+        path
     };
     match (value, allowed) {
         (Some(v), Some(allowed)) => {
             format!("{key} = {} ({}): {allowed}", short_repr(v), type_name(v))
         }
         (None, Some(allowed)) => format!("{key}: {allowed}"),
-        // serde's own messages ("unknown field `x`, expected one of ...",
-        // "invalid type: string \"x\", expected f64") already say what is allowed.
-        (Some(v), None) if !v.is_instance_of::<PyDict>() => {
-            format!("{key} = {}: {inner}", short_repr(v))
-        }
-        _ => format!("{key}: {inner}"),
+        // serde's own messages ("unknown field `x`", "unknown variant"): the
+        // core says them in the project's words, led by the key, as for TOML.
+        _ => stochpore_core::scene::parse::describe(path, inner, None, None),
     }
 }
 
