@@ -132,25 +132,23 @@ def test_bench_argument_errors(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 @pytest.mark.parametrize(("section", "keys", "want"), [
-    ("loading", {"P": "1 GPa"}, "scene key `loading.P` = '1 GPa' (str): must be a number"),
-    ("ensemble", {"paths": -3}, "scene key `ensemble.paths` = -3 (int): must be a whole "
-                                "number >= 0"),
-    ("ensemble", {"paths": 1.5}, "scene key `ensemble.paths` = 1.5 (float): must be a whole "
-                                 "number"),
-    ("output", {"times": [0.0, "x"]}, "scene key `output.times[1]` = 'x' (str): must be a "
-                                      "number"),
-    ("noise", {"kind": 3}, "scene key `noise.kind` = 3 (int): must be a string"),
-    ("solver", {"method": "rk4"}, "scene key `solver.method` = 'rk4': unknown variant `rk4`"),
-    ("physics", {"thermal": "yes"}, "scene key `physics.thermal` = 'yes' (str): must be true "
-                                    "or false"),
-    ("physics", {"thermal": 0}, "scene key `physics.thermal` = 0 (int): must be true or false"),
+    ("loading", {"P": "1 GPa"}, "loading.P = '1 GPa': got a string; must be a number (Pa"),
+    ("ensemble", {"paths": -3}, "ensemble.paths = -3: must be a whole number of paths (>= 1)"),
+    ("ensemble", {"paths": 1.5}, "ensemble.paths = 1.5: must be a whole number of paths"),
+    ("output", {"times": [0.0, "x"]}, "output.times[1] = 'x': got a string; must be a number"),
+    ("noise", {"kind": 3}, 'noise.kind = 3: got a value that is not a string; must be one of '
+                           '"none", "constant"'),
+    ("solver", {"method": "rk4"}, 'solver.method = "rk4": must be one of "euler", "heun"'),
+    ("physics", {"thermal": "yes"}, "physics.thermal = 'yes' (str): must be true or false"),
+    ("physics", {"thermal": 0}, "physics.thermal = 0 (int): must be true or false"),
 ])
 def test_scene_dict_type_errors_name_key_and_value(section: str, keys: dict[str, Any],
                                                    want: str) -> None:
     with pytest.raises(SceneError) as e:
         ISO.replace(**{section: keys})
     assert want in str(e.value)
-    for internal in ("TypeError", "OverflowError", "PyString", "pythonize"):
+    for internal in ("TypeError", "OverflowError", "PyString", "pythonize", "unknown variant",
+                     "invalid type"):
         assert internal not in str(e.value)
 
 

@@ -178,7 +178,7 @@ def test_mutated_builtin_dicts_are_refused_by_key() -> None:
 
 @pytest.mark.parametrize(("value", "start"), [
     ("pore2", 'model = "pore2": must be "pore"'),
-    (3, 'model: got a value that is not a string; must be "pore"'),
+    (3, 'model = 3: got a value that is not a string; must be "pore"'),
 ])
 def test_bad_model(value: Any, start: str) -> None:
     d = stochpore.Scene.builtin("iso-bench").to_dict()
@@ -213,7 +213,7 @@ def test_strict_booleans_and_integral_counts() -> None:
     d = stochpore.Scene.builtin("iso-bench").to_dict()
     d["physics"]["thermal"] = "no"  # a truthy string is not a boolean
     with pytest.raises(stochpore.SceneError,
-                       match=r'^physics.thermal = "no": must be true or false'):
+                       match=r"^physics.thermal = 'no' \(str\): must be true or false"):
         stochpore.Scene.from_dict(d)
     d = stochpore.Scene.builtin("iso-bench").to_dict()
     d["ensemble"]["paths"] = 1e4

@@ -66,7 +66,7 @@ def test_sweep_on_dask_equals_the_local_sweep(table) -> None:
 @pytest.mark.parametrize(
     ("params", "match"),
     [
-        ({"loading.Px": [1e9]}, r"loading.Px = 1000000000.0.*unknown field `Px`"),
+        ({"loading.Px": [1e9]}, r"loading.Px = 1000000000.0.*unknown key"),
         ({"geometry.a0": [1e-6, -1.0]}, r"geometry.a0 = -1.0"),
         ({"loading.P.x": [1]}, r"'loading.P' is a value"),
         ({"P": [1e9]}, r"sweep key 'P'"),

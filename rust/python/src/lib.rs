@@ -77,11 +77,21 @@ fn depythonize_scene<T: serde::de::DeserializeOwned>(
         }
         let value = lookup(d, e.path());
         let inner = e.into_inner().to_string();
-        raise(
-            py,
-            "SceneError",
-            conversion_message(&path, value.as_ref(), inner.trim_end()),
-        )
+        // The core's words first (the same as for a TOML file); Python's own
+        // conversion texts it does not know become what the key takes.
+        let core = stochpore_core::scene::parse::describe(&path, inner.trim_end(), None, None);
+        let msg = if core.contains("TypeError") || core.contains("OverflowError") {
+            conversion_message(&path, value.as_ref(), inner.trim_end())
+        } else {
+            match (value, core.strip_prefix(&format!("{path}:"))) {
+                // The value, when the words lack it: `loading.P = '1 GPa': got a string ...`.
+                (Some(v), Some(rest)) if !v.is_instance_of::<PyDict>() => {
+                    format!("{path} = {}:{rest}", short_repr(&v))
+                }
+                _ => core,
+            }
+        };
+        raise(py, "SceneError", msg)
     })
 }
 
