@@ -18,7 +18,6 @@ import polars as pl
 import pytest
 import scipy.integrate
 import scipy.sparse
-
 from stochpore import Scene, run
 
 

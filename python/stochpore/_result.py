@@ -185,8 +185,9 @@ class Result:
         the largest |mean(work + noise_work - kinetic - heat)| over the output times (J)
         and that relative to the largest |mean work|, so integration drift is visible
         (``contains`` names the terms; noise_work, the random stress's work on the wall,
-        enters when the run has noise); None when the variant does not track energies. ``steps``: for adaptive runs, the
-        steps each path took and had rejected (see :meth:`_steps`); else None."""
+        enters when the run has noise); None when the variant does not track energies.
+        ``steps``: for adaptive runs, the steps each path took and had rejected (see
+        :meth:`_steps`); else None."""
         out: dict[str, Any] = {"variant": self.plan["variant"]}
         m = self.moments
         if "balance" in self.variables and "work" in self.variables:
