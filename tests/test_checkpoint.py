@@ -113,7 +113,7 @@ def test_mismatched_checkpoints_are_refused(tmp_path) -> None:
         run(sc, paths=64, checkpoint=ck, checkpoint_every=-1.0)
     bad = tmp_path / "bad.ck"
     bad.write_bytes(ck.read_bytes()[:100])
-    with pytest.raises(stochpore.SceneError, match="corrupt or truncated"):
+    with pytest.raises(stochpore.SceneError, match=r"corrupt \(truncated or extended"):
         run(sc, paths=1024, seed=1, checkpoint=bad, resume=True)
     # A run under one leaf had a smaller pilot: it cannot be extended exactly.
     tiny = tmp_path / "tiny.ck"

@@ -174,7 +174,7 @@ def bad(section: str, key: str, value) -> dict:
         ("loading", "value", [0, 0, float("nan"), 0, 0, 1e8], ["loading.value.zz = NaN"]),
         ("loading", "value", [1.0, 2.0, 3.0], ["loading.value = [1, 2, 3] (3 numbers)"]),
         ("loading", "value", "big", ["loading.value"]),
-        ("yield", "sigma_yy", 1.0, ["yield.sigma_yy", "unknown field `sigma_yy`"]),
+        ("yield", "sigma_yy", 1.0, ["yield.sigma_yy", "unknown key; [yield] takes kind, sigma_y"]),
         ("viscosity", "eta_v", -1.0, ["viscosity.eta_v = -1", "must be > 0"]),
         ("noise", "sigma", float("inf"), ["noise.sigma = inf"]),
         ("output", "variables", ["q", "nope"], ['output.variables[1] = "nope"']),
