@@ -353,14 +353,21 @@ impl PoreThermal {
         }
     }
 
+    /// What both fields' sums need at (a, v).
+    fn stage(&self, a: f64, v: f64) -> Stage {
+        Stage {
+            a3: a * a * a,
+            rc: 1.0 / (self.mat.rho * self.mat.cv),
+            a2v: a * a * v.abs(),
+            draft: matches!(self.noise, FieldNoise::DraftFd { .. }),
+        }
+    }
+
     /// The field's sums at a nodal field: (sum Y_j w_j, sum eta_j u_j,
     /// int 2 T eta dr (K Pa s m)), heating rates into `heating`.
     fn node_sums(&self, a: f64, v: f64, temps: &[f64], heating: &mut Vec<f64>) -> (f64, f64, f64) {
-        let a3 = a * a * a;
+        let Stage { a3, rc, a2v, draft } = self.stage(a, v);
         let (mut fric, mut visc, mut fd) = (0.0, 0.0, 0.0);
-        let rc = 1.0 / (self.mat.rho * self.mat.cv);
-        let a2v = a * a * v.abs();
-        let draft = matches!(self.noise, FieldNoise::DraftFd { .. });
         heating.clear();
         let n = temps.len();
         for c in (0..n).step_by(WIDTH) {
@@ -449,11 +456,8 @@ impl PoreThermal {
 
     /// The same sums at piecewise-constant cells (exact cell integrals).
     fn cell_sums(&self, a: f64, v: f64, temps: &[f64], heating: &mut Vec<f64>) -> (f64, f64, f64) {
-        let a3 = a * a * a;
+        let Stage { a3, rc, a2v, draft } = self.stage(a, v);
         let (mut fric, mut visc, mut fd) = (0.0, 0.0, 0.0);
-        let rc = 1.0 / (self.mat.rho * self.mat.cv);
-        let a2v = a * a * v.abs();
-        let draft = matches!(self.noise, FieldNoise::DraftFd { .. });
         // Edge radii only for the draft's strength, which integrates over r.
         let mut r_lo = if draft { cbrt(a3) } else { 0.0 };
         heating.clear();
@@ -532,6 +536,15 @@ impl PoreThermal {
         let f = (temps[i] - hot) / (temps[i] - temps[i + 1]);
         r(i) + f * (r(i + 1) - r(i))
     }
+}
+
+/// Per-stage constants of the field sums: a^3 (m^3), 1/(rho Cv) (K m^3/J),
+/// a^2 |a'| (m^3/s), and whether the draft's noise strength is integrated.
+struct Stage {
+    a3: f64,
+    rc: f64,
+    a2v: f64,
+    draft: bool,
 }
 
 /// The cubic through a panel's 4 nodal values `tp` at GL abscissa x in [-1, 1].

@@ -67,6 +67,19 @@ pub struct Grid {
     pub total_steps: u64,
 }
 
+impl Grid {
+    /// (lowest P, largest |P|) (Pa) over the segments' ends: P(t) is
+    /// linear within a segment, so these bound it.
+    pub fn load_range(&self) -> (f64, f64) {
+        self.segments
+            .iter()
+            .flat_map(|s| [s.load.at(s.t0), s.load.at(s.t0 + s.h * s.steps as f64)])
+            .fold((f64::INFINITY, 0.0_f64), |(lo, hi), p| {
+                (lo.min(p), hi.max(p.abs()))
+            })
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Stability {
     /// Viscous damping rate of v at a0 and at the collapse radius (1/s).
@@ -526,16 +539,7 @@ fn auto_dt(
         .iter()
         .map(|s| s.h * s.steps as f64)
         .fold(f64::INFINITY, f64::min);
-    let p_max = g
-        .segments
-        .iter()
-        .flat_map(|s| {
-            [
-                s.load.at(s.t0).abs(),
-                s.load.at(s.t0 + s.h * s.steps as f64).abs(),
-            ]
-        })
-        .fold(0.0_f64, f64::max);
+    let (_, p_max) = g.load_range();
     let variant = choose_variant(&probe, model, noise, &g)?.variant;
     let limit = 2.0 / model.viscous_rate(model.a0);
     let t_in = if p_max > 0.0 {
@@ -674,13 +678,7 @@ fn choose_variant(scene: &Scene, model: &PoreIso, noise: &Noise, grid: &Grid) ->
     let energy = vars.iter().any(|v| v.is_energy());
     let noise_free = NoiseGain::new(noise, scene.physics.t0, model.eta).is_none()
         && FieldNoise::new(noise).is_none();
-    let loads = grid
-        .segments
-        .iter()
-        .flat_map(|s| [s.load.at(s.t0), s.load.at(s.t0 + s.h * s.steps as f64)]);
-    let (p_min, p_max) = loads.fold((f64::INFINITY, 0.0_f64), |(lo, hi), p| {
-        (lo.min(p), hi.max(p.abs()))
-    });
+    let (p_min, p_max) = grid.load_range();
     let mut reasons = Vec::new();
     let mut warnings = Vec::new();
     let quasi = match scene.physics.inertia {
@@ -944,16 +942,7 @@ impl Plan {
             dt_limit_at_collapse: 2.0 / rate_c,
             unstable_below: unstable_below(&model, scene.solver.smallest_dt()),
         };
-        let p_max = grid
-            .segments
-            .iter()
-            .flat_map(|s| {
-                [
-                    s.load.at(s.t0).abs(),
-                    s.load.at(s.t0 + s.h * s.steps as f64).abs(),
-                ]
-            })
-            .fold(0.0_f64, f64::max);
+        let (_, p_max) = grid.load_range();
         let t_inertial = if p_max > 0.0 {
             g.a0 * (material.rho / p_max).sqrt()
         } else {
