@@ -21,14 +21,14 @@ fn thin_shell(y: f64) -> PoreIso {
     PoreIso::new(RHO, y, 0.01, vol, A0, 0.02 * A0, NoiseGain::None)
 }
 
-fn step<S: Scheme>(m: &PoreIso, a: f64, v: f64) -> State {
+fn step<S: Scheme<PoreIso>>(m: &PoreIso, a: f64, v: f64) -> State {
     let load = Linear { c0: P, c1: 0.0 };
     S::step(m, State { a, v }, 0.0, 1.0e-12, 0.0, load)
 }
 
 /// The outcome the runner can act on: either finite forces (and then a
 /// finite step), or a non-finite state it reports as SimulationError.
-fn assert_detectable<S: Scheme>(m: &PoreIso, a: f64, v: f64) {
+fn assert_detectable<S: Scheme<PoreIso>>(m: &PoreIso, a: f64, v: f64) {
     let f = m.forces(a, v, P);
     let finite = [f.accel, f.damping, f.friction, f.noise]
         .iter()

@@ -179,7 +179,7 @@ fn deterministic_convergence_orders() {
 /// Largest relative energy error |K - W| / W at t = 0.2, 0.4, 0.6, 0.8 ns of
 /// a noise-free, inviscid path with step h (dividing 0.2 ns) under P = 1 GPa.
 /// (The pore collapses at ~1.1 ns; a falls to ~0.6 a0 by 0.8 ns.)
-fn energy_error<S: Scheme>(h: f64) -> f64 {
+fn energy_error<S: Scheme<stochpore_core::models::pore_iso::PoreIso>>(h: f64) -> f64 {
     let p = 1.0e9;
     let mut scene = deterministic(Method::Heun, h, p);
     scene.material.eta = Some(0.0);
@@ -279,7 +279,10 @@ fn arrest_radius(p: f64) -> f64 {
 
 /// Step until the first arrest, then `hold` more steps; returns the arrest
 /// radius. Asserts no overshoot through v = 0 and no motion after arrest.
-fn arrest_and_hold<S: Scheme>(model: &stochpore_core::models::pore_iso::PoreIso, p: f64) -> f64 {
+fn arrest_and_hold<S: Scheme<stochpore_core::models::pore_iso::PoreIso>>(
+    model: &stochpore_core::models::pore_iso::PoreIso,
+    p: f64,
+) -> f64 {
     let h = 1.0e-12;
     let hold = 20_000;
     let load = constant_load(p);

@@ -6,6 +6,7 @@ use crate::brownian::PathBrownian;
 use crate::error::{Error, Result};
 use crate::lanes::{Lanes, WIDTH};
 use crate::models::SecondOrder;
+use crate::models::pore_iso::PoreIso;
 use crate::scene::plan::Plan;
 use crate::scene::{Collapsed, Var};
 use crate::solvers::adaptive::{self, Counts};
@@ -59,7 +60,7 @@ pub struct IsoLanes<'p, S> {
     scheme: PhantomData<S>,
 }
 
-impl<'p, S: Scheme> IsoLanes<'p, S> {
+impl<'p, S: Scheme<PoreIso>> IsoLanes<'p, S> {
     pub fn new(plan: &'p Plan, layout: Layout) -> Self {
         IsoLanes {
             plan,
@@ -72,7 +73,7 @@ impl<'p, S: Scheme> IsoLanes<'p, S> {
 /// Event index of collapse in the layout.
 pub const COLLAPSE: usize = 0;
 
-impl<S: Scheme> Sampler for IsoLanes<'_, S> {
+impl<S: Scheme<PoreIso>> Sampler for IsoLanes<'_, S> {
     fn layout(&self) -> &Layout {
         &self.layout
     }
@@ -104,7 +105,7 @@ impl<S: Scheme> Sampler for IsoLanes<'_, S> {
     }
 }
 
-fn simulate_group<S: Scheme, M: SecondOrder>(
+fn simulate_group<S: Scheme<M>, M: SecondOrder>(
     plan: &Plan,
     model: &M,
     first: u64,

@@ -1,5 +1,13 @@
 //! Models: drift and diffusion of a fixed-size state. Nothing outside this
 //! folder knows their equations.
+//!
+//! Every model implements [`Model`], the interface the solvers are written
+//! against once: its rates at a state (the smooth drift, the diffusion, the
+//! set-valued friction's capacity and the stiff linear part, as the model
+//! stores them) and how a weighted sum of stage rates advances its state.
+//! A scheme chooses the stages and their weights; the model owns the
+//! arithmetic of its components, so its set-valued and stiff terms are
+//! treated where their structure is known.
 
 pub mod loading;
 pub mod pore_iso;
@@ -7,6 +15,80 @@ pub mod pore_quasi;
 pub mod pore_thermal;
 
 use crate::lanes::Real;
+
+/// State of one path (`f64`) or of a lane group of the second-order pore:
+/// radius a (m) and velocity v (m/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct State<R = f64> {
+    pub a: R,
+    pub v: R,
+}
+
+/// What a model's noise looks like to a plan choosing schemes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Structure {
+    /// Independent Wiener components driving the state.
+    pub wiener: usize,
+    /// The diffusion does not depend on the components it drives (Ito and
+    /// Stratonovich agree; Euler and Heun reach strong order 1).
+    pub additive: bool,
+    /// A set-valued (dry friction) term that the schemes project on.
+    pub set_valued: bool,
+    /// The second-order form da = v dt, dv = f dt + g dW with (a, v) the whole
+    /// state, that Platen's order-1.5 scheme is written for.
+    pub second_order: bool,
+}
+
+/// The interface of every model to the solvers.
+pub trait Model: Sync {
+    /// A path's state, or a group's in SIMD lanes; fixed size per scene.
+    type State<R: Real>: Clone;
+    /// One evaluation of the right-hand side, with any buffers it needs.
+    type Rates<R: Real>;
+
+    fn structure(&self) -> Structure;
+    /// A state and a rates buffer to write into (their values are unused).
+    fn blank_state<R: Real>(&self) -> Self::State<R>;
+    fn blank_rates<R: Real>(&self) -> Self::Rates<R>;
+
+    /// The rates at state s under the applied load p (Pa) into `out`.
+    fn rates<R: Real>(&self, s: &Self::State<R>, p: R, out: &mut Self::Rates<R>);
+
+    /// `out` = s + h sum w_i f_i + dw sum w_i g_i over the stages (w_i, rates
+    /// f_i, g_i), with the set-valued term projected on with capacity
+    /// h sum w_i c_i. `p1` is the load at the step's end (Pa).
+    fn combine<R: Real>(
+        &self,
+        s: &Self::State<R>,
+        stages: &[(f64, &Self::Rates<R>)],
+        h: f64,
+        dw: R,
+        p1: R,
+        out: &mut Self::State<R>,
+    );
+
+    /// The linearly drift-implicit step: the stiff linear part of the drift
+    /// at the new state, the rest at s (rates `r` at s, load p0 and p1 at the
+    /// step's ends; `r` may be reused as a buffer).
+    #[allow(clippy::too_many_arguments)]
+    fn implicit<R: Real>(
+        &self,
+        s: &Self::State<R>,
+        r: &mut Self::Rates<R>,
+        p0: R,
+        h: f64,
+        dw: R,
+        p1: R,
+        out: &mut Self::State<R>,
+    );
+
+    /// Whether any lane of s lies inside the domain where the rates are
+    /// defined (a > a_min for the pore).
+    fn any_inside<R: Real>(&self, s: &Self::State<R>) -> bool;
+
+    /// Lane by lane: `keep` where it is outside the domain, else `out`.
+    fn keep_outside<R: Real>(&self, keep: &Self::State<R>, out: &mut Self::State<R>);
+}
 
 /// The right-hand side of a second-order SDE with dry (Coulomb-like) friction
 /// and linear damping,
@@ -47,4 +129,153 @@ pub trait SecondOrder: Sync {
     }
     /// An output variable of state (a, v) under applied pressure p (Pa).
     fn observe(&self, a: f64, v: f64, p: f64, var: crate::scene::Var) -> f64;
+}
+
+/// The rates of a second-order model at a stage: the forces, and the stage's
+/// velocity (m/s, the drift of a) and smooth dv/dt (m/s^2).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StageForces<R> {
+    pub f: Forces<R>,
+    pub v: R,
+    pub drift: R,
+}
+
+/// Every second-order model is a `Model` on the state (a, v).
+impl<M: SecondOrder> Model for M {
+    type State<R: Real> = State<R>;
+    type Rates<R: Real> = StageForces<R>;
+
+    fn structure(&self) -> Structure {
+        Structure {
+            wiener: 1,
+            additive: true,
+            set_valued: true,
+            second_order: true,
+        }
+    }
+
+    #[inline(always)]
+    fn blank_state<R: Real>(&self) -> State<R> {
+        State {
+            a: R::splat(0.0),
+            v: R::splat(0.0),
+        }
+    }
+
+    #[inline(always)]
+    fn blank_rates<R: Real>(&self) -> StageForces<R> {
+        let z = R::splat(0.0);
+        StageForces {
+            f: Forces {
+                accel: z,
+                damping: z,
+                friction: z,
+                noise: z,
+            },
+            v: z,
+            drift: z,
+        }
+    }
+
+    #[inline(always)]
+    fn rates<R: Real>(&self, s: &State<R>, p: R, out: &mut StageForces<R>) {
+        let f = self.forces(s.a, s.v, p);
+        *out = StageForces {
+            f,
+            v: s.v,
+            drift: f.drift(s.v),
+        };
+    }
+
+    /// a moves with the stages' velocities; v takes the friction-free update
+    /// and then the implicit Coulomb projection (Moreau): friction opposes the
+    /// resulting motion and cannot reverse it.
+    #[inline(always)]
+    fn combine<R: Real>(
+        &self,
+        s: &State<R>,
+        stages: &[(f64, &StageForces<R>)],
+        h: f64,
+        dw: R,
+        _p1: R,
+        out: &mut State<R>,
+    ) {
+        let hr = R::splat(h);
+        let (va, dv, g, c) = weighted(stages, |r| (r.v, r.drift, r.f.noise, r.f.friction));
+        *out = State {
+            a: s.a + va * hr,
+            v: (s.v + dv * hr + g * dw).coulomb(c * hr),
+        };
+    }
+
+    /// The damping at the new velocity: v_new (1 + lambda h) in w - c Sgn(v_new)
+    /// with w the update without damping and friction and c = friction h; as
+    /// 1 + lambda h > 0 the projection is coulomb(w, c). a moves with the new
+    /// v (semi-implicit: da = v dt is the linear part too).
+    #[inline(always)]
+    fn implicit<R: Real>(
+        &self,
+        s: &State<R>,
+        r: &mut StageForces<R>,
+        _p0: R,
+        h: f64,
+        dw: R,
+        _p1: R,
+        out: &mut State<R>,
+    ) {
+        let (hr, f) = (R::splat(h), r.f);
+        let w = s.v + f.accel * hr + f.noise * dw;
+        let v = w.coulomb(f.friction * hr) / (R::splat(1.0) + f.damping * hr);
+        *out = State { a: s.a + v * hr, v };
+    }
+
+    #[inline(always)]
+    fn any_inside<R: Real>(&self, _s: &State<R>) -> bool {
+        // Lanes evaluate every lane and select after (`keep_outside`).
+        true
+    }
+
+    #[inline(always)]
+    fn keep_outside<R: Real>(&self, keep: &State<R>, out: &mut State<R>) {
+        let amin = R::splat(self.collapse_radius());
+        *out = State {
+            a: keep.a.select_le(amin, keep.a, out.a),
+            v: keep.a.select_le(amin, keep.v, out.v),
+        };
+    }
+}
+
+/// The weighted sums of four per-stage quantities. A single stage of weight
+/// 1 is taken as it is; weights 1/2 scale exactly, so a trapezoid's sum
+/// rounds as (x0 + x1) / 2 does.
+#[inline(always)]
+pub fn weighted<R: Real, T>(
+    stages: &[(f64, &T)],
+    part: impl Fn(&T) -> (R, R, R, R),
+) -> (R, R, R, R) {
+    match stages {
+        [(w, r)] if *w == 1.0 => part(r),
+        [(w0, r0), (w1, r1)] if *w0 == 0.5 && *w1 == 0.5 => {
+            let (x, y) = (part(r0), part(r1));
+            let half = R::splat(0.5);
+            (
+                half * (x.0 + y.0),
+                half * (x.1 + y.1),
+                half * (x.2 + y.2),
+                half * (x.3 + y.3),
+            )
+        }
+        _ => {
+            let z = R::splat(0.0);
+            stages.iter().fold((z, z, z, z), |acc, (w, r)| {
+                let (x, w) = (part(r), R::splat(*w));
+                (
+                    acc.0 + w * x.0,
+                    acc.1 + w * x.1,
+                    acc.2 + w * x.2,
+                    acc.3 + w * x.3,
+                )
+            })
+        }
+    }
 }

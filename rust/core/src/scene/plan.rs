@@ -1094,7 +1094,7 @@ impl Plan {
     /// enters v only and depends on a only, so Ito and Stratonovich agree for
     /// the inertial variants; the quasi-static SDE is Ito.
     pub fn orders(&self) -> (f64, f64, &'static str) {
-        use crate::solvers::{Euler, Heun, Implicit, Platen15, Scheme};
+        use crate::solvers::{Euler, Heun, Implicit, Platen15, SchemeInfo};
         if self.variant == Variant::QuasiStatic {
             // Multiplicative noise in a: Euler-Maruyama is strong order 1/2.
             return match self.method {

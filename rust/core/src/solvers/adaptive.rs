@@ -159,7 +159,7 @@ struct Pair<'m, S, M> {
     scheme: std::marker::PhantomData<S>,
 }
 
-impl<S: Scheme, M: SecondOrder> Stepper for Pair<'_, S, M> {
+impl<S: Scheme<M>, M: SecondOrder> Stepper for Pair<'_, S, M> {
     fn attempt(&mut self, t: f64, h: f64, dw: f64, dz: f64) -> f64 {
         let (hi, lo) = S::step_pair(self.model, self.state, t, h, dw, dz, self.load);
         self.pending = hi;
@@ -182,7 +182,7 @@ impl<S: Scheme, M: SecondOrder> Stepper for Pair<'_, S, M> {
 /// `walk` for a scheme on a `SecondOrder` model from state `s` with the
 /// loading piece `load` over the base step.
 #[allow(clippy::too_many_arguments)]
-pub fn advance<S: Scheme, M: SecondOrder>(
+pub fn advance<S: Scheme<M>, M: SecondOrder>(
     model: &M,
     s: State,
     t: f64,

@@ -1,31 +1,37 @@
 //! Euler-Maruyama: strong order 1 for additive noise (g independent of v),
 //! weak order 1, deterministic order 1.
 
-use super::{Scheme, State, explicit_stage};
+use super::{Scheme, SchemeInfo, Stages};
 use crate::lanes::Real;
-use crate::models::{SecondOrder, loading::Linear};
+use crate::models::{Model, loading::Linear};
 
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Euler;
 
-impl Scheme for Euler {
+impl SchemeInfo for Euler {
     const NAME: &'static str = "euler";
     const STRONG_ORDER: f64 = 1.0;
     const WEAK_ORDER: f64 = 1.0;
     const CALCULUS: &'static str = "ito";
     const DETERMINISTIC_ORDER: f64 = 1.0;
     const STAGES: usize = 1;
+}
 
+impl<M: Model> Scheme<M> for Euler {
     #[inline(always)]
-    fn step<M: SecondOrder, R: Real>(
+    fn step_into<R: Real>(
         model: &M,
-        s: State<R>,
+        s: &M::State<R>,
+        ws: &mut Stages<M, R>,
         t: f64,
         h: f64,
         dw: R,
+        _dz: R,
         load: Linear,
-    ) -> State<R> {
-        let f = model.forces(s.a, s.v, R::splat(load.at(t)));
-        explicit_stage(s, &f, R::splat(h), dw)
+    ) {
+        let [r0, ..] = &mut ws.rates;
+        model.rates(s, R::splat(load.at(t)), r0);
+        let p1 = R::splat(load.at(t + h));
+        model.combine(s, &[(1.0, &*r0)], h, dw, p1, &mut ws.hi);
     }
 }

@@ -1,49 +1,50 @@
-//! Linearly drift-implicit Euler-Maruyama: the viscous damping -lambda v is
-//! taken at the new velocity, everything else as in Euler. Cold, viscous
-//! solids have lambda ~ 1e13 1/s, so an explicit step must stay under
-//! 2 / lambda ~ 0.2 ps although the pore creeps on nanoseconds; this step is
-//! stable for any dt (1 / (1 + lambda h) < 1). Strong order 1 for this
-//! additive noise, weak order 1, deterministic order 1.
+//! Linearly drift-implicit Euler-Maruyama: the stiff linear part of the drift
+//! (the pore's viscous damping -lambda v, and da = v dt) at the new state,
+//! everything else as in Euler. Cold, viscous solids have lambda ~ 1e13 1/s,
+//! so an explicit step must stay under 2 / lambda ~ 0.2 ps although the pore
+//! creeps on nanoseconds; this step is stable for any dt
+//! (1 / (1 + lambda h) < 1). Strong order 1 for additive noise, weak order 1,
+//! deterministic order 1.
 //!
-//! v solves v_new (1 + lambda h) in w - c Sgn(v_new), with w the update without
-//! damping and friction and c = friction * h. As 1 + lambda h > 0, v_new and
-//! v_new (1 + lambda h) have the same sign, so the product is coulomb(w, c):
-//! the set-valued friction stays exact (below the threshold nothing moves).
-//!
-//! a moves with the new v (semi-implicit, symplectic Euler): in the creep
-//! regime v relaxes to the slaved rate within a step, and a must follow that
-//! damped v, not the stale one (which would carry an already damped transient
-//! or noise kick into a). For lambda = 0 it is symplectic Euler, which does not
-//! pump energy into the inertial motion as explicit Euler does.
+//! For the pore, a moves with the new v (semi-implicit, symplectic Euler): in
+//! the creep regime v relaxes to the slaved rate within a step, and a must
+//! follow that damped v, not the stale one (which would carry an already
+//! damped transient or noise kick into a). For lambda = 0 it is symplectic
+//! Euler, which does not pump energy into the inertial motion as explicit
+//! Euler does. The set-valued friction stays exact (`Model::implicit`).
 
-use super::{Scheme, State};
+use super::{Scheme, SchemeInfo, Stages};
 use crate::lanes::Real;
-use crate::models::{SecondOrder, loading::Linear};
+use crate::models::{Model, loading::Linear};
 
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Implicit;
 
-impl Scheme for Implicit {
+impl SchemeInfo for Implicit {
     const NAME: &'static str = "implicit";
     const STRONG_ORDER: f64 = 1.0;
     const WEAK_ORDER: f64 = 1.0;
     const CALCULUS: &'static str = "ito";
     const DETERMINISTIC_ORDER: f64 = 1.0;
     const STAGES: usize = 1;
+}
 
+impl<M: Model> Scheme<M> for Implicit {
     #[inline(always)]
-    fn step<M: SecondOrder, R: Real>(
+    fn step_into<R: Real>(
         model: &M,
-        s: State<R>,
+        s: &M::State<R>,
+        ws: &mut Stages<M, R>,
         t: f64,
         h: f64,
         dw: R,
+        _dz: R,
         load: Linear,
-    ) -> State<R> {
-        let hr = R::splat(h);
-        let f = model.forces(s.a, s.v, R::splat(load.at(t)));
-        let w = s.v + f.accel * hr + f.noise * dw;
-        let v = w.coulomb(f.friction * hr) / (R::splat(1.0) + f.damping * hr);
-        State { a: s.a + v * hr, v }
+    ) {
+        let [r0, ..] = &mut ws.rates;
+        let p0 = R::splat(load.at(t));
+        model.rates(s, p0, r0);
+        let p1 = R::splat(load.at(t + h));
+        model.implicit(s, r0, p0, h, dw, p1, &mut ws.hi);
     }
 }

@@ -1,7 +1,9 @@
-//! Fixed-step schemes for `SecondOrder` models. Dry friction (the yield term
-//! Y sgn(-v)) is treated implicitly, as in Moreau's time stepping: the friction
-//! impulse over a step is whatever keeps v at 0 if it can, so a pore below the
-//! threshold never moves and a stopping pore stops exactly, with no chattering.
+//! The schemes, written once against [`Model`]: each says which stages it
+//! evaluates, where and with which weights; the model's `combine` and
+//! `implicit` do the arithmetic of its components. Dry friction (the pore's
+//! yield term Y sgn(-v)) is treated implicitly in every combination, as in
+//! Moreau's time stepping: a pore below the threshold never moves and a
+//! stopping pore stops exactly, with no chattering.
 
 pub mod adaptive;
 mod euler;
@@ -15,23 +17,17 @@ pub use implicit::Implicit;
 pub use platen::Platen15;
 
 use crate::lanes::Real;
-use crate::models::{Forces, SecondOrder, loading::Linear};
+pub use crate::models::State;
+use crate::models::{Model, loading::Linear};
 
-/// State of one path (`f64`) or of a lane group: pore radius a (m) and
-/// velocity v (m/s).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct State<R = f64> {
-    pub a: R,
-    pub v: R,
-}
-
-pub trait Scheme: Copy + Send + Sync + 'static {
+/// What a plan reads off a scheme.
+pub trait SchemeInfo: Copy + Send + Sync + 'static {
     const NAME: &'static str;
     /// Strong order for additive noise.
     const STRONG_ORDER: f64;
     const WEAK_ORDER: f64;
     /// The stochastic integral it converges to: "ito" or "stratonovich"
-    /// (the same here: g depends on a only and a carries no noise).
+    /// (the same for the pore: g depends on a only and a carries no noise).
     const CALCULUS: &'static str;
     /// Order on deterministic (noise-free) problems.
     const DETERMINISTIC_ORDER: f64;
@@ -39,61 +35,95 @@ pub trait Scheme: Copy + Send + Sync + 'static {
     const STAGES: usize;
     /// Whether the step uses the space-time integral Delta Z.
     const NEEDS_AREA: bool = false;
+    /// Whether the step leaves an embedded lower-order solution in
+    /// `Stages::lo` (its difference from `hi` estimates the local error).
+    const EMBEDDED: bool = false;
+}
 
-    /// Advance from time t over h (s) with Brownian increment dw (s^0.5);
-    /// the pressure on the step is `load`. The velocity update goes through
-    /// `Real::coulomb`: given the friction-free update w (m/s) and the friction
-    /// impulse capacity (m/s), friction opposes the resulting motion and cannot
-    /// reverse it.
-    fn step<M: SecondOrder, R: Real>(
-        model: &M,
-        s: State<R>,
-        t: f64,
-        h: f64,
-        dw: R,
-        load: Linear,
-    ) -> State<R>;
+/// A model's buffers for one step: up to three stage rates, the step's
+/// result `hi` and, for embedded schemes, the lower-order `lo`.
+pub struct Stages<M: Model, R: Real> {
+    pub rates: [M::Rates<R>; 3],
+    pub hi: M::State<R>,
+    pub lo: M::State<R>,
+}
 
-    /// The step and an embedded lower-order solution from the same stages
-    /// (their difference estimates the local error); schemes without one
-    /// return the step twice.
+impl<M: Model, R: Real> Stages<M, R> {
     #[inline(always)]
-    fn step_pair<M: SecondOrder, R: Real>(
+    pub fn new(model: &M) -> Self {
+        Stages {
+            rates: std::array::from_fn(|_| model.blank_rates()),
+            hi: model.blank_state(),
+            lo: model.blank_state(),
+        }
+    }
+}
+
+pub trait Scheme<M: Model>: SchemeInfo {
+    /// Advance s from time t over h (s) with Brownian increment dw (s^0.5)
+    /// and Delta Z = dz = int_t^(t+h) (W_r - W_t) dr (s^1.5; schemes that do
+    /// not need it ignore it), under the load piece `load`, into `ws.hi`.
+    #[allow(clippy::too_many_arguments)]
+    fn step_into<R: Real>(
         model: &M,
-        s: State<R>,
+        s: &M::State<R>,
+        ws: &mut Stages<M, R>,
         t: f64,
         h: f64,
         dw: R,
         dz: R,
         load: Linear,
-    ) -> (State<R>, State<R>) {
-        let x = Self::step_area(model, s, t, h, dw, dz, load);
-        (x, x)
-    }
+    );
 
-    /// The step given also Delta Z = int_t^(t+h) (W_r - W_t) dr (s^1.5); the
-    /// schemes that do not need it ignore it.
+    /// The step and its embedded solution (the step twice without one).
     #[inline(always)]
-    fn step_area<M: SecondOrder, R: Real>(
+    #[allow(clippy::too_many_arguments)]
+    fn step_pair<R: Real>(
         model: &M,
-        s: State<R>,
+        s: M::State<R>,
         t: f64,
         h: f64,
         dw: R,
-        _dz: R,
+        dz: R,
         load: Linear,
-    ) -> State<R> {
-        Self::step(model, s, t, h, dw, load)
+    ) -> (M::State<R>, M::State<R>) {
+        let mut ws = Stages::new(model);
+        Self::step_into(model, &s, &mut ws, t, h, dw, dz, load);
+        if Self::EMBEDDED {
+            (ws.hi, ws.lo)
+        } else {
+            (ws.hi.clone(), ws.hi)
+        }
     }
-}
 
-/// One explicit stage: a moves with the old v, v takes the friction-free
-/// update (the damping at the old v too) and then the implicit Coulomb
-/// projection with capacity friction * h.
-#[inline(always)]
-pub(crate) fn explicit_stage<R: Real>(s: State<R>, f: &Forces<R>, h: R, dw: R) -> State<R> {
-    State {
-        a: s.a + s.v * h,
-        v: (s.v + f.drift(s.v) * h + f.noise * dw).coulomb(f.friction * h),
+    /// The step given the space-time integral too.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn step_area<R: Real>(
+        model: &M,
+        s: M::State<R>,
+        t: f64,
+        h: f64,
+        dw: R,
+        dz: R,
+        load: Linear,
+    ) -> M::State<R> {
+        let mut ws = Stages::new(model);
+        Self::step_into(model, &s, &mut ws, t, h, dw, dz, load);
+        ws.hi
+    }
+
+    /// The step without Delta Z: at its conditional mean h dw / 2 (a weakly
+    /// consistent, strong order 1 use where a scheme needs it).
+    #[inline(always)]
+    fn step<R: Real>(
+        model: &M,
+        s: M::State<R>,
+        t: f64,
+        h: f64,
+        dw: R,
+        load: Linear,
+    ) -> M::State<R> {
+        Self::step_area(model, s, t, h, dw, dw * R::splat(0.5 * h), load)
     }
 }

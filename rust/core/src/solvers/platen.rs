@@ -17,14 +17,14 @@
 //! takes the Moreau-projected Euler step instead: the set-valued friction is
 //! exact there, at first order, only at those instants.
 
-use super::{Scheme, State, explicit_stage};
+use super::{Scheme, SchemeInfo, Stages, State};
 use crate::lanes::Real;
-use crate::models::{SecondOrder, loading::Linear};
+use crate::models::{Model, SecondOrder, StageForces, loading::Linear};
 
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Platen15;
 
-impl Scheme for Platen15 {
+impl SchemeInfo for Platen15 {
     const NAME: &'static str = "platen15";
     const STRONG_ORDER: f64 = 1.5;
     const WEAK_ORDER: f64 = 2.0;
@@ -32,46 +32,24 @@ impl Scheme for Platen15 {
     const DETERMINISTIC_ORDER: f64 = 2.0;
     const STAGES: usize = 3;
     const NEEDS_AREA: bool = true;
+    const EMBEDDED: bool = true;
+}
 
-    /// Without the space-time integral: Delta Z at its conditional mean
-    /// h Delta W / 2 (a weakly consistent, strong order 1 use).
-    #[inline(always)]
-    fn step<M: SecondOrder, R: Real>(
-        model: &M,
-        s: State<R>,
-        t: f64,
-        h: f64,
-        dw: R,
-        load: Linear,
-    ) -> State<R> {
-        Self::step_area(model, s, t, h, dw, dw * R::splat(0.5 * h), load)
-    }
-
-    #[inline(always)]
-    fn step_area<M: SecondOrder, R: Real>(
-        model: &M,
-        s: State<R>,
-        t: f64,
-        h: f64,
-        dw: R,
-        dz: R,
-        load: Linear,
-    ) -> State<R> {
-        Self::step_pair(model, s, t, h, dw, dz, load).0
-    }
-
+impl<M: SecondOrder> Scheme<M> for Platen15 {
     /// The step, and the (Moreau-projected) Euler step from the same first
     /// stage as the embedded solution.
     #[inline(always)]
-    fn step_pair<M: SecondOrder, R: Real>(
+    fn step_into<R: Real>(
         model: &M,
-        s: State<R>,
+        s: &State<R>,
+        ws: &mut Stages<M, R>,
         t: f64,
         h: f64,
         dw: R,
         dz: R,
         load: Linear,
-    ) -> (State<R>, State<R>) {
+    ) {
+        let s = *s;
         let (hr, zero, one) = (R::splat(h), R::splat(0.0), R::splat(1.0));
         let sqh = R::splat(h.sqrt());
         let f0 = model.forces(s.a, s.v, R::splat(load.at(t)));
@@ -99,17 +77,21 @@ impl Scheme for Platen15 {
         // Where the pore is stuck, would reverse, or the support leaves the
         // domain (a + v h <= a_min, where 1/a terms may be NaN): the Moreau step.
         // Without dry friction the smooth step holds through v = 0 too.
-        let euler = explicit_stage(s, &f0, hr, dw);
+        let r0 = StageForces {
+            f: f0,
+            v: s.v,
+            drift: f0.drift(s.v),
+        };
+        let mut euler = s;
+        model.combine(&s, &[(1.0, &r0)], h, dw, p1, &mut euler);
         let friction = f0.friction.select_le(zero, zero, one);
         let crossing = (v_new * sgn).select_le(zero, one, zero);
         let outside = a_s.select_le(amin, one, zero);
         let moreau = friction * crossing + outside;
-        (
-            State {
-                a: moreau.select_le(zero, a_new, euler.a),
-                v: moreau.select_le(zero, v_new, euler.v),
-            },
-            euler,
-        )
+        ws.hi = State {
+            a: moreau.select_le(zero, a_new, euler.a),
+            v: moreau.select_le(zero, v_new, euler.v),
+        };
+        ws.lo = euler;
     }
 }

@@ -89,7 +89,7 @@ pub fn assert_tables_bitwise(a: &Table, b: &Table, what: &str) {
 /// `steps` equal steps h under a constant load, calling `visit(step, t, state)`
 /// after every step (and once for the initial state with step = 0). Stops at the
 /// collapse radius. Returns the final state.
-pub fn integrate<S: Scheme, M: stochpore_core::models::SecondOrder>(
+pub fn integrate<S: Scheme<M>, M: stochpore_core::models::SecondOrder>(
     model: &M,
     start: State,
     h: f64,
@@ -112,7 +112,7 @@ pub fn integrate<S: Scheme, M: stochpore_core::models::SecondOrder>(
 }
 
 /// The state after `steps` noise-free steps under constant pressure p (Pa).
-pub fn noise_free_end<S: Scheme, M: stochpore_core::models::SecondOrder>(
+pub fn noise_free_end<S: Scheme<M>, M: stochpore_core::models::SecondOrder>(
     model: &M,
     start: State,
     h: f64,
