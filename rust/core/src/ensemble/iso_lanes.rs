@@ -60,7 +60,7 @@ pub struct IsoLanes<'p, S> {
     scheme: PhantomData<S>,
 }
 
-impl<'p, S: Scheme<PoreIso>> IsoLanes<'p, S> {
+impl<'p, S: Scheme<PoreIso> + Scheme<PoreIso, Lanes>> IsoLanes<'p, S> {
     pub fn new(plan: &'p Plan, layout: Layout) -> Self {
         IsoLanes {
             plan,
@@ -73,7 +73,7 @@ impl<'p, S: Scheme<PoreIso>> IsoLanes<'p, S> {
 /// Event index of collapse in the layout.
 pub const COLLAPSE: usize = 0;
 
-impl<S: Scheme<PoreIso>> Sampler for IsoLanes<'_, S> {
+impl<S: Scheme<PoreIso> + Scheme<PoreIso, Lanes>> Sampler for IsoLanes<'_, S> {
     fn layout(&self) -> &Layout {
         &self.layout
     }
@@ -105,7 +105,7 @@ impl<S: Scheme<PoreIso>> Sampler for IsoLanes<'_, S> {
     }
 }
 
-fn simulate_group<S: Scheme<M>, M: SecondOrder>(
+fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
     plan: &Plan,
     model: &M,
     first: u64,

@@ -10,6 +10,7 @@
 //! treated where their structure is known.
 
 pub mod loading;
+pub mod pore_energy;
 pub mod pore_iso;
 pub mod pore_quasi;
 pub mod pore_thermal;
@@ -39,55 +40,56 @@ pub struct Structure {
     pub second_order: bool,
 }
 
-/// The interface of every model to the solvers.
-pub trait Model: Sync {
-    /// A path's state, or a group's in SIMD lanes; fixed size per scene.
-    type State<R: Real>: Clone;
+/// The interface of every model to the solvers, for one path (`R = f64`) or
+/// a group of paths in SIMD lanes.
+pub trait Model<R: Real = f64>: Sync {
+    /// A path's state, or a group's; fixed size per scene.
+    type State: Clone;
     /// One evaluation of the right-hand side, with any buffers it needs.
-    type Rates<R: Real>;
+    type Rates;
 
     fn structure(&self) -> Structure;
     /// A state and a rates buffer to write into (their values are unused).
-    fn blank_state<R: Real>(&self) -> Self::State<R>;
-    fn blank_rates<R: Real>(&self) -> Self::Rates<R>;
+    fn blank_state(&self) -> Self::State;
+    fn blank_rates(&self) -> Self::Rates;
 
     /// The rates at state s under the applied load p (Pa) into `out`.
-    fn rates<R: Real>(&self, s: &Self::State<R>, p: R, out: &mut Self::Rates<R>);
+    fn rates(&self, s: &Self::State, p: R, out: &mut Self::Rates);
 
     /// `out` = s + h sum w_i f_i + dw sum w_i g_i over the stages (w_i, rates
     /// f_i, g_i), with the set-valued term projected on with capacity
     /// h sum w_i c_i. `p1` is the load at the step's end (Pa).
-    fn combine<R: Real>(
+    fn combine(
         &self,
-        s: &Self::State<R>,
-        stages: &[(f64, &Self::Rates<R>)],
+        s: &Self::State,
+        stages: &[(f64, &Self::Rates)],
         h: f64,
         dw: R,
         p1: R,
-        out: &mut Self::State<R>,
+        out: &mut Self::State,
     );
 
     /// The linearly drift-implicit step: the stiff linear part of the drift
     /// at the new state, the rest at s (rates `r` at s, load p0 and p1 at the
     /// step's ends; `r` may be reused as a buffer).
     #[allow(clippy::too_many_arguments)]
-    fn implicit<R: Real>(
+    fn implicit(
         &self,
-        s: &Self::State<R>,
-        r: &mut Self::Rates<R>,
+        s: &Self::State,
+        r: &mut Self::Rates,
         p0: R,
         h: f64,
         dw: R,
         p1: R,
-        out: &mut Self::State<R>,
+        out: &mut Self::State,
     );
 
     /// Whether any lane of s lies inside the domain where the rates are
     /// defined (a > a_min for the pore).
-    fn any_inside<R: Real>(&self, s: &Self::State<R>) -> bool;
+    fn any_inside(&self, s: &Self::State) -> bool;
 
     /// Lane by lane: `keep` where it is outside the domain, else `out`.
-    fn keep_outside<R: Real>(&self, keep: &Self::State<R>, out: &mut Self::State<R>);
+    fn keep_outside(&self, keep: &Self::State, out: &mut Self::State);
 }
 
 /// The right-hand side of a second-order SDE with dry (Coulomb-like) friction
@@ -95,7 +97,7 @@ pub trait Model: Sync {
 ///   da = v dt,  dv = (accel - damping v - friction sgn v) dt + noise dW,
 /// split so that a solver can treat the set-valued friction implicitly, and
 /// the damping too where it is stiff.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Forces<R = f64> {
     /// Smooth part of dv/dt without the linear damping (m/s^2).
     pub accel: R,
@@ -133,7 +135,7 @@ pub trait SecondOrder: Sync {
 
 /// The rates of a second-order model at a stage: the forces, and the stage's
 /// velocity (m/s, the drift of a) and smooth dv/dt (m/s^2).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StageForces<R> {
     pub f: Forces<R>,
     pub v: R,
@@ -141,9 +143,9 @@ pub struct StageForces<R> {
 }
 
 /// Every second-order model is a `Model` on the state (a, v).
-impl<M: SecondOrder> Model for M {
-    type State<R: Real> = State<R>;
-    type Rates<R: Real> = StageForces<R>;
+impl<M: SecondOrder, R: Real> Model<R> for M {
+    type State = State<R>;
+    type Rates = StageForces<R>;
 
     fn structure(&self) -> Structure {
         Structure {
@@ -155,7 +157,7 @@ impl<M: SecondOrder> Model for M {
     }
 
     #[inline(always)]
-    fn blank_state<R: Real>(&self) -> State<R> {
+    fn blank_state(&self) -> State<R> {
         State {
             a: R::splat(0.0),
             v: R::splat(0.0),
@@ -163,7 +165,7 @@ impl<M: SecondOrder> Model for M {
     }
 
     #[inline(always)]
-    fn blank_rates<R: Real>(&self) -> StageForces<R> {
+    fn blank_rates(&self) -> StageForces<R> {
         let z = R::splat(0.0);
         StageForces {
             f: Forces {
@@ -178,7 +180,7 @@ impl<M: SecondOrder> Model for M {
     }
 
     #[inline(always)]
-    fn rates<R: Real>(&self, s: &State<R>, p: R, out: &mut StageForces<R>) {
+    fn rates(&self, s: &State<R>, p: R, out: &mut StageForces<R>) {
         let f = self.forces(s.a, s.v, p);
         *out = StageForces {
             f,
@@ -191,7 +193,7 @@ impl<M: SecondOrder> Model for M {
     /// and then the implicit Coulomb projection (Moreau): friction opposes the
     /// resulting motion and cannot reverse it.
     #[inline(always)]
-    fn combine<R: Real>(
+    fn combine(
         &self,
         s: &State<R>,
         stages: &[(f64, &StageForces<R>)],
@@ -213,7 +215,7 @@ impl<M: SecondOrder> Model for M {
     /// 1 + lambda h > 0 the projection is coulomb(w, c). a moves with the new
     /// v (semi-implicit: da = v dt is the linear part too).
     #[inline(always)]
-    fn implicit<R: Real>(
+    fn implicit(
         &self,
         s: &State<R>,
         r: &mut StageForces<R>,
@@ -230,13 +232,13 @@ impl<M: SecondOrder> Model for M {
     }
 
     #[inline(always)]
-    fn any_inside<R: Real>(&self, _s: &State<R>) -> bool {
+    fn any_inside(&self, _s: &State<R>) -> bool {
         // Lanes evaluate every lane and select after (`keep_outside`).
         true
     }
 
     #[inline(always)]
-    fn keep_outside<R: Real>(&self, keep: &State<R>, out: &mut State<R>) {
+    fn keep_outside(&self, keep: &State<R>, out: &mut State<R>) {
         let amin = R::splat(self.collapse_radius());
         *out = State {
             a: keep.a.select_le(amin, keep.a, out.a),

@@ -17,11 +17,11 @@ impl SchemeInfo for Euler {
     const STAGES: usize = 1;
 }
 
-impl<M: Model> Scheme<M> for Euler {
+impl<M: Model<R>, R: Real> Scheme<M, R> for Euler {
     #[inline(always)]
-    fn step_into<R: Real>(
+    fn step_into(
         model: &M,
-        s: &M::State<R>,
+        s: &M::State,
         ws: &mut Stages<M, R>,
         t: f64,
         h: f64,

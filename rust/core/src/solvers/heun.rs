@@ -23,12 +23,12 @@ impl SchemeInfo for Heun {
     const EMBEDDED: bool = true;
 }
 
-impl<M: Model> Scheme<M> for Heun {
+impl<M: Model<R>, R: Real> Scheme<M, R> for Heun {
     /// The corrector, and the Euler predictor as the embedded solution.
     #[inline(always)]
-    fn step_into<R: Real>(
+    fn step_into(
         model: &M,
-        s: &M::State<R>,
+        s: &M::State,
         ws: &mut Stages<M, R>,
         t: f64,
         h: f64,

@@ -29,11 +29,11 @@ impl SchemeInfo for Implicit {
     const STAGES: usize = 1;
 }
 
-impl<M: Model> Scheme<M> for Implicit {
+impl<M: Model<R>, R: Real> Scheme<M, R> for Implicit {
     #[inline(always)]
-    fn step_into<R: Real>(
+    fn step_into(
         model: &M,
-        s: &M::State<R>,
+        s: &M::State,
         ws: &mut Stages<M, R>,
         t: f64,
         h: f64,

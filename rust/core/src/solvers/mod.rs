@@ -42,13 +42,13 @@ pub trait SchemeInfo: Copy + Send + Sync + 'static {
 
 /// A model's buffers for one step: up to three stage rates, the step's
 /// result `hi` and, for embedded schemes, the lower-order `lo`.
-pub struct Stages<M: Model, R: Real> {
-    pub rates: [M::Rates<R>; 3],
-    pub hi: M::State<R>,
-    pub lo: M::State<R>,
+pub struct Stages<M: Model<R>, R: Real = f64> {
+    pub rates: [M::Rates; 3],
+    pub hi: M::State,
+    pub lo: M::State,
 }
 
-impl<M: Model, R: Real> Stages<M, R> {
+impl<M: Model<R>, R: Real> Stages<M, R> {
     #[inline(always)]
     pub fn new(model: &M) -> Self {
         Stages {
@@ -59,14 +59,14 @@ impl<M: Model, R: Real> Stages<M, R> {
     }
 }
 
-pub trait Scheme<M: Model>: SchemeInfo {
+pub trait Scheme<M: Model<R>, R: Real = f64>: SchemeInfo {
     /// Advance s from time t over h (s) with Brownian increment dw (s^0.5)
     /// and Delta Z = dz = int_t^(t+h) (W_r - W_t) dr (s^1.5; schemes that do
     /// not need it ignore it), under the load piece `load`, into `ws.hi`.
     #[allow(clippy::too_many_arguments)]
-    fn step_into<R: Real>(
+    fn step_into(
         model: &M,
-        s: &M::State<R>,
+        s: &M::State,
         ws: &mut Stages<M, R>,
         t: f64,
         h: f64,
@@ -78,15 +78,15 @@ pub trait Scheme<M: Model>: SchemeInfo {
     /// The step and its embedded solution (the step twice without one).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn step_pair<R: Real>(
+    fn step_pair(
         model: &M,
-        s: M::State<R>,
+        s: M::State,
         t: f64,
         h: f64,
         dw: R,
         dz: R,
         load: Linear,
-    ) -> (M::State<R>, M::State<R>) {
+    ) -> (M::State, M::State) {
         let mut ws = Stages::new(model);
         Self::step_into(model, &s, &mut ws, t, h, dw, dz, load);
         if Self::EMBEDDED {
@@ -99,15 +99,7 @@ pub trait Scheme<M: Model>: SchemeInfo {
     /// The step given the space-time integral too.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn step_area<R: Real>(
-        model: &M,
-        s: M::State<R>,
-        t: f64,
-        h: f64,
-        dw: R,
-        dz: R,
-        load: Linear,
-    ) -> M::State<R> {
+    fn step_area(model: &M, s: M::State, t: f64, h: f64, dw: R, dz: R, load: Linear) -> M::State {
         let mut ws = Stages::new(model);
         Self::step_into(model, &s, &mut ws, t, h, dw, dz, load);
         ws.hi
@@ -116,14 +108,7 @@ pub trait Scheme<M: Model>: SchemeInfo {
     /// The step without Delta Z: at its conditional mean h dw / 2 (a weakly
     /// consistent, strong order 1 use where a scheme needs it).
     #[inline(always)]
-    fn step<R: Real>(
-        model: &M,
-        s: M::State<R>,
-        t: f64,
-        h: f64,
-        dw: R,
-        load: Linear,
-    ) -> M::State<R> {
+    fn step(model: &M, s: M::State, t: f64, h: f64, dw: R, load: Linear) -> M::State {
         Self::step_area(model, s, t, h, dw, dw * R::splat(0.5 * h), load)
     }
 }

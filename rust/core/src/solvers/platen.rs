@@ -35,11 +35,11 @@ impl SchemeInfo for Platen15 {
     const EMBEDDED: bool = true;
 }
 
-impl<M: SecondOrder> Scheme<M> for Platen15 {
+impl<M: SecondOrder, R: Real> Scheme<M, R> for Platen15 {
     /// The step, and the (Moreau-projected) Euler step from the same first
     /// stage as the embedded solution.
     #[inline(always)]
-    fn step_into<R: Real>(
+    fn step_into(
         model: &M,
         s: &State<R>,
         ws: &mut Stages<M, R>,
