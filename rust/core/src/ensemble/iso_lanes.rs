@@ -10,7 +10,7 @@ use crate::models::pore_iso::PoreIso;
 use crate::scene::plan::Plan;
 use crate::scene::{Collapsed, Var};
 use crate::solvers::adaptive::{self, Counts};
-use crate::solvers::{Scheme, State};
+use crate::solvers::{Scheme, Stages, State};
 use std::marker::PhantomData;
 
 const LANES: usize = 8;
@@ -121,6 +121,8 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
             PathBrownian::new(source, plan.seed, first + l as u64).with_substeps(plan.substeps)
         })
         .collect();
+    // The step's buffers, reused: every step overwrites what it reads.
+    let mut ws = Stages::<M, Lanes>::new(model);
     let mut g = Group {
         first,
         lanes,
@@ -169,35 +171,24 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
                     a: g.a[q],
                     v: g.v[q],
                 };
-                let (new, too_coarse) = match &tol {
+                // Without the space-time integral (schemes that ignore it),
+                // dz at its conditional mean h dw / 2.
+                let dw = Lanes::new(z);
+                let dz = if S::NEEDS_AREA || tol.is_some() {
+                    Lanes::new(area)
+                } else {
+                    dw * Lanes::splat(0.5 * seg.h)
+                };
+                <S as Scheme<M, Lanes>>::step_into(
+                    model, &state, &mut ws, t, seg.h, dw, dz, seg.load,
+                );
+                let new = ws.hi;
+                let too_coarse = match &tol {
                     Some(tol) => {
-                        let (hi, lo) = S::step_pair(
-                            model,
-                            state,
-                            t,
-                            seg.h,
-                            Lanes::new(z),
-                            Lanes::new(area),
-                            seg.load,
-                        );
-                        (hi, tol.weighted(state, hi, lo).simd_gt(Lanes::splat(1.0)))
+                        let lo = if S::EMBEDDED { ws.lo } else { new };
+                        tol.weighted(state, new, lo).simd_gt(Lanes::splat(1.0))
                     }
-                    None if S::NEEDS_AREA => (
-                        S::step_area(
-                            model,
-                            state,
-                            t,
-                            seg.h,
-                            Lanes::new(z),
-                            Lanes::new(area),
-                            seg.load,
-                        ),
-                        Lanes::splat(0.0),
-                    ),
-                    None => (
-                        S::step(model, state, t, seg.h, Lanes::new(z), seg.load),
-                        Lanes::splat(0.0),
-                    ),
+                    None => Lanes::splat(0.0),
                 };
                 let exceptional = new.a.simd_le(amin)
                     | !new.a.is_finite()

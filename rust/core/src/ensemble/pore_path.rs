@@ -84,14 +84,15 @@ impl<'p, S: Scheme<PoreEnergy<'p>>> Stepper for PathStepper<'_, 'p, '_, S> {
             0.0,
             self.load,
         );
-        st.s.clone_from(&st.ws.hi);
+        // Every combination writes the whole state: ws.hi may take the old one.
+        std::mem::swap(&mut st.s, &mut st.ws.hi);
         if self.pp.crosses_event(st) {
             return f64::INFINITY;
         }
         if self.locate || !S::EMBEDDED {
             return 0.0;
         }
-        let (c, hi, lo) = (&self.committed, &st.ws.hi, &st.ws.lo);
+        let (c, hi, lo) = (&self.committed, &st.s, &st.ws.lo);
         let e = self.tol.error(
             State { a: c.a, v: c.v },
             State { a: hi.a, v: hi.v },
@@ -407,7 +408,7 @@ impl<'p> PorePath<'p> {
                     0.0,
                     seg.load,
                 );
-                st.s.clone_from(&st.ws.hi);
+                std::mem::swap(&mut st.s, &mut st.ws.hi);
                 if !self.crosses_event(&st) {
                     st.counts.accepted += 1;
                     self.settle(path, &mut st, &committed, t, seg.h, rec)?;

@@ -41,7 +41,7 @@ impl PathModel {
 
 /// A path's state: radius a (m), velocity v (m/s), the field's temperatures
 /// (K), and the energies booked so far (J per pore).
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Default, PartialEq)]
 pub struct PoreState {
     pub a: f64,
     pub v: f64,
@@ -52,6 +52,23 @@ pub struct PoreState {
     pub noise_work: f64,
     /// Heat of an isothermal path: the dissipated energy (J).
     pub heat: f64,
+}
+
+impl Clone for PoreState {
+    fn clone(&self) -> Self {
+        PoreState {
+            temps: self.temps.clone(),
+            ..*self
+        }
+    }
+
+    /// Field by field, keeping the temperatures' allocation: this runs
+    /// every step.
+    fn clone_from(&mut self, o: &Self) {
+        (self.a, self.v, self.work) = (o.a, o.v, o.work);
+        (self.noise_work, self.heat) = (o.noise_work, o.heat);
+        self.temps.clone_from(&o.temps);
+    }
 }
 
 /// The rates at one stage.
@@ -197,14 +214,14 @@ impl Model<f64> for PoreEnergy<'_> {
             (out.mu, out.sd) = q.drift_diffusion(s.a, p);
             return;
         }
-        let f = match self.kind {
-            PathModel::Shells(th) => th.rates(s.a, s.v, p, &s.temps, &mut out.heating),
+        let (f, mass) = match self.kind {
+            PathModel::Shells(th) => th.rates_and_mass(s.a, s.v, p, &s.temps, &mut out.heating),
             PathModel::ClosedForm(th) => {
-                let f = th.rates(s.a, s.v, p, &s.temps, &mut out.heating);
+                let fm = th.rates_and_mass(s.a, s.v, p, &s.temps, &mut out.heating);
                 out.heating.clear();
-                f
+                fm
             }
-            _ => self.iso.forces(s.a, s.v, p),
+            _ => (self.iso.forces(s.a, s.v, p), self.wall_mass(s.a)),
         };
         out.stage = StageForces {
             f,
@@ -213,7 +230,7 @@ impl Model<f64> for PoreEnergy<'_> {
         };
         out.a2vp = s.a * s.a * s.v * p;
         out.power = -4.0 * PI * s.a * s.a * s.v * p;
-        out.gain = self.wall_mass(s.a) * f.noise;
+        out.gain = mass * f.noise;
         if matches!(self.kind, PathModel::Isothermal) {
             out.dissipation = self.iso_dissipation(&f, s.a, s.v);
         }
@@ -234,6 +251,8 @@ impl Model<f64> for PoreEnergy<'_> {
             let p0 = stages[0].1.p;
             out.work = s.work + -4.0 * PI * s.a * s.a * v * h * 0.5 * (p0 + p1);
             (out.a, out.v) = (a, v);
+            (out.noise_work, out.heat) = (s.noise_work, s.heat);
+            out.temps.clear();
             return;
         }
         let v = (s.v + sum(stages, |r| r.stage.drift) * h + sum(stages, |r| r.stage.f.noise) * dw)
@@ -256,13 +275,25 @@ impl Model<f64> for PoreEnergy<'_> {
                 Self::closed_form(th, out.a.max(self.iso.a_min), &mut out.temps);
             }
             _ => {
-                out.temps.clear();
-                out.temps.extend(
-                    s.temps
-                        .iter()
-                        .enumerate()
-                        .map(|(i, t)| t + sum(stages, |r| r.heating[i]) * h),
-                );
+                out.temps.resize(s.temps.len(), 0.0);
+                let temps = out.temps.iter_mut().zip(&s.temps);
+                match stages {
+                    [(w, r)] if *w == 1.0 => {
+                        for ((x, t), q) in temps.zip(&r.heating) {
+                            *x = t + q * h;
+                        }
+                    }
+                    [(w0, r0), (w1, r1)] if *w0 == 0.5 && *w1 == 0.5 => {
+                        for (((x, t), q0), q1) in temps.zip(&r0.heating).zip(&r1.heating) {
+                            *x = t + 0.5 * (q0 + q1) * h;
+                        }
+                    }
+                    _ => {
+                        for (i, (x, t)) in temps.enumerate() {
+                            *x = t + sum(stages, |r| r.heating[i]) * h;
+                        }
+                    }
+                }
             }
         }
     }

@@ -322,6 +322,18 @@ impl PoreThermal {
         temps: &[f64],
         heating: &mut Vec<f64>,
     ) -> Forces<f64> {
+        self.rates_and_mass(a, v, p, temps, heating).0
+    }
+
+    /// `rates`, and the wall mass 4 pi a^2 / inv_m (kg) its geometry gives.
+    pub fn rates_and_mass(
+        &self,
+        a: f64,
+        v: f64,
+        p: f64,
+        temps: &[f64],
+        heating: &mut Vec<f64>,
+    ) -> (Forces<f64>, f64) {
         let (fric, visc, fd) = match self.cells.kind {
             Discretization::Cells => self.cell_sums(a, v, temps, heating),
             Discretization::Nodes => self.node_sums(a, v, temps, heating),
@@ -344,13 +356,14 @@ impl PoreThermal {
             // gamma / (16 pi a^4) = sum eta_i u_i
             FieldNoise::Fdt { theta } => Real::sqrt(2.0 * theta * visc / std::f64::consts::PI),
         };
-        Forces {
+        let forces = Forces {
             accel: base.accel,
             // 4 a^2 v sum eta_i u_i over rho a (1 - a/b)
             damping: 4.0 * a * a * visc * shell.inv_m,
             friction: (2.0 / 3.0) * fric * shell.inv_m,
             noise: -gain * shell.inv_m,
-        }
+        };
+        (forces, 4.0 * std::f64::consts::PI * a * a / shell.inv_m)
     }
 
     /// What both fields' sums need at (a, v).
