@@ -47,24 +47,30 @@ pub trait Model<R: Real = f64>: Sync {
     type State: Clone;
     /// One evaluation of the right-hand side, with any buffers it needs.
     type Rates;
+    /// A step's Wiener increments, one per component (s^0.5).
+    type Dw: Copy;
 
     fn structure(&self) -> Structure;
     /// A state and a rates buffer to write into (their values are unused).
     fn blank_state(&self) -> Self::State;
     fn blank_rates(&self) -> Self::Rates;
 
-    /// The rates at state s under the applied load p (Pa) into `out`.
-    fn rates(&self, s: &Self::State, p: R, out: &mut Self::Rates);
+    /// The rates at state s at time t (s) under the applied load p (Pa)
+    /// into `out`.
+    fn rates(&self, s: &Self::State, t: f64, p: R, out: &mut Self::Rates);
 
     /// `out` = s + h sum w_i f_i + dw sum w_i g_i over the stages (w_i, rates
     /// f_i, g_i), with the set-valued term projected on with capacity
-    /// h sum w_i c_i. `p1` is the load at the step's end (Pa).
+    /// h sum w_i c_i, for the step [t, t + h] (s). `p1` is the load at the
+    /// step's end (Pa).
+    #[allow(clippy::too_many_arguments)]
     fn combine(
         &self,
         s: &Self::State,
         stages: &[(f64, &Self::Rates)],
+        t: f64,
         h: f64,
-        dw: R,
+        dw: Self::Dw,
         p1: R,
         out: &mut Self::State,
     );
@@ -77,9 +83,10 @@ pub trait Model<R: Real = f64>: Sync {
         &self,
         s: &Self::State,
         r: &mut Self::Rates,
+        t: f64,
         p0: R,
         h: f64,
-        dw: R,
+        dw: Self::Dw,
         p1: R,
         out: &mut Self::State,
     );
@@ -146,6 +153,7 @@ pub struct StageForces<R> {
 impl<M: SecondOrder, R: Real> Model<R> for M {
     type State = State<R>;
     type Rates = StageForces<R>;
+    type Dw = R;
 
     fn structure(&self) -> Structure {
         Structure {
@@ -180,7 +188,7 @@ impl<M: SecondOrder, R: Real> Model<R> for M {
     }
 
     #[inline(always)]
-    fn rates(&self, s: &State<R>, p: R, out: &mut StageForces<R>) {
+    fn rates(&self, s: &State<R>, _t: f64, p: R, out: &mut StageForces<R>) {
         let f = self.forces(s.a, s.v, p);
         *out = StageForces {
             f,
@@ -193,10 +201,12 @@ impl<M: SecondOrder, R: Real> Model<R> for M {
     /// and then the implicit Coulomb projection (Moreau): friction opposes the
     /// resulting motion and cannot reverse it.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn combine(
         &self,
         s: &State<R>,
         stages: &[(f64, &StageForces<R>)],
+        _t: f64,
         h: f64,
         dw: R,
         _p1: R,
@@ -215,10 +225,12 @@ impl<M: SecondOrder, R: Real> Model<R> for M {
     /// 1 + lambda h > 0 the projection is coulomb(w, c). a moves with the new
     /// v (semi-implicit: da = v dt is the linear part too).
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn implicit(
         &self,
         s: &State<R>,
         r: &mut StageForces<R>,
+        _t: f64,
         _p0: R,
         h: f64,
         dw: R,

@@ -184,6 +184,7 @@ fn sum(stages: &[(f64, &PoreRates)], part: impl Fn(&PoreRates) -> f64) -> f64 {
 impl Model<f64> for PoreEnergy<'_> {
     type State = PoreState;
     type Rates = PoreRates;
+    type Dw = f64;
 
     fn structure(&self) -> Structure {
         let quasi = matches!(self.kind, PathModel::Quasi(_));
@@ -207,7 +208,7 @@ impl Model<f64> for PoreEnergy<'_> {
         }
     }
 
-    fn rates(&self, s: &PoreState, p: f64, out: &mut PoreRates) {
+    fn rates(&self, s: &PoreState, _t: f64, p: f64, out: &mut PoreRates) {
         out.a = s.a;
         out.p = p;
         if let PathModel::Quasi(q) = self.kind {
@@ -236,10 +237,12 @@ impl Model<f64> for PoreEnergy<'_> {
         }
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn combine(
         &self,
         s: &PoreState,
         stages: &[(f64, &PoreRates)],
+        _t: f64,
         h: f64,
         dw: f64,
         p1: f64,
@@ -298,10 +301,12 @@ impl Model<f64> for PoreEnergy<'_> {
         }
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn implicit(
         &self,
         s: &PoreState,
         r: &mut PoreRates,
+        t: f64,
         p0: f64,
         h: f64,
         dw: f64,
@@ -310,7 +315,7 @@ impl Model<f64> for PoreEnergy<'_> {
     ) {
         if let PathModel::Quasi(_) = self.kind {
             // No stiff linear part in a: the Euler step.
-            return self.combine(s, &[(1.0, r)], h, dw, p1, out);
+            return self.combine(s, &[(1.0, r)], t, h, dw, p1, out);
         }
         let f = r.stage.f;
         let w = s.v + f.accel * h + f.noise * dw;

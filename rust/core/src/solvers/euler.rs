@@ -25,13 +25,13 @@ impl<M: Model<R>, R: Real> Scheme<M, R> for Euler {
         ws: &mut Stages<M, R>,
         t: f64,
         h: f64,
-        dw: R,
+        dw: M::Dw,
         _dz: R,
         load: Linear,
     ) {
         let [r0, ..] = &mut ws.rates;
-        model.rates(s, R::splat(load.at(t)), r0);
+        model.rates(s, t, R::splat(load.at(t)), r0);
         let p1 = R::splat(load.at(t + h));
-        model.combine(s, &[(1.0, &*r0)], h, dw, p1, &mut ws.hi);
+        model.combine(s, &[(1.0, &*r0)], t, h, dw, p1, &mut ws.hi);
     }
 }

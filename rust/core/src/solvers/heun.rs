@@ -32,14 +32,14 @@ impl<M: Model<R>, R: Real> Scheme<M, R> for Heun {
         ws: &mut Stages<M, R>,
         t: f64,
         h: f64,
-        dw: R,
+        dw: M::Dw,
         _dz: R,
         load: Linear,
     ) {
         let [r0, r1, _] = &mut ws.rates;
         let p1 = R::splat(load.at(t + h));
-        model.rates(s, R::splat(load.at(t)), r0);
-        model.combine(s, &[(1.0, &*r0)], h, dw, p1, &mut ws.lo);
+        model.rates(s, t, R::splat(load.at(t)), r0);
+        model.combine(s, &[(1.0, &*r0)], t, h, dw, p1, &mut ws.lo);
         // A predictor at or below the absorbing radius is outside the model's
         // domain (1/a terms; its rates may be NaN): the step ends the path
         // there instead, lane by lane.
@@ -47,8 +47,8 @@ impl<M: Model<R>, R: Real> Scheme<M, R> for Heun {
             ws.hi.clone_from(&ws.lo);
             return;
         }
-        model.rates(&ws.lo, p1, r1);
-        model.combine(s, &[(0.5, &*r0), (0.5, &*r1)], h, dw, p1, &mut ws.hi);
+        model.rates(&ws.lo, t + h, p1, r1);
+        model.combine(s, &[(0.5, &*r0), (0.5, &*r1)], t, h, dw, p1, &mut ws.hi);
         model.keep_outside(&ws.lo, &mut ws.hi);
     }
 }

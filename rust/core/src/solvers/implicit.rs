@@ -37,14 +37,14 @@ impl<M: Model<R>, R: Real> Scheme<M, R> for Implicit {
         ws: &mut Stages<M, R>,
         t: f64,
         h: f64,
-        dw: R,
+        dw: M::Dw,
         _dz: R,
         load: Linear,
     ) {
         let [r0, ..] = &mut ws.rates;
         let p0 = R::splat(load.at(t));
-        model.rates(s, p0, r0);
+        model.rates(s, t, p0, r0);
         let p1 = R::splat(load.at(t + h));
-        model.implicit(s, r0, p0, h, dw, p1, &mut ws.hi);
+        model.implicit(s, r0, t, p0, h, dw, p1, &mut ws.hi);
     }
 }

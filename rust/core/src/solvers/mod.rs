@@ -70,7 +70,7 @@ pub trait Scheme<M: Model<R>, R: Real = f64>: SchemeInfo {
         ws: &mut Stages<M, R>,
         t: f64,
         h: f64,
-        dw: R,
+        dw: M::Dw,
         dz: R,
         load: Linear,
     );
@@ -83,7 +83,7 @@ pub trait Scheme<M: Model<R>, R: Real = f64>: SchemeInfo {
         s: M::State,
         t: f64,
         h: f64,
-        dw: R,
+        dw: M::Dw,
         dz: R,
         load: Linear,
     ) -> (M::State, M::State) {
@@ -99,7 +99,15 @@ pub trait Scheme<M: Model<R>, R: Real = f64>: SchemeInfo {
     /// The step given the space-time integral too.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn step_area(model: &M, s: M::State, t: f64, h: f64, dw: R, dz: R, load: Linear) -> M::State {
+    fn step_area(
+        model: &M,
+        s: M::State,
+        t: f64,
+        h: f64,
+        dw: M::Dw,
+        dz: R,
+        load: Linear,
+    ) -> M::State {
         let mut ws = Stages::new(model);
         Self::step_into(model, &s, &mut ws, t, h, dw, dz, load);
         ws.hi
@@ -108,7 +116,10 @@ pub trait Scheme<M: Model<R>, R: Real = f64>: SchemeInfo {
     /// The step without Delta Z: at its conditional mean h dw / 2 (a weakly
     /// consistent, strong order 1 use where a scheme needs it).
     #[inline(always)]
-    fn step(model: &M, s: M::State, t: f64, h: f64, dw: R, load: Linear) -> M::State {
+    fn step(model: &M, s: M::State, t: f64, h: f64, dw: R, load: Linear) -> M::State
+    where
+        M: Model<R, Dw = R>,
+    {
         Self::step_area(model, s, t, h, dw, dw * R::splat(0.5 * h), load)
     }
 }

@@ -83,7 +83,7 @@ impl<M: SecondOrder, R: Real> Scheme<M, R> for Platen15 {
             drift: f0.drift(s.v),
         };
         let mut euler = s;
-        model.combine(&s, &[(1.0, &r0)], h, dw, p1, &mut euler);
+        model.combine(&s, &[(1.0, &r0)], t, h, dw, p1, &mut euler);
         let friction = f0.friction.select_le(zero, zero, one);
         let crossing = (v_new * sgn).select_le(zero, one, zero);
         let outside = a_s.select_le(amin, one, zero);
