@@ -3,15 +3,12 @@
 //! non-associated flow, tensor noise, stress / strain / triaxial loading,
 //! and plastic-work statistics, on the generic ensemble runner.
 
-pub mod loading;
-pub mod noise;
-pub mod perzyna;
 pub mod plan;
-pub mod potential;
 pub mod sampler;
 pub mod scene;
-pub mod solver;
-pub mod tensor;
 pub mod validate;
 pub mod work;
-pub mod yield_surface;
+
+// The model's equations live in `models::flow`; the old paths stay.
+pub use crate::models::flow as solver;
+pub use crate::models::flow::{loading, noise, perzyna, potential, tensor, yield_surface};

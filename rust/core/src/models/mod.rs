@@ -9,6 +9,7 @@
 //! arithmetic of its components, so its set-valued and stiff terms are
 //! treated where their structure is known.
 
+pub mod flow;
 pub mod loading;
 pub mod pore_energy;
 pub mod pore_iso;

@@ -21,12 +21,19 @@
 //!
 //! The plastic work is the left-point (Ito) sum W_p = sum tau_n : d eps_p.
 
-use super::loading::{Control, Elastic};
-use super::noise::{FlowNoise, Strength};
-use super::perzyna::Perzyna;
-use super::potential::Potential;
-use super::tensor::{Sym, ddot, deviator, identity};
-use super::yield_surface::{Invariants, YieldSurface};
+pub mod loading;
+pub mod noise;
+pub mod perzyna;
+pub mod potential;
+pub mod tensor;
+pub mod yield_surface;
+
+use loading::{Control, Elastic};
+use noise::{FlowNoise, Strength};
+use perzyna::Perzyna;
+use potential::Potential;
+use tensor::{Sym, ddot, deviator, identity};
+use yield_surface::{Invariants, YieldSurface};
 use serde::Serialize;
 
 const SQRT_2_3: f64 = 0.816_496_580_927_726;
