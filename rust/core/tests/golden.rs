@@ -4,6 +4,12 @@
 //! leave every bit of moments, events, work and profiles where it was; a
 //! documented bug fix that changes bits rewrites the files in the same commit
 //! (`STOCHPORE_WRITE_GOLDEN=1 cargo test -p stochpore-core --test golden`).
+//!
+//! Rewritten since: j2-creep and dp-triaxial, when the flow rule moved onto
+//! the engine's one Brownian source (its six Wiener components from
+//! `PathBrownian`, component c keyed by `component_seed(seed, c)`, instead of
+//! six normals per step from one stream): the same law, other draws. The
+//! pore scenes' files are unchanged.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;

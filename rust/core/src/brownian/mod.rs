@@ -9,6 +9,18 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
+/// The seed of Wiener component c of a model with several: component 0 is
+/// the run's seed itself, the others keys far from it (ChaCha8 hashes the
+/// seed into its key), so the components are independent streams of the
+/// same (seed, path).
+pub fn component_seed(seed: u64, c: usize) -> u64 {
+    if c == 0 {
+        seed
+    } else {
+        seed ^ (c as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+    }
+}
+
 pub struct PathNoise {
     rng: ChaCha8Rng,
 }

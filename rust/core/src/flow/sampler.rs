@@ -1,17 +1,22 @@
 //! One path of the flow model on the plan's grid, and the ensemble sampler.
 //!
-//! A path draws six standard normals per step from its own stream
-//! `PathNoise::new(seed, path)` whenever the scene has noise (gated or not),
-//! so its Brownian path depends on (seed, path, grid) only.
+//! A path's six Wiener components come from the engine's one Brownian
+//! source, `PathBrownian`, component c keyed by (`component_seed(seed, c)`,
+//! path), whenever the scene has noise (gated or not): its Brownian path
+//! depends on (seed, path, grid) only. The step is the plan's scheme,
+//! written once against `Model`.
 
 use super::plan::{FlowPlan, FlowVar, START};
-use super::solver::{DriftCache, FlowMethod, State};
+use super::solver::{FlowMethod, FlowModel, State};
 use super::tensor::{Sym, VOIGT, angle, equivalent_strain, mean, trace, von_mises};
-use crate::brownian::PathNoise;
+use crate::brownian::{PathBrownian, component_seed};
 use crate::ensemble::{
     ColumnData, Control, LEAF, Layout, Recorder, Sampler, Table, Tables, run_sampler,
 };
 use crate::error::{Error, Result};
+use crate::models::loading::Linear;
+use crate::scene::BrownianKind;
+use crate::solvers::{Euler, Implicit, Scheme, Stages};
 
 /// Event index of the first yield (f >= 0).
 pub const EVENT_YIELD: usize = 0;
@@ -68,9 +73,29 @@ pub fn simulate_path(
     rec: &mut dyn FnMut(usize, usize, f64),
     event: &mut dyn FnMut(usize, f64),
 ) -> Result<()> {
+    match plan.method {
+        FlowMethod::Euler => simulate::<Euler>(plan, path, rec, event),
+        FlowMethod::Implicit => simulate::<Implicit>(plan, path, rec, event),
+    }
+}
+
+/// The pore's load piece, unused by the flow rule (its controls are
+/// functions of time).
+const NO_LOAD: Linear = Linear { c0: 0.0, c1: 0.0 };
+
+fn simulate<S: Scheme<FlowModel>>(
+    plan: &FlowPlan,
+    path: u64,
+    rec: &mut dyn FnMut(usize, usize, f64),
+    event: &mut dyn FnMut(usize, f64),
+) -> Result<()> {
     let m = &plan.model;
     let mut s = m.initial();
-    let mut noise = m.noise.map(|_| PathNoise::new(plan.seed, path));
+    let mut noise: Option<[PathBrownian; 6]> = m.noise.map(|_| {
+        std::array::from_fn(|c| {
+            PathBrownian::new(BrownianKind::Stream, component_seed(plan.seed, c), path)
+        })
+    });
     let mut wk = vec![
         0.0;
         if plan.windows.is_empty() {
@@ -95,22 +120,25 @@ pub fn simulate_path(
     if plan.record_initial {
         emit(0, &s, &mut prev, &wk);
     }
-    let mut z = [0.0; 6];
-    let mut cache = DriftCache::default();
-    for seg in &plan.segments {
+    // Kept across steps: the drift cache in its rates skips the invariants
+    // while the stress stands still.
+    let mut ws = Stages::new(m);
+    let mut dw = [0.0; 6];
+    for (si, seg) in plan.segments.iter().enumerate() {
+        if let Some(n) = noise.as_mut() {
+            for c in n.iter_mut() {
+                c.start_segment(si, seg.h * seg.steps as f64, seg.steps);
+            }
+        }
         for i in 0..seg.steps {
             let t = seg.t0 + i as f64 * seg.h;
             if let Some(n) = noise.as_mut() {
-                for zi in z.iter_mut() {
-                    *zi = n.normal();
+                for (x, c) in dw.iter_mut().zip(n.iter_mut()) {
+                    *x = c.increment(seg.h, seg.sqrt_h);
                 }
             }
-            match plan.method {
-                FlowMethod::Euler => {
-                    m.step_euler_with(&mut s, t, seg.h, seg.sqrt_h, &z, &mut cache)
-                }
-                FlowMethod::Implicit => m.step_implicit(&mut s, t, seg.h, seg.sqrt_h, &z),
-            };
+            S::step_into(m, &s, &mut ws, t, seg.h, dw, 0.0, NO_LOAD);
+            s = ws.hi;
             if !yielded && m.f(&s.tau, s.kappa) >= 0.0 {
                 yielded = true;
                 event(EVENT_YIELD, t + seg.h);

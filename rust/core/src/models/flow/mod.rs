@@ -28,13 +28,16 @@ pub mod potential;
 pub mod tensor;
 pub mod yield_surface;
 
+use super::loading::Linear;
+use super::{Model, Structure as NoiseStructure};
+use crate::solvers::{Euler, Implicit, Scheme, Stages};
 use loading::{Control, Elastic};
 use noise::{FlowNoise, Strength};
 use perzyna::Perzyna;
 use potential::Potential;
+use serde::Serialize;
 use tensor::{Sym, ddot, deviator, identity};
 use yield_surface::{Invariants, YieldSurface};
-use serde::Serialize;
 
 const SQRT_2_3: f64 = 0.816_496_580_927_726;
 
@@ -104,6 +107,19 @@ pub struct DriftCache {
     n_norm: f64,
 }
 
+/// The rates at one stage: the drift (cached while the stress stands
+/// still) and the noise strength there.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FlowRates {
+    pub cache: DriftCache,
+    /// sigma_xi times the gate (1).
+    pub gain: f64,
+}
+
+/// The flow rule's controls are functions of time: the pore's load piece
+/// has no part in them.
+const NO_LOAD: Linear = Linear { c0: 0.0, c1: 0.0 };
+
 /// What a step also reports (for outputs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepInfo {
@@ -157,28 +173,33 @@ impl FlowModel {
         (f, self.perzyna.rate(f), n)
     }
 
-    /// The noise increment sigma_xi gate dW of a step at t from a state with
-    /// yield function f and rate lambda.
+    /// The noise strength sigma_xi (1) at t, gated by the state's yield
+    /// function f and rate lambda; 0 without noise.
     #[inline]
-    fn noise_increment(&self, f: f64, lam: f64, t: f64, sqrt_h: f64, z: &[f64; 6], n: &Sym) -> Sym {
+    fn noise_gain(&self, f: f64, lam: f64, t: f64) -> f64 {
         match &self.noise {
-            None => Sym::zeros(),
+            None => 0.0,
             Some(nz) => {
                 let strength = match nz.strength {
                     Strength::Constant { sigma } => sigma,
                     Strength::StressRate { .. } => nz.strength(self.control.stress_rate(t)),
                 };
-                let sig = strength * nz.gate(f, lam);
-                if sig == 0.0 {
-                    Sym::zeros()
-                } else {
-                    sig * nz.increment(z, sqrt_h, n)
-                }
+                strength * nz.gate(f, lam)
             }
         }
     }
 
-    /// Advance `s` from t to t + h by Euler-Maruyama.
+    /// The noise increment sigma_xi gate dW of a stage's rates.
+    #[inline]
+    fn noise_increment(&self, r: &FlowRates, dw: &[f64; 6]) -> Sym {
+        match &self.noise {
+            Some(nz) if r.gain != 0.0 => r.gain * nz.increment(dw, &r.cache.n),
+            _ => Sym::zeros(),
+        }
+    }
+
+    /// Advance `s` from t to t + h by Euler-Maruyama with standard normals z
+    /// (the increments are sqrt_h z).
     #[inline]
     pub fn step_euler(&self, s: &mut State, t: f64, h: f64, sqrt_h: f64, z: &[f64; 6]) -> StepInfo {
         self.step_euler_with(s, t, h, sqrt_h, z, &mut DriftCache::default())
@@ -197,28 +218,15 @@ impl FlowModel {
         z: &[f64; 6],
         cache: &mut DriftCache,
     ) -> StepInfo {
-        let hardening = self.yield_surface.hardening() != 0.0;
-        let fresh = cache.valid && cache.tau == s.tau && (!hardening || cache.kappa == s.kappa);
-        if !fresh {
-            let (f, lam, n) = self.drift(&s.tau, s.kappa);
-            *cache = DriftCache {
-                valid: true,
-                tau: s.tau,
-                kappa: s.kappa,
-                f,
-                lam,
-                n,
-                n_norm: n.norm(),
-            };
+        let mut ws = Stages::<FlowModel>::new(self);
+        ws.rates[0].cache = *cache;
+        let before = s.eps_p;
+        Euler::step_into(self, s, &mut ws, t, h, z.map(|x| sqrt_h * x), 0.0, NO_LOAD);
+        *cache = ws.rates[0].cache;
+        *s = ws.hi;
+        StepInfo {
+            d_eps_p: s.eps_p - before,
         }
-        let (f, lam, n) = (cache.f, cache.lam, cache.n);
-        let mut d = self.noise_increment(f, lam, t, sqrt_h, z, &n);
-        if lam > 0.0 {
-            d += (lam * h) * n;
-            s.kappa += lam * h * SQRT_2_3 * cache.n_norm;
-        }
-        self.apply(s, t + h, &d);
-        StepInfo { d_eps_p: d }
     }
 
     /// Update eps_p, W_p, tau and eps for a plastic increment d over a step
@@ -244,7 +252,8 @@ impl FlowModel {
         }
     }
 
-    /// Advance `s` from t to t + h by the drift-implicit scheme.
+    /// Advance `s` from t to t + h by the drift-implicit scheme with standard
+    /// normals z.
     pub fn step_implicit(
         &self,
         s: &mut State,
@@ -253,8 +262,19 @@ impl FlowModel {
         sqrt_h: f64,
         z: &[f64; 6],
     ) -> StepInfo {
-        let (f0, lam0, n0) = self.drift(&s.tau, s.kappa);
-        let xi = self.noise_increment(f0, lam0, t, sqrt_h, z, &n0);
+        let mut ws = Stages::<FlowModel>::new(self);
+        let before = s.eps_p;
+        Implicit::step_into(self, s, &mut ws, t, h, z.map(|x| sqrt_h * x), 0.0, NO_LOAD);
+        *s = ws.hi;
+        StepInfo {
+            d_eps_p: s.eps_p - before,
+        }
+    }
+
+    /// The drift-implicit step from the rates `r0` at s: the plastic drift at
+    /// the end of the step (the return mapping), the noise at the start.
+    fn return_mapping(&self, s: &mut State, r0: &FlowRates, t: f64, h: f64, dw: &[f64; 6]) {
+        let xi = self.noise_increment(r0, dw);
         let t1 = t + h;
         // Trial stress (noise applied elastically) and the response B.
         let (trial, elastic) = match &self.control {
@@ -339,7 +359,6 @@ impl FlowModel {
                 triaxial_update(s, elastic, &d, de_zz, -rate * t1);
             }
         }
-        StepInfo { d_eps_p: d }
     }
 
     /// The stiffness rate of the explicit scheme (1/s) at overstress f (Pa):
@@ -372,6 +391,113 @@ impl FlowModel {
         let hard = self.yield_surface.hardening() * SQRT_2_3 * n.norm();
         self.perzyna.slope(f) * (elastic + hard).max(0.0)
     }
+}
+
+impl FlowModel {
+    /// Whether the noise increment is free of the state: constant strength,
+    /// always on, isotropic or deviatoric (or no noise).
+    pub fn additive_noise(&self) -> bool {
+        match self.noise {
+            None => true,
+            Some(n) => {
+                n.gating == noise::Gating::Always
+                    && matches!(n.strength, Strength::Constant { .. })
+                    && n.structure != noise::Structure::NormalPlane
+            }
+        }
+    }
+}
+
+/// The flow rule on the solvers: d eps_p = lambda n dt + sigma_xi gate dW,
+/// kappa with it, then the control's stress and strain at the step's end.
+impl Model<f64> for FlowModel {
+    type State = State;
+    type Rates = FlowRates;
+    type Dw = [f64; 6];
+
+    fn structure(&self) -> NoiseStructure {
+        NoiseStructure {
+            wiener: 6,
+            additive: self.additive_noise(),
+            set_valued: false,
+            second_order: false,
+        }
+    }
+
+    fn blank_state(&self) -> State {
+        self.initial()
+    }
+
+    fn blank_rates(&self) -> FlowRates {
+        FlowRates::default()
+    }
+
+    #[inline]
+    fn rates(&self, s: &State, t: f64, _p: f64, out: &mut FlowRates) {
+        let hardening = self.yield_surface.hardening() != 0.0;
+        let c = &mut out.cache;
+        let fresh = c.valid && c.tau == s.tau && (!hardening || c.kappa == s.kappa);
+        if !fresh {
+            let (f, lam, n) = self.drift(&s.tau, s.kappa);
+            *c = DriftCache {
+                valid: true,
+                tau: s.tau,
+                kappa: s.kappa,
+                f,
+                lam,
+                n,
+                n_norm: n.norm(),
+            };
+        }
+        out.gain = self.noise_gain(c.f, c.lam, t);
+    }
+
+    #[inline]
+    fn combine(
+        &self,
+        s: &State,
+        stages: &[(f64, &FlowRates)],
+        t: f64,
+        h: f64,
+        dw: [f64; 6],
+        _p1: f64,
+        out: &mut State,
+    ) {
+        *out = *s;
+        let mut d = Sym::zeros();
+        for &(w, r) in stages {
+            let mut di = self.noise_increment(r, &dw);
+            let c = &r.cache;
+            if c.lam > 0.0 {
+                di += (c.lam * h) * c.n;
+                out.kappa += w * (c.lam * h * SQRT_2_3 * c.n_norm);
+            }
+            d += if w == 1.0 { di } else { w * di };
+        }
+        self.apply(out, t + h, &d);
+    }
+
+    #[inline]
+    fn implicit(
+        &self,
+        s: &State,
+        r: &mut FlowRates,
+        t: f64,
+        _p0: f64,
+        h: f64,
+        dw: [f64; 6],
+        _p1: f64,
+        out: &mut State,
+    ) {
+        *out = *s;
+        self.return_mapping(out, r, t, h, &dw);
+    }
+
+    fn any_inside(&self, _s: &State) -> bool {
+        true
+    }
+
+    fn keep_outside(&self, _keep: &State, _out: &mut State) {}
 }
 
 /// Triaxial update for plastic increment d and axial elastic strain

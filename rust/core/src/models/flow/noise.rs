@@ -86,16 +86,18 @@ impl FlowNoise {
 
     /// The increment dW for standard normals z and sqrt(h) (s^1/2); `normal`
     /// is dg/dtau (used by normal_plane only).
+    /// The unit-strength tensor increment of the Wiener increments dw (one
+    /// per Voigt component, s^0.5): shear components carry 1/sqrt 2 so the
+    /// isotropic tensor has E[dW_ij dW_kl] = h (d_ik d_jl + d_il d_jk) / 2.
     #[inline]
-    pub fn increment(&self, z: &[f64; 6], sqrt_h: f64, normal: &Sym) -> Sym {
-        let o = HALF_SQRT * sqrt_h;
+    pub fn increment(&self, dw: &[f64; 6], normal: &Sym) -> Sym {
         let w = from_voigt([
-            sqrt_h * z[0],
-            sqrt_h * z[1],
-            sqrt_h * z[2],
-            o * z[3],
-            o * z[4],
-            o * z[5],
+            dw[0],
+            dw[1],
+            dw[2],
+            HALF_SQRT * dw[3],
+            HALF_SQRT * dw[4],
+            HALF_SQRT * dw[5],
         ]);
         match self.structure {
             Structure::Isotropic => w,
