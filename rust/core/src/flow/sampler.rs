@@ -90,7 +90,7 @@ fn simulate<S: Scheme<FlowModel>>(
     event: &mut dyn FnMut(usize, f64),
 ) -> Result<()> {
     let m = &plan.model;
-    let mut s = m.initial();
+    let s = m.initial();
     let mut noise: Option<[PathBrownian; 6]> = m.noise.map(|_| {
         std::array::from_fn(|c| {
             PathBrownian::new(BrownianKind::Stream, component_seed(plan.seed, c), path)
@@ -120,9 +120,12 @@ fn simulate<S: Scheme<FlowModel>>(
     if plan.record_initial {
         emit(0, &s, &mut prev, &wk);
     }
-    // Kept across steps: the drift cache in its rates skips the invariants
-    // while the stress stands still.
-    let mut ws = Stages::new(m);
+    // Two step buffers, in turn: a step goes from one's result into the
+    // other, so the state is never copied back. Each keeps its drift cache,
+    // which skips the invariants while the stress stands still.
+    let mut bufs = [Stages::new(m), Stages::new(m)];
+    bufs[0].hi = s;
+    let mut cur = 0;
     let mut dw = [0.0; 6];
     for (si, seg) in plan.segments.iter().enumerate() {
         if let Some(n) = noise.as_mut() {
@@ -137,18 +140,22 @@ fn simulate<S: Scheme<FlowModel>>(
                     *x = c.increment(seg.h, seg.sqrt_h);
                 }
             }
-            S::step_into(m, &s, &mut ws, t, seg.h, dw, 0.0, NO_LOAD);
-            s = ws.hi;
+            let [a, b] = &mut bufs;
+            let (from, to) = if cur == 0 { (a, b) } else { (b, a) };
+            S::step_into(m, &from.hi, to, t, seg.h, dw, 0.0, NO_LOAD);
+            cur = 1 - cur;
+            let s = &bufs[cur].hi;
             if !yielded && m.f(&s.tau, s.kappa) >= 0.0 {
                 yielded = true;
                 event(EVENT_YIELD, t + seg.h);
             }
         }
+        let s = &bufs[cur].hi;
         if !wk.is_empty() {
             wk[seg.knot] = s.w_p;
         }
         if let Some(k) = plan.knot_output[seg.knot] {
-            if !finite_state(&s) {
+            if !finite_state(s) {
                 return Err(Error::NonFinite {
                     path,
                     t: plan.times[k],
@@ -156,7 +163,7 @@ fn simulate<S: Scheme<FlowModel>>(
                     limit: plan.stability.dt_limit,
                 });
             }
-            emit(k, &s, &mut prev, &wk);
+            emit(k, s, &mut prev, &wk);
         }
     }
     Ok(())

@@ -464,16 +464,22 @@ impl Model<f64> for FlowModel {
         out: &mut State,
     ) {
         *out = *s;
-        let mut d = Sym::zeros();
-        for &(w, r) in stages {
-            let mut di = self.noise_increment(r, &dw);
+        // A stage's plastic increment; kappa takes its drift part.
+        let stage = |r: &FlowRates, kappa: &mut f64, w: f64| {
+            let mut d = self.noise_increment(r, &dw);
             let c = &r.cache;
             if c.lam > 0.0 {
-                di += (c.lam * h) * c.n;
-                out.kappa += w * (c.lam * h * SQRT_2_3 * c.n_norm);
+                d += (c.lam * h) * c.n;
+                *kappa += w * (c.lam * h * SQRT_2_3 * c.n_norm);
             }
-            d += if w == 1.0 { di } else { w * di };
-        }
+            d
+        };
+        let d = match stages {
+            [(w, r)] if *w == 1.0 => stage(r, &mut out.kappa, 1.0),
+            _ => stages.iter().fold(Sym::zeros(), |d, &(w, r)| {
+                d + w * stage(r, &mut out.kappa, w)
+            }),
+        };
         self.apply(out, t + h, &d);
     }
 
