@@ -11,6 +11,7 @@ pub mod lanes;
 pub mod models;
 pub mod noise;
 pub mod scene;
+pub mod sections;
 pub mod solvers;
 pub mod stats;
 

@@ -3,7 +3,10 @@
 //! function of (seed, path index, step time) alone, whatever thread or chunk
 //! simulates the path.
 
+mod kind;
 pub mod tree;
+
+pub use kind::BrownianKind;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -20,7 +23,7 @@ pub struct PathBrownian {
     path: u64,
     stream: PathNoise,
     tree: Option<tree::SegmentTree>,
-    kind: crate::scene::BrownianKind,
+    kind: BrownianKind,
     /// The segment and the index of the next step in it.
     segment: u64,
     step: u64,
@@ -31,7 +34,7 @@ pub struct PathBrownian {
 }
 
 impl PathBrownian {
-    pub fn new(kind: crate::scene::BrownianKind, seed: u64, path: u64) -> Self {
+    pub fn new(kind: BrownianKind, seed: u64, path: u64) -> Self {
         PathBrownian {
             seed,
             path,
@@ -98,7 +101,7 @@ impl PathBrownian {
     pub fn start_segment(&mut self, index: usize, length: f64, steps: u64) {
         self.segment = index as u64;
         self.step = 0;
-        if self.kind == crate::scene::BrownianKind::Tree {
+        if self.kind == BrownianKind::Tree {
             debug_assert!(steps.is_power_of_two());
             self.tree = Some(tree::SegmentTree::new(
                 self.seed,

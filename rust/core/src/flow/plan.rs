@@ -8,8 +8,8 @@ use super::tensor::COMPONENTS;
 use super::validate::resolve;
 use crate::ensemble::LEAF;
 use crate::error::{Error, Result};
-use crate::scene::plan::Overrides;
-use crate::scene::validate::num;
+use crate::sections::Overrides;
+use crate::sections::check::num;
 use serde::Serialize;
 
 /// A recorded quantity of one path at an output time.

@@ -2,7 +2,7 @@
 //! `validate` checks the values and resolves the model). SI units: Pa, s;
 //! strains are dimensionless, angles in degrees.
 
-use crate::scene::{Ensemble, Times};
+use crate::sections::{Ensemble, Times};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 

@@ -10,8 +10,8 @@ use super::solver::FlowModel;
 use super::tensor::{COMPONENTS, Sym, asymmetry, from_rows, from_voigt};
 use super::yield_surface::{YieldSurface, mohr_coulomb_match};
 use crate::error::{Error, Result};
-use crate::scene::Times;
-use crate::scene::validate::{
+use crate::sections::Times;
+use crate::sections::check::{
     MAX_HISTOGRAM_BINS, MAX_OUTPUT_TIMES, MAX_PATHS, finite, non_negative, num, positive,
 };
 

@@ -2,7 +2,7 @@
 //! grid puts a knot at every breakpoint, so each step sees one smooth piece and
 //! a pulse or ramp corner costs no accuracy.
 
-use crate::scene::Loading;
+use super::pressure::Loading;
 
 /// P(t) = c0 + c1 t on one piece (Pa, Pa/s).
 #[derive(Debug, Clone, Copy, PartialEq)]

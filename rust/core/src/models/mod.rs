@@ -5,6 +5,8 @@ pub mod loading;
 pub mod pore_iso;
 pub mod pore_quasi;
 pub mod pore_thermal;
+pub mod pressure;
+pub mod var;
 
 use crate::lanes::Real;
 
@@ -46,5 +48,5 @@ pub trait SecondOrder: Sync {
         f64::INFINITY
     }
     /// An output variable of state (a, v) under applied pressure p (Pa).
-    fn observe(&self, a: f64, v: f64, p: f64, var: crate::scene::Var) -> f64;
+    fn observe(&self, a: f64, v: f64, p: f64, var: var::Var) -> f64;
 }

@@ -6,10 +6,10 @@
 //!           - rho a'^2 [2 (1 - a/b) - (1 - a^4/b^4)/2] } / (rho a (1 - a/b))
 //!         + g dW/dt,  g = -gain / (rho a (1 - a/b)),   b^3 = a^3 + V.
 
+use super::var::Var;
 use super::{Forces, SecondOrder};
 use crate::lanes::Real;
 use crate::noise::NoiseGain;
-use crate::scene::Var;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PoreIso {

@@ -31,8 +31,8 @@ use super::Forces;
 use super::SecondOrder;
 use super::pore_iso::PoreIso;
 use crate::lanes::{Lanes, Real, WIDTH};
+use crate::noise::Spatial;
 use crate::noise::structure;
-use crate::scene::Spatial;
 
 /// Temperature-dependent constants: Y(T) = Y1 (1 - T/Tm) clipped at 0,
 /// eta(T) = eta_m exp[B (1/T - 1/Tm)].
@@ -114,8 +114,8 @@ pub enum FieldNoise {
 }
 
 impl FieldNoise {
-    pub fn new(n: &crate::scene::Noise) -> Self {
-        use crate::scene::Noise;
+    pub fn new(n: &crate::noise::Noise) -> Self {
+        use crate::noise::Noise;
         match *n {
             Noise::None => FieldNoise::None,
             Noise::Constant { sigma0: 0.0, .. } => FieldNoise::None,

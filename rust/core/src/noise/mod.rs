@@ -4,7 +4,9 @@
 //! sees only the deterministic dissipation s : e of the sampled motion.
 
 use crate::lanes::Real;
-use crate::scene::{Noise, Spatial};
+pub mod spec;
+
+pub use spec::{Noise, NoiseKind, NoiseSpec, Spatial};
 
 /// The gain as a function of the pore radius alone: uniform temperature
 /// (isothermal scenes), so every strength model has a closed form.

@@ -65,9 +65,7 @@ fn syntax_error(origin: &str, text: &str, e: &toml::de::Error) -> Error {
     }
 }
 
-/// Marker that a custom error of this module's visitors starts with a value:
-/// `@ -3: a count ...` becomes `output.times = -3: a count ...`.
-pub(crate) const VALUE_MARK: &str = "@ ";
+pub(crate) use crate::sections::de::VALUE_MARK;
 
 /// The sections of a pore scene and what each holds (for unknown-key and
 /// missing-section messages).

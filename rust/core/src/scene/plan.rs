@@ -18,13 +18,7 @@ use crate::noise::NoiseGain;
 use crate::solvers::adaptive::Tolerance;
 use serde::Serialize;
 
-/// Run-time choices that override the scene's `[ensemble]`.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Overrides {
-    pub paths: Option<u64>,
-    pub seed: Option<u64>,
-    pub chunk: Option<u64>,
-}
+pub use crate::sections::Overrides;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]

@@ -7,11 +7,13 @@ pub mod adaptive;
 mod euler;
 mod heun;
 mod implicit;
+mod method;
 mod platen;
 
 pub use euler::Euler;
 pub use heun::Heun;
 pub use implicit::Implicit;
+pub use method::Method;
 pub use platen::Platen15;
 
 use crate::lanes::Real;

@@ -1,0 +1,79 @@
+//! `[ensemble]`: how many paths, the seed, the work-item size and the
+//! optional standard-error target; and the run-time overrides of it.
+
+use super::de::count_u64;
+use crate::models::var::Var;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ensemble {
+    #[serde(default = "default_paths", deserialize_with = "count_u64")]
+    pub paths: u64,
+    #[serde(default = "default_seed", deserialize_with = "count_u64")]
+    pub seed: u64,
+    /// Paths per parallel work item (rounded up to a whole number of leaves).
+    #[serde(default = "default_chunk", deserialize_with = "count_u64")]
+    pub chunk: u64,
+    /// Stop adding paths once the standard error is this small; `paths` is
+    /// then the cap.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_sem: Option<TargetSem>,
+}
+
+impl Default for Ensemble {
+    fn default() -> Self {
+        Ensemble {
+            paths: default_paths(),
+            seed: default_seed(),
+            chunk: default_chunk(),
+            target_sem: None,
+        }
+    }
+}
+
+/// `[ensemble.target_sem]`: the run stops at the first check where every
+/// chosen (time, variable) cell has sem <= relative |mean| (or <= absolute,
+/// in the variable's unit). Checks happen only after paths = batch, 2 batch,
+/// ... so the stopping point depends on the seed alone, not on threads or chunk.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetSem {
+    /// Bound on sem / |mean| (dimensionless).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relative: Option<f64>,
+    /// Bound on sem (each variable's own unit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub absolute: Option<f64>,
+    /// Variables checked (default: every output variable).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub variables: Vec<Var>,
+    /// Output times checked (s), each one of the output times (default: all).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub times: Vec<f64>,
+    /// Paths between two checks, a multiple of 64.
+    #[serde(default = "default_batch", deserialize_with = "count_u64")]
+    pub batch: u64,
+}
+
+fn default_batch() -> u64 {
+    1024
+}
+
+fn default_paths() -> u64 {
+    1000
+}
+fn default_seed() -> u64 {
+    1
+}
+fn default_chunk() -> u64 {
+    256
+}
+
+/// Run-time choices that override the scene's `[ensemble]`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Overrides {
+    pub paths: Option<u64>,
+    pub seed: Option<u64>,
+    pub chunk: Option<u64>,
+}
