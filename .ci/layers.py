@@ -158,6 +158,7 @@ def main(argv):
     for (f, m), why in sorted(PENDING.items()):
         if (f, m) not in stale and src.resolve() == DEFAULT_SRC.resolve():
             print(f"  pending: {f} -> {m} ({why})")
+    sys.stdout.flush()
     ok = True
     cycle = find_cycle(edges)
     if cycle:

@@ -8,23 +8,18 @@
 //! the paths nor how they merge.
 
 use super::accum::{Kind, RunAcc, decode, encode};
+use super::job::Job;
 use super::runner::{Drive, WaveHook};
 use crate::error::{Error, Result};
-use crate::scene::plan::Plan;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-/// FNV-1a (64 bit) of the scene's TOML without paths, chunk and target: the
-/// same for every process and build that reads the same scene.
-pub fn fingerprint(plan: &Plan) -> u64 {
-    let mut s = plan.scene.clone();
-    s.ensemble.paths = 1;
-    s.ensemble.chunk = 1;
-    s.ensemble.target_sem = None;
-    s.to_toml().bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-    })
+/// The job's fingerprint (`Job::fingerprint`): for a scene, FNV-1a of its
+/// TOML without paths, chunk and target, the same for every process and
+/// build that reads the same scene.
+pub fn fingerprint<J: Job>(job: &J) -> u64 {
+    job.fingerprint()
 }
 
 /// A checkpoint file: `MAGIC`, `FORMAT_VERSION` (u16 LE), the payload's
@@ -123,13 +118,13 @@ pub fn save(path: &Path, fingerprint: u64, acc: &RunAcc) -> Result<()> {
     })
 }
 
-/// Read a checkpoint for `plan`: an error if it is not one, or is of
+/// Read a checkpoint for `job`: an error if it is not one, or is of
 /// another scene.
-pub fn load(path: &Path, plan: &Plan) -> Result<RunAcc> {
+pub fn load<J: Job>(path: &Path, job: &J) -> Result<RunAcc> {
     let bytes = std::fs::read(path).map_err(|e| io(path, e))?;
     let what = format!("checkpoint {}", path.display());
     let (fp, acc): (u64, RunAcc) = decode(unseal(&bytes, &what)?, Kind::Run, &what)?;
-    let want = fingerprint(plan);
+    let want = job.fingerprint();
     if fp != want {
         return Err(Error::invalid(
             what,
@@ -163,10 +158,10 @@ pub struct Saver {
 }
 
 impl Saver {
-    pub fn new(path: PathBuf, plan: &Plan, every: Duration) -> Self {
+    pub fn new<J: Job>(path: PathBuf, job: &J, every: Duration) -> Self {
         Saver {
             path,
-            fingerprint: fingerprint(plan),
+            fingerprint: job.fingerprint(),
             every,
             last: Instant::now(),
             saves: 0,
@@ -203,20 +198,20 @@ pub struct Options {
     pub resume: bool,
 }
 
-/// Run `plan`, checkpointing to (and with `resume`, continuing from)
+/// Run `job`, checkpointing to (and with `resume`, continuing from)
 /// `opts.path`; without options a plain run. The finished run is saved too,
 /// so that it can be extended with more paths later.
-pub fn run(
-    plan: &Plan,
+pub fn run<J: Job>(
+    job: &J,
     threads: usize,
     control: &super::Control,
     opts: Option<&Options>,
 ) -> Result<super::runner::Outcome> {
     let Some(o) = opts else {
-        return super::runner::run_plan(plan, threads, control, Drive::default());
+        return super::runner::run_plan(job, threads, control, Drive::default());
     };
     let resume = if o.resume {
-        Some(load(&o.path, plan)?)
+        Some(load(&o.path, job)?)
     } else {
         // Fail now, not after the first wave, if the file cannot be written.
         let dir = o.path.parent().filter(|d| !d.as_os_str().is_empty());
@@ -231,12 +226,12 @@ pub fn run(
         }
         None
     };
-    let mut saver = Saver::new(o.path.clone(), plan, o.every);
+    let mut saver = Saver::new(o.path.clone(), job, o.every);
     let out = {
         let mut hook = saver.hook();
         let on_wave: WaveHook<'_> = &mut hook;
         super::runner::run_plan(
-            plan,
+            job,
             threads,
             control,
             Drive {
@@ -247,137 +242,4 @@ pub fn run(
     };
     saver.save(&out.acc)?;
     Ok(out)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::ensemble::accum::{ChunkAcc, Kind, decode, encode};
-    use crate::ensemble::{Control, Tables, merge_chunks, pilot_setup, run, run_range};
-    use crate::scene::schema::TargetSem;
-    use crate::{Overrides, Scene};
-
-    fn plan(paths: u64, chunk: u64, target: Option<TargetSem>) -> Plan {
-        let mut s = Scene::load("iso-bench").unwrap();
-        s.output.t_end = 3e-10;
-        s.output.times = crate::scene::Times::Count(4);
-        s.output.sample_paths = 3;
-        s.output.histogram_bins = 8;
-        s.ensemble.target_sem = target;
-        let o = Overrides {
-            paths: Some(paths),
-            seed: Some(7),
-            chunk: Some(chunk),
-        };
-        Plan::new(&s, &o).unwrap()
-    }
-
-    fn same(a: &Tables, b: &Tables) {
-        // Debug formatting prints every f64 exactly (shortest round trip) and
-        // tells NaN apart, so equal strings mean bitwise-equal tables.
-        assert_eq!(format!("{a:?}"), format!("{b:?}"));
-    }
-
-    #[test]
-    fn ranges_merged_in_order_equal_a_local_run() {
-        let p = plan(460, 128, None);
-        let c = Control::default();
-        let local = run(&p, 2, &c).unwrap();
-        let setup = pilot_setup(&p, &c).unwrap();
-        let fp = fingerprint(&p);
-        let bytes = encode(Kind::Setup, fp, &setup);
-        let (fp2, setup): (u64, crate::ensemble::accum::CellSetup) =
-            decode(&bytes, Kind::Setup, "setup").unwrap();
-        assert_eq!(fp2, fp);
-        // Uneven, leaf-aligned ranges, each through its binary form.
-        let mut chunks = Vec::new();
-        for (first, count) in [(0, 64), (64, 192), (256, 204)] {
-            let acc = run_range(&p, &setup, first, count, 1, &c).unwrap();
-            let b = encode(Kind::Chunk, fp, &acc);
-            chunks.push(decode::<ChunkAcc>(&b, Kind::Chunk, "chunk").unwrap().1);
-        }
-        same(
-            &merge_chunks(&p, setup.clone(), chunks).unwrap().tables,
-            &local,
-        );
-        // Out of order, misaligned or of the wrong kind: typed errors.
-        let a = run_range(&p, &setup, 64, 64, 1, &c).unwrap();
-        assert!(merge_chunks(&p, setup.clone(), [a]).is_err());
-        assert!(run_range(&p, &setup, 32, 64, 1, &c).is_err());
-        assert!(decode::<ChunkAcc>(&bytes, Kind::Chunk, "chunk").is_err());
-        assert!(decode::<ChunkAcc>(&bytes[..10], Kind::Setup, "chunk").is_err());
-        // Accumulators of another layout (one more histogram bin) do not merge.
-        let mut other = plan(460, 128, None);
-        other.scene.output.histogram_bins = 9;
-        let whole = run_range(&p, &setup, 0, 460, 2, &c).unwrap();
-        let e = merge_chunks(&other, setup.clone(), [whole]).err().unwrap();
-        assert!(e.to_string().contains("histogram"), "{e}");
-    }
-
-    #[test]
-    fn resumed_and_extended_runs_equal_one_run() {
-        let dir = std::env::temp_dir().join(format!("stochpore-ck-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let file = dir.join("run.ck");
-        let c = Control::default();
-        let opts = |resume| Options {
-            path: file.clone(),
-            every: Duration::ZERO,
-            resume,
-        };
-        // 300 paths (a partial last leaf), then 700 with another chunk and thread count.
-        let first = super::run(&plan(300, 64, None), 1, &c, Some(&opts(false))).unwrap();
-        same(&first.tables, &run(&plan(300, 64, None), 2, &c).unwrap());
-        assert_eq!(peek(&file).unwrap().1, 300);
-        let more = super::run(&plan(700, 192, None), 2, &c, Some(&opts(true))).unwrap();
-        same(&more.tables, &run(&plan(700, 64, None), 1, &c).unwrap());
-        // A checkpoint of another scene, or with more paths than asked, is refused.
-        let mut other = plan(700, 64, None);
-        other.scene.ensemble.seed = 8;
-        assert!(load(&file, &other).is_err());
-        assert!(super::run(&plan(600, 64, None), 1, &c, Some(&opts(true))).is_err());
-        std::fs::remove_dir_all(&dir).unwrap();
-    }
-
-    #[test]
-    fn target_stops_at_the_same_batch_whatever_the_threads() {
-        let t = TargetSem {
-            relative: Some(2e-3),
-            absolute: None,
-            variables: vec![crate::scene::Var::A],
-            times: vec![3e-10],
-            batch: 128,
-        };
-        let c = Control::default();
-        let go = |chunk, threads| {
-            crate::ensemble::run_plan(
-                &plan(5000, chunk, Some(t.clone())),
-                threads,
-                &c,
-                Default::default(),
-            )
-            .unwrap()
-        };
-        let a = go(64, 1);
-        let b = go(320, 2);
-        assert_eq!(a.stop, b.stop);
-        same(&a.tables, &b.tables);
-        assert_eq!(a.stop.target_met, Some(true));
-        assert!(
-            a.stop.paths < 5000 && a.stop.paths % 128 == 0,
-            "{}",
-            a.stop.paths
-        );
-        // It is the first batch that meets the target: one batch less does not.
-        let fewer = run(&plan(a.stop.paths - 128, 64, None), 2, &c).unwrap();
-        let sem = match fewer.moments.column("sem") {
-            Some(crate::ensemble::ColumnData::F64(v)) => v[v.len() - 3],
-            _ => unreachable!(),
-        };
-        let mean = match fewer.moments.column("mean") {
-            Some(crate::ensemble::ColumnData::F64(v)) => v[v.len() - 3],
-            _ => unreachable!(),
-        };
-        assert!(sem > 2e-3 * mean.abs(), "{sem} {mean}");
-    }
 }

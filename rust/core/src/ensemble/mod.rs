@@ -8,20 +8,25 @@
 
 pub mod accum;
 pub mod checkpoint;
-mod iso_lanes;
+pub mod iso_lanes;
+pub mod job;
 pub mod monitor;
+mod pieces;
 pub mod pore_path;
+mod richardson;
 mod runner;
 pub mod sampler;
+mod summary;
 pub mod table;
+pub mod target;
 
+pub use job::Job;
 pub use monitor::{Control, RunHandle};
-pub use runner::{
-    Drive, Outcome, Stop, merge_chunks, pilot_setup, run, run_plan, run_range, run_sampler,
-    with_sampler,
-};
+pub use pieces::{merge_chunks, pilot_setup, run_range};
+pub use runner::{Drive, Outcome, run, run_plan, run_sampler, simulate_chunk, with_sampler};
 pub use sampler::{Layout, Recorder, Sampler};
 pub use table::{Column, ColumnData, Table, Tables};
+pub use target::{SemBound, Stop, Target};
 
 /// Paths per leaf of the reduction tree.
 pub const LEAF: u64 = 64;

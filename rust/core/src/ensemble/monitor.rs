@@ -1,10 +1,10 @@
-//! Running a plan on a worker thread, so that the caller can poll for
+//! Running a job on a worker thread, so that the caller can poll for
 //! signals (Ctrl-C), draw progress and cancel. Python's signal check works
 //! only on the main thread, hence the worker.
 
+use super::job::Job;
 use super::table::Tables;
 use crate::error::{Error, Result};
-use crate::scene::plan::Plan;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc;
@@ -27,9 +27,9 @@ pub struct RunHandle<T = Tables> {
 }
 
 impl RunHandle<Tables> {
-    pub fn spawn(plan: Plan, threads: usize) -> RunHandle {
-        let total = plan.paths;
-        Self::spawn_job(total, move |c| super::run(&plan, threads, c))
+    pub fn spawn<J: Job + Send + 'static>(job: J, threads: usize) -> RunHandle {
+        let total = job.paths();
+        Self::spawn_job(total, move |c| super::run(&job, threads, c))
     }
 }
 
@@ -137,19 +137,14 @@ impl Progress {
 /// Run to completion. `poll` is called in a loop with the handle: it waits
 /// on it (e.g. `h.wait(100 ms)`), checks for interrupts, and returns the
 /// result once there is one. An error from `poll` cancels the run.
-pub fn run_polled<E: From<Error>>(
-    plan: Plan,
+pub fn run_polled<J: Job + Send + 'static, E: From<Error>>(
+    job: J,
     threads: usize,
     progress: bool,
     poll: impl FnMut(&mut RunHandle) -> std::result::Result<Option<Result<Tables>>, E>,
 ) -> std::result::Result<Tables, E> {
-    let total = plan.paths;
-    run_job_polled(
-        total,
-        move |c| super::run(&plan, threads, c),
-        progress,
-        poll,
-    )
+    let total = job.paths();
+    run_job_polled(total, move |c| super::run(&job, threads, c), progress, poll)
 }
 
 /// `run_polled` for any job of `total` paths.

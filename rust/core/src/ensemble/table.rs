@@ -68,4 +68,7 @@ pub struct Tables {
     /// Thermal runs with `output.profiles`: one row per (t, shell) with the
     /// shell's Lagrangian coordinate and its T and r statistics.
     pub profiles: Table,
+    /// Flow runs with work windows: the plastic-work statistics per window
+    /// and t (`flow::work::work_table`).
+    pub work: Table,
 }

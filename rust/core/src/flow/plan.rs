@@ -303,7 +303,7 @@ impl FlowPlan {
                 "the scene has no noise: one deterministic path stands for the {paths_requested} requested"
             ));
         }
-        Ok(FlowPlan {
+        let plan = FlowPlan {
             record_initial: times[0] == 0.0,
             scene,
             model,
@@ -325,7 +325,10 @@ impl FlowPlan {
             warnings,
             refusal,
         }
-        .with_seed())
+        .with_seed();
+        // Resolved here so that `check` reports bad target times too.
+        plan.target()?;
+        Ok(plan)
     }
 
     fn with_seed(mut self) -> Self {

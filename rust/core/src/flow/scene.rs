@@ -29,8 +29,9 @@ pub struct FlowScene {
     #[serde(default)]
     pub noise: FlowNoiseSpec,
     pub solver: FlowSolver,
+    /// `target_sem.variables` name flow output variables.
     #[serde(default)]
-    pub ensemble: Ensemble,
+    pub ensemble: Ensemble<String>,
     pub output: FlowOutput,
 }
 

@@ -764,6 +764,9 @@ pub fn resolve(s: &FlowScene) -> Result<FlowModel> {
         return Err(Error::invalid("ensemble.chunk", 0, "must be >= 1 path"));
     }
     output(s)?;
+    if let Some(t) = &s.ensemble.target_sem {
+        crate::sections::target::check(t, &s.output.variables, String::as_str)?;
+    }
     if s.output.t_end / s.solver.dt > MAX_STEPS_PER_PATH {
         return Err(Error::invalid(
             "solver.dt",

@@ -242,7 +242,7 @@ pub fn validate(s: &Scene) -> Result<()> {
         return Err(Error::invalid("ensemble.chunk", 0, "must be >= 1 path"));
     }
     if let Some(t) = &s.ensemble.target_sem {
-        target_sem(t, &o.variables)?;
+        crate::sections::target::check(t, &o.variables, |v| v.name())?;
     }
     match &o.times {
         Times::Count(n) => {
@@ -478,60 +478,6 @@ pub fn steps(s: &Scene) -> Result<()> {
 /// `[ensemble.target_sem]`: one bound, positive and finite; variables that
 /// are recorded; a batch of whole leaves. Its times are matched against the
 /// output times by the plan.
-fn target_sem(t: &super::schema::TargetSem, recorded: &[super::schema::Var]) -> Result<()> {
-    let leaf = crate::ensemble::LEAF;
-    match (t.relative, t.absolute) {
-        (Some(_), Some(_)) => {
-            return Err(Error::invalid(
-                "ensemble.target_sem",
-                "{relative, absolute}",
-                "give one of relative or absolute, not both",
-            ));
-        }
-        (None, None) => {
-            return Err(Error::invalid(
-                "ensemble.target_sem",
-                "{}",
-                "needs relative (sem / |mean|) or absolute (sem in the variable's unit)",
-            ));
-        }
-        (Some(x), None) | (None, Some(x)) => {
-            let key = if t.relative.is_some() {
-                "ensemble.target_sem.relative"
-            } else {
-                "ensemble.target_sem.absolute"
-            };
-            if !(x.is_finite() && x > 0.0) {
-                return Err(Error::invalid(key, num(x), "must be positive and finite"));
-            }
-        }
-    }
-    for v in &t.variables {
-        if !recorded.contains(v) {
-            return Err(Error::invalid(
-                "ensemble.target_sem.variables",
-                v.name(),
-                format!(
-                    "is not an output variable; output.variables = [{}]",
-                    recorded
-                        .iter()
-                        .map(|v| v.name())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            ));
-        }
-    }
-    if t.batch == 0 || t.batch % leaf != 0 {
-        return Err(Error::invalid(
-            "ensemble.target_sem.batch",
-            t.batch,
-            format!("must be a positive multiple of {leaf} paths"),
-        ));
-    }
-    Ok(())
-}
-
 /// The adaptive-step keys: only with `adaptive = true`, and a finest step
 /// the refinement can reach.
 fn adaptive(solver: &super::schema::Solver) -> Result<()> {

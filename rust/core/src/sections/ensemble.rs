@@ -5,9 +5,10 @@ use super::de::count_u64;
 use crate::models::var::Var;
 use serde::{Deserialize, Serialize};
 
+/// `V`: the model's output variable (the pore `Var`, a flow variable's name).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Ensemble {
+#[serde(deny_unknown_fields, bound(deserialize = "V: Deserialize<'de>"))]
+pub struct Ensemble<V = Var> {
     #[serde(default = "default_paths", deserialize_with = "count_u64")]
     pub paths: u64,
     #[serde(default = "default_seed", deserialize_with = "count_u64")]
@@ -18,10 +19,10 @@ pub struct Ensemble {
     /// Stop adding paths once the standard error is this small; `paths` is
     /// then the cap.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub target_sem: Option<TargetSem>,
+    pub target_sem: Option<TargetSem<V>>,
 }
 
-impl Default for Ensemble {
+impl<V> Default for Ensemble<V> {
     fn default() -> Self {
         Ensemble {
             paths: default_paths(),
@@ -37,8 +38,8 @@ impl Default for Ensemble {
 /// in the variable's unit). Checks happen only after paths = batch, 2 batch,
 /// ... so the stopping point depends on the seed alone, not on threads or chunk.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TargetSem {
+#[serde(deny_unknown_fields, bound(deserialize = "V: Deserialize<'de>"))]
+pub struct TargetSem<V = Var> {
     /// Bound on sem / |mean| (dimensionless).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub relative: Option<f64>,
@@ -47,7 +48,7 @@ pub struct TargetSem {
     pub absolute: Option<f64>,
     /// Variables checked (default: every output variable).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub variables: Vec<Var>,
+    pub variables: Vec<V>,
     /// Output times checked (s), each one of the output times (default: all).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub times: Vec<f64>,

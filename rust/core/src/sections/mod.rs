@@ -5,6 +5,7 @@
 pub mod check;
 pub mod de;
 pub mod ensemble;
+pub mod target;
 pub mod times;
 
 pub use de::whole;

@@ -3,6 +3,8 @@
 //! material, and lays the step grid so that every output time and every
 //! loading breakpoint is a step boundary.
 
+mod job;
+
 use super::material::IsothermalMaterial;
 use super::schema::{BrownianKind, Collapsed, Discretization, Inertia, Method, Noise, Scene, Var};
 use super::validate::validate;
@@ -340,83 +342,7 @@ fn unstable_below(model: &PoreIso, dt: f64) -> f64 {
     hi
 }
 
-/// The bound of a standard-error target.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum SemBound {
-    /// sem <= x |mean| (dimensionless).
-    Relative(f64),
-    /// sem <= x (the variable's unit).
-    Absolute(f64),
-}
-
-/// `[ensemble.target_sem]` resolved against the output layout.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Target {
-    /// Value cells checked: output k, variable vi at k * vars + vi.
-    pub cells: Vec<usize>,
-    pub bound: SemBound,
-    /// Paths between two checks (a multiple of `LEAF`).
-    pub batch: u64,
-}
-
-/// `stride`: variables per output time in the layout (the scene's, then any
-/// per-shell profile variables).
-fn target(s: &Scene, times: &[f64], vars: &[Var], stride: usize) -> Result<Option<Target>> {
-    let Some(t) = &s.ensemble.target_sem else {
-        return Ok(None);
-    };
-    let bound = match (t.relative, t.absolute) {
-        (Some(r), _) => SemBound::Relative(r),
-        (None, Some(a)) => SemBound::Absolute(a),
-        // validate() requires one of them.
-        (None, None) => unreachable!("validate requires relative or absolute"),
-    };
-    let var_idx: Vec<usize> = if t.variables.is_empty() {
-        (0..vars.len()).collect()
-    } else {
-        t.variables
-            .iter()
-            .filter_map(|v| vars.iter().position(|w| w == v))
-            .collect()
-    };
-    // A listed time matches an output time within 1e-9 of t_end, so that
-    // 1.5e-9 finds the last of `times = 51` however it was rounded.
-    let tol = 1e-9 * s.output.t_end.abs();
-    let ks: Vec<usize> = if t.times.is_empty() {
-        (0..times.len()).collect()
-    } else {
-        t.times
-            .iter()
-            .map(|&x| {
-                times
-                    .iter()
-                    .position(|&tk| (tk - x).abs() <= tol)
-                    .ok_or_else(|| {
-                        crate::error::Error::invalid(
-                            "ensemble.target_sem.times",
-                            super::validate::num(x),
-                            format!(
-                                "is not an output time; output times run from {:e} to {:e} s ({} of them)",
-                                times[0],
-                                times[times.len() - 1],
-                                times.len()
-                            ),
-                        )
-                    })
-            })
-            .collect::<Result<_>>()?
-    };
-    let cells = ks
-        .iter()
-        .flat_map(|&k| var_idx.iter().map(move |&v| k * stride + v))
-        .collect();
-    Ok(Some(Target {
-        cells,
-        bound,
-        batch: t.batch,
-    }))
-}
+pub use crate::ensemble::target::{SemBound, Target};
 
 /// What `choose_variant` decided, and why.
 struct Choice {
@@ -1026,12 +952,15 @@ impl Plan {
             .unwrap_or(f64::INFINITY);
         let chunk = scene.ensemble.chunk.div_ceil(LEAF) * LEAF;
         // Resolved here so that `check` reports bad target times too.
-        target(
-            &scene,
-            &grid.times,
-            &scene.output.variables,
-            scene.output.variables.len(),
-        )?;
+        if let Some(t) = &scene.ensemble.target_sem {
+            crate::sections::target::resolve(
+                t,
+                scene.output.t_end,
+                &grid.times,
+                &scene.output.variables,
+                scene.output.variables.len(),
+            )?;
+        }
         let o = &scene.output;
         let mut vars = o.variables.clone();
         // Thermal runs always carry the energy balance, so drift is visible;
@@ -1206,12 +1135,20 @@ impl Plan {
 
     /// The resolved `[ensemble.target_sem]`, if the scene has one.
     pub fn target(&self) -> Result<Option<Target>> {
-        target(
-            &self.scene,
-            &self.grid.times,
-            &self.vars,
-            self.layout().vars.len(),
-        )
+        self.scene
+            .ensemble
+            .target_sem
+            .as_ref()
+            .map(|t| {
+                crate::sections::target::resolve(
+                    t,
+                    self.scene.output.t_end,
+                    &self.grid.times,
+                    &self.vars,
+                    self.layout().vars.len(),
+                )
+            })
+            .transpose()
     }
 
     /// The error a run of this plan must stop with, if any.

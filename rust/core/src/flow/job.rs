@@ -1,0 +1,67 @@
+//! The flow plan as a runner `Job`, so that checkpoints, distributed pieces
+//! and `target_sem` work for flow scenes as for pore scenes.
+
+use super::plan::FlowPlan;
+use super::sampler::{FlowSampler, finish};
+use crate::ensemble::job::{Job, fnv1a};
+use crate::ensemble::{Layout, Sampler, Tables, Target};
+use crate::error::Result;
+
+impl FlowPlan {
+    /// The resolved `[ensemble.target_sem]`, if the scene has one.
+    pub fn target(&self) -> Result<Option<Target>> {
+        self.scene
+            .ensemble
+            .target_sem
+            .as_ref()
+            .map(|t| {
+                crate::sections::target::resolve(
+                    t,
+                    self.scene.output.t_end,
+                    &self.times,
+                    &self.var_names,
+                    self.var_names.len(),
+                )
+            })
+            .transpose()
+    }
+}
+
+impl Job for FlowPlan {
+    fn paths(&self) -> u64 {
+        self.paths
+    }
+
+    fn check_runnable(&self) -> Result<()> {
+        FlowPlan::check_runnable(self)
+    }
+
+    /// The sampler's: work-window histogram ranges come from its pilot leaf.
+    fn layout(&self) -> Result<Layout> {
+        Ok(FlowSampler::new(self)?.layout().clone())
+    }
+
+    /// The scene's TOML without paths, chunk and target.
+    fn fingerprint(&self) -> u64 {
+        let mut s = self.scene.clone();
+        s.ensemble.paths = 1;
+        s.ensemble.chunk = 1;
+        s.ensemble.target_sem = None;
+        fnv1a(s.to_toml().as_bytes())
+    }
+
+    fn target(&self) -> Result<Option<Target>> {
+        FlowPlan::target(self)
+    }
+
+    fn with_sampler<T>(&self, f: impl FnOnce(&dyn Sampler) -> Result<T>) -> Result<T> {
+        f(&FlowSampler::new(self)?)
+    }
+
+    /// The histograms the scene asked for, and the work table.
+    fn finish_tables(&self, tables: Tables) -> Tables {
+        let (mut tables, work) = finish(self, tables);
+        tables.work = work;
+        tables
+    }
+}

@@ -1,0 +1,125 @@
+//! `[ensemble.target_sem]` for any model: its value checks and its
+//! resolution into the cells the runner checks.
+
+use super::check::num;
+use super::ensemble::TargetSem;
+use crate::ensemble::{LEAF, SemBound, Target};
+use crate::error::{Error, Result};
+
+/// `[ensemble.target_sem]`'s values: one bound, positive; variables among
+/// the recorded ones (`name` spells one); a batch of whole leaves.
+pub fn check<V: PartialEq>(
+    t: &TargetSem<V>,
+    recorded: &[V],
+    name: impl Fn(&V) -> &str,
+) -> Result<()> {
+    let leaf = LEAF;
+    match (t.relative, t.absolute) {
+        (Some(_), Some(_)) => {
+            return Err(Error::invalid(
+                "ensemble.target_sem",
+                "{relative, absolute}",
+                "give one of relative or absolute, not both",
+            ));
+        }
+        (None, None) => {
+            return Err(Error::invalid(
+                "ensemble.target_sem",
+                "{}",
+                "needs relative (sem / |mean|) or absolute (sem in the variable's unit)",
+            ));
+        }
+        (Some(x), None) | (None, Some(x)) => {
+            let key = if t.relative.is_some() {
+                "ensemble.target_sem.relative"
+            } else {
+                "ensemble.target_sem.absolute"
+            };
+            if !(x.is_finite() && x > 0.0) {
+                return Err(Error::invalid(key, num(x), "must be positive and finite"));
+            }
+        }
+    }
+    for v in &t.variables {
+        if !recorded.contains(v) {
+            return Err(Error::invalid(
+                "ensemble.target_sem.variables",
+                name(v),
+                format!(
+                    "is not an output variable; output.variables = [{}]",
+                    recorded.iter().map(&name).collect::<Vec<_>>().join(", ")
+                ),
+            ));
+        }
+    }
+    if t.batch == 0 || t.batch % leaf != 0 {
+        return Err(Error::invalid(
+            "ensemble.target_sem.batch",
+            t.batch,
+            format!("must be a positive multiple of {leaf} paths"),
+        ));
+    }
+    Ok(())
+}
+
+/// `[ensemble.target_sem]` against the run's output `times` (s) and recorded
+/// `vars`; `stride`: variables per output time in the layout (the recorded
+/// ones, then any the model adds, such as per-shell profiles).
+pub fn resolve<V: PartialEq>(
+    t: &TargetSem<V>,
+    t_end: f64,
+    times: &[f64],
+    vars: &[V],
+    stride: usize,
+) -> Result<Target> {
+    let bound = match (t.relative, t.absolute) {
+        (Some(r), _) => SemBound::Relative(r),
+        (None, Some(a)) => SemBound::Absolute(a),
+        // validate() requires one of them.
+        (None, None) => unreachable!("validate requires relative or absolute"),
+    };
+    let var_idx: Vec<usize> = if t.variables.is_empty() {
+        (0..vars.len()).collect()
+    } else {
+        t.variables
+            .iter()
+            .filter_map(|v| vars.iter().position(|w| w == v))
+            .collect()
+    };
+    // A listed time matches an output time within 1e-9 of t_end, so that
+    // 1.5e-9 finds the last of `times = 51` however it was rounded.
+    let tol = 1e-9 * t_end.abs();
+    let ks: Vec<usize> = if t.times.is_empty() {
+        (0..times.len()).collect()
+    } else {
+        t.times
+            .iter()
+            .map(|&x| {
+                times
+                    .iter()
+                    .position(|&tk| (tk - x).abs() <= tol)
+                    .ok_or_else(|| {
+                        Error::invalid(
+                            "ensemble.target_sem.times",
+                            num(x),
+                            format!(
+                                "is not an output time; output times run from {:e} to {:e} s ({} of them)",
+                                times[0],
+                                times[times.len() - 1],
+                                times.len()
+                            ),
+                        )
+                    })
+            })
+            .collect::<Result<_>>()?
+    };
+    let cells = ks
+        .iter()
+        .flat_map(|&k| var_idx.iter().map(move |&v| k * stride + v))
+        .collect();
+    Ok(Target {
+        cells,
+        bound,
+        batch: t.batch,
+    })
+}
