@@ -1,0 +1,102 @@
+//! The step grid: segments of equal steps between knots, with a knot at
+//! every output time and loading breakpoint.
+
+use super::*;
+
+/// A run of equal steps between two knots of the grid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    pub t0: f64,
+    pub steps: u64,
+    pub h: f64,
+    pub sqrt_h: f64,
+    pub load: Linear,
+    /// Output index recorded at the end of the segment.
+    pub record: Option<usize>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grid {
+    pub segments: Vec<Segment>,
+    /// Output times (s).
+    pub times: Vec<f64>,
+    /// Applied pressure at each output time (Pa), from the piece just before it.
+    pub pressure: Vec<f64>,
+    /// Whether output 0 is t = 0 (recorded before the first step).
+    pub record_initial: bool,
+    pub total_steps: u64,
+}
+
+impl Grid {
+    /// (lowest P, largest |P|) (Pa) over the segments' ends: P(t) is
+    /// linear within a segment, so these bound it.
+    pub fn load_range(&self) -> (f64, f64) {
+        self.segments
+            .iter()
+            .flat_map(|s| [s.load.at(s.t0), s.load.at(s.t0 + s.h * s.steps as f64)])
+            .fold((f64::INFINITY, 0.0_f64), |(lo, hi), p| {
+                (lo.min(p), hi.max(p.abs()))
+            })
+    }
+}
+
+pub(super) fn grid(s: &Scene, history: &PressureHistory) -> Grid {
+    let times = s.output.times.resolve(s.output.t_end);
+    let t_end = s.output.t_end;
+    let last_output = times[times.len() - 1];
+    // Knots: outputs and loading breakpoints; nothing past the last output.
+    let mut knots: Vec<(f64, Option<usize>)> = times
+        .iter()
+        .enumerate()
+        .map(|(i, &t)| (t, Some(i)))
+        .collect();
+    for &b in history.breakpoints() {
+        if b > 0.0 && b < last_output.min(t_end) && !times.contains(&b) {
+            knots.push((b, None));
+        }
+    }
+    knots.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let record_initial = times[0] == 0.0;
+    let dt = s.solver.base_dt();
+    let mut segments = Vec::new();
+    let mut t = 0.0;
+    for (tk, rec) in knots {
+        if tk <= t {
+            continue;
+        }
+        let span = tk - t;
+        // A relative slack keeps dt that divides the span exactly from adding a step.
+        let mut steps = ((span / dt) * (1.0 - 1e-12)).ceil().max(1.0) as u64;
+        if s.solver.brownian == BrownianKind::Tree {
+            // A segment's tree halves its steps level by level.
+            steps = steps.next_power_of_two();
+        }
+        let h = span / steps as f64;
+        segments.push(Segment {
+            t0: t,
+            steps,
+            h,
+            sqrt_h: h.sqrt(),
+            load: history.piece(0.5 * (t + tk)),
+            record: rec,
+        });
+        t = tk;
+    }
+    let mut pressure = vec![0.0; times.len()];
+    if record_initial {
+        pressure[0] = history.piece(0.0).at(0.0);
+    }
+    for seg in &segments {
+        if let Some(k) = seg.record {
+            pressure[k] = seg.load.at(seg.t0 + seg.h * seg.steps as f64);
+        }
+    }
+    let total_steps = segments.iter().map(|g| g.steps).sum();
+    Grid {
+        segments,
+        times,
+        pressure,
+        record_initial,
+        total_steps,
+    }
+}
