@@ -1,0 +1,98 @@
+//! Value checks of a flow scene and its resolution into a `FlowModel`. Each
+//! failure is `Error::Invalid` naming the key and the value.
+
+mod loading;
+mod material;
+mod noise;
+mod output;
+
+use loading::control;
+pub use loading::tensor;
+use material::{elastic, potential, viscosity, yield_surface};
+use noise::noise;
+pub use output::known_variables;
+use output::output;
+
+use crate::error::{Error, Result};
+use crate::flow::loading::{Control, Elastic, TensorPath};
+use crate::flow::noise::{FlowNoise, Gating, Strength, Structure};
+use crate::flow::perzyna::Perzyna;
+use crate::flow::potential::Potential;
+use crate::flow::scene::*;
+use crate::flow::solver::FlowModel;
+use crate::flow::tensor::{COMPONENTS, Sym, asymmetry, from_rows, from_voigt};
+use crate::flow::yield_surface::{YieldSurface, mohr_coulomb_match};
+use crate::sections::Times;
+use crate::sections::check::{
+    MAX_HISTOGRAM_BINS, MAX_OUTPUT_TIMES, MAX_PATHS, finite, non_negative, num, positive,
+};
+
+/// Largest relative asymmetry |a_ij - a_ji| / max|a| accepted in a tensor.
+pub const SYMMETRY_TOL: f64 = 1e-12;
+/// Most steps one path may take.
+pub const MAX_STEPS_PER_PATH: f64 = 1e9;
+
+fn need(key: &str, x: Option<f64>, why: &str) -> Result<f64> {
+    x.ok_or_else(|| Error::invalid(key, "missing", why.to_string()))
+}
+
+fn absent<T: std::fmt::Debug>(key: &str, x: &Option<T>, why: &str) -> Result<()> {
+    match x {
+        None => Ok(()),
+        Some(v) => Err(Error::invalid(
+            key,
+            format!("{v:?}").to_lowercase(),
+            why.to_string(),
+        )),
+    }
+}
+
+fn opt(x: Option<f64>) -> String {
+    x.map_or("(none)".to_string(), num)
+}
+
+fn list(v: &[f64]) -> String {
+    let items: Vec<String> = v.iter().map(|x| num(*x)).collect();
+    format!("[{}]", items.join(", "))
+}
+
+/// Check a flow scene and build its model.
+pub fn resolve(s: &FlowScene) -> Result<FlowModel> {
+    let yield_surface = yield_surface(&s.yield_)?;
+    let potential = potential(&s.flow, &s.yield_)?;
+    let perzyna = viscosity(&s.viscosity, &yield_surface, &potential)?;
+    let control = control(s)?;
+    let noise = noise(&s.noise)?;
+    positive("solver.dt", s.solver.dt, "s")?;
+    if s.ensemble.paths == 0 || s.ensemble.paths > MAX_PATHS {
+        return Err(Error::invalid(
+            "ensemble.paths",
+            s.ensemble.paths,
+            format!("must be between 1 and {MAX_PATHS}"),
+        ));
+    }
+    if s.ensemble.chunk == 0 {
+        return Err(Error::invalid("ensemble.chunk", 0, "must be >= 1 path"));
+    }
+    output(s)?;
+    if let Some(t) = &s.ensemble.target_sem {
+        crate::sections::target::check(t, &s.output.variables, String::as_str)?;
+    }
+    if s.output.t_end / s.solver.dt > MAX_STEPS_PER_PATH {
+        return Err(Error::invalid(
+            "solver.dt",
+            num(s.solver.dt),
+            format!(
+                "output.t_end / dt = {:.3e} steps per path exceeds {MAX_STEPS_PER_PATH:e}",
+                s.output.t_end / s.solver.dt
+            ),
+        ));
+    }
+    Ok(FlowModel {
+        yield_surface,
+        potential,
+        perzyna,
+        noise,
+        control,
+    })
+}

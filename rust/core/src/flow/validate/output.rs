@@ -1,0 +1,168 @@
+//! The flow scene's `[output]`: times, variables, quantiles, histograms
+//! and work windows.
+
+use super::*;
+
+/// Every variable a flow scene can record, with its unit.
+pub fn known_variables() -> Vec<(String, &'static str)> {
+    let mut v = Vec::new();
+    for c in COMPONENTS {
+        v.push((format!("eps_p_{c}"), "-"));
+    }
+    for c in COMPONENTS {
+        v.push((format!("eps_{c}"), "-"));
+    }
+    for c in COMPONENTS {
+        v.push((format!("sigma_{c}"), "Pa"));
+    }
+    for (n, u) in [
+        ("eps_p_v", "-"),
+        ("eps_p_eq", "-"),
+        ("eps_v", "-"),
+        ("kappa", "-"),
+        ("p", "Pa"),
+        ("q", "Pa"),
+        ("f", "Pa"),
+        ("lambda", "1/s"),
+        ("W_p", "Pa"),
+        ("angle", "rad"),
+    ] {
+        v.push((n.to_string(), u));
+    }
+    v
+}
+
+pub(super) fn output(s: &FlowScene) -> Result<()> {
+    let o = &s.output;
+    positive("output.t_end", o.t_end, "s")?;
+    match &o.times {
+        Times::Count(n) => {
+            if *n < 2 || *n > MAX_OUTPUT_TIMES {
+                return Err(Error::invalid(
+                    "output.times",
+                    n,
+                    format!("a count of times must be between 2 and {MAX_OUTPUT_TIMES}"),
+                ));
+            }
+        }
+        Times::List(v) => {
+            if v.is_empty() || v.len() as u64 > MAX_OUTPUT_TIMES {
+                return Err(Error::invalid(
+                    "output.times",
+                    format!("{} entries", v.len()),
+                    format!("a list of times needs 1 to {MAX_OUTPUT_TIMES} entries"),
+                ));
+            }
+            for (i, t) in v.iter().enumerate() {
+                let key = format!("output.times[{i}]");
+                non_negative(&key, *t, "s")?;
+                if *t > o.t_end || (i > 0 && *t <= v[i - 1]) {
+                    return Err(Error::invalid(
+                        key,
+                        num(*t),
+                        "times must increase strictly and lie in [0, t_end]",
+                    ));
+                }
+            }
+        }
+    }
+    let known = known_variables();
+    if o.variables.is_empty() {
+        return Err(Error::invalid(
+            "output.variables",
+            "[]",
+            "name at least one variable",
+        ));
+    }
+    let strain_free = s.loading.control == ControlKind::Stress;
+    for (i, v) in o.variables.iter().enumerate() {
+        let key = format!("output.variables[{i}]");
+        if !known.iter().any(|(n, _)| n == v) {
+            let names: Vec<&str> = known.iter().map(|(n, _)| n.as_str()).collect();
+            return Err(Error::invalid(
+                key,
+                format!("\"{v}\""),
+                format!("unknown variable; known: {}", names.join(", ")),
+            ));
+        }
+        if o.variables[..i].contains(v) {
+            return Err(Error::invalid(key, format!("\"{v}\""), "listed twice"));
+        }
+        if strain_free && v.starts_with("eps_") && !v.starts_with("eps_p") {
+            return Err(Error::invalid(
+                key,
+                format!("\"{v}\""),
+                "the total strain is recorded under strain or triaxial control only",
+            ));
+        }
+    }
+    for (i, q) in o.quantiles.iter().enumerate() {
+        let key = format!("output.quantiles[{i}]");
+        finite(&key, *q)?;
+        if !(*q > 0.0 && *q < 1.0) {
+            return Err(Error::invalid(
+                key,
+                num(*q),
+                "a quantile must lie strictly between 0 and 1",
+            ));
+        }
+        let name = crate::ensemble::quantile_column(*q);
+        if o.quantiles[..i]
+            .iter()
+            .any(|p| crate::ensemble::quantile_column(*p) == name)
+        {
+            return Err(Error::invalid(
+                key,
+                num(*q),
+                format!("duplicates column {name}"),
+            ));
+        }
+    }
+    finite("output.quantile_accuracy", o.quantile_accuracy)?;
+    if !(1e-4..=0.1).contains(&o.quantile_accuracy) {
+        return Err(Error::invalid(
+            "output.quantile_accuracy",
+            num(o.quantile_accuracy),
+            "the relative accuracy of quantiles must lie in [1e-4, 0.1]",
+        ));
+    }
+    if o.histogram_bins > MAX_HISTOGRAM_BINS {
+        return Err(Error::invalid(
+            "output.histogram_bins",
+            o.histogram_bins,
+            format!("at most {MAX_HISTOGRAM_BINS}"),
+        ));
+    }
+    for (name, [lo, hi]) in &o.histogram_range {
+        let key = format!("output.histogram_range.{name}");
+        if !o.variables.contains(name) {
+            return Err(Error::invalid(
+                key,
+                format!("[{}, {}]", num(*lo), num(*hi)),
+                "names a variable that is not recorded",
+            ));
+        }
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(Error::invalid(
+                key,
+                format!("[{}, {}]", num(*lo), num(*hi)),
+                "needs finite lo < hi",
+            ));
+        }
+    }
+    for (i, w) in o.work_windows.iter().enumerate() {
+        let key = format!("output.work_windows[{i}]");
+        positive(&key, *w, "s")?;
+        if *w > o.t_end {
+            return Err(Error::invalid(
+                key,
+                num(*w),
+                format!("is longer than output.t_end = {}", num(o.t_end)),
+            ));
+        }
+        if o.work_windows[..i].contains(w) {
+            return Err(Error::invalid(key, num(*w), "listed twice"));
+        }
+    }
+    Ok(())
+}
