@@ -143,6 +143,18 @@ def find_cycle(edges):
     return None
 
 
+def layers(edges):
+    """Modules in layers, lowest first: each imports only from layers below."""
+    done, out = set(), []
+    while len(done) < len(edges):
+        layer = sorted(n for n in edges if n not in done and set(edges[n]) & set(edges) <= done)
+        if not layer:
+            return out  # a cycle: the rest has no order
+        out.append(layer)
+        done |= set(layer)
+    return out
+
+
 DEFAULT_SRC = Path(__file__).resolve().parent.parent / "rust" / "core" / "src"
 
 
@@ -158,9 +170,11 @@ def main(argv):
     for (f, m), why in sorted(PENDING.items()):
         if (f, m) not in stale and src.resolve() == DEFAULT_SRC.resolve():
             print(f"  pending: {f} -> {m} ({why})")
+    cycle = find_cycle(edges)
+    if not cycle:
+        print("layers, low to high: " + " | ".join(", ".join(layer) for layer in layers(edges)))
     sys.stdout.flush()
     ok = True
-    cycle = find_cycle(edges)
     if cycle:
         ok = False
         print("layers: import cycle: " + " -> ".join(cycle), file=sys.stderr)

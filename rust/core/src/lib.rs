@@ -2,6 +2,18 @@
 //!
 //! Scene (TOML) -> [`scene::plan::Plan`] -> [`ensemble::run`] -> [`ensemble::Tables`].
 //! Units are SI throughout: Pa, m, s, K, kg.
+//!
+//! Layers, low to high; a module imports only from layers below it
+//! (`.ci/layers.py` checks this and the 700-line file limit in CI):
+//! - `error`, `lanes` (SIMD lanes), `stats` (moments, quantile sketches);
+//! - `brownian` (Brownian paths), `noise` (the random stress);
+//! - `models` (equations of each model), then `solvers` (schemes over them);
+//! - `ensemble`: the runner over any [`ensemble::Job`] (checkpoints,
+//!   distributed pieces, `target_sem`, tables);
+//! - `sections`: the scene sections every model shares (`[ensemble]`,
+//!   output times, target, value checks);
+//! - `flow` (the flow rule's scene, plan and sampler), then `scene` (the pore
+//!   scene and plan, and `AnyScene`), which compile scenes into the layers below.
 
 pub mod brownian;
 pub mod ensemble;

@@ -10,20 +10,13 @@ use crate::error::Result;
 impl FlowPlan {
     /// The resolved `[ensemble.target_sem]`, if the scene has one.
     pub fn target(&self) -> Result<Option<Target>> {
-        self.scene
-            .ensemble
-            .target_sem
-            .as_ref()
-            .map(|t| {
-                crate::sections::target::resolve(
-                    t,
-                    self.scene.output.t_end,
-                    &self.times,
-                    &self.var_names,
-                    self.var_names.len(),
-                )
-            })
-            .transpose()
+        crate::sections::target::resolve_opt(
+            self.scene.ensemble.target_sem.as_ref(),
+            self.scene.output.t_end,
+            &self.times,
+            &self.var_names,
+            self.var_names.len(),
+        )
     }
 }
 
@@ -44,9 +37,7 @@ impl Job for FlowPlan {
     /// The scene's TOML without paths, chunk and target.
     fn fingerprint(&self) -> u64 {
         let mut s = self.scene.clone();
-        s.ensemble.paths = 1;
-        s.ensemble.chunk = 1;
-        s.ensemble.target_sem = None;
+        s.ensemble.blank_for_fingerprint();
         fnv1a(s.to_toml().as_bytes())
     }
 

@@ -231,16 +231,7 @@ pub fn validate(s: &Scene) -> Result<()> {
     } else {
         steps(s)?;
     }
-    if s.ensemble.paths == 0 || s.ensemble.paths > MAX_PATHS {
-        return Err(Error::invalid(
-            "ensemble.paths",
-            s.ensemble.paths,
-            format!("must be between 1 and {MAX_PATHS}"),
-        ));
-    }
-    if s.ensemble.chunk == 0 {
-        return Err(Error::invalid("ensemble.chunk", 0, "must be >= 1 path"));
-    }
+    crate::sections::check::ensemble(&s.ensemble)?;
     if let Some(t) = &s.ensemble.target_sem {
         crate::sections::target::check(t, &o.variables, |v| v.name())?;
     }
@@ -383,14 +374,7 @@ pub fn validate(s: &Scene) -> Result<()> {
             ),
         ));
     }
-    finite("output.quantile_accuracy", o.quantile_accuracy)?;
-    if o.quantile_accuracy < 1e-4 || o.quantile_accuracy > 0.1 {
-        return Err(Error::invalid(
-            "output.quantile_accuracy",
-            num(o.quantile_accuracy),
-            "the relative accuracy of quantiles must lie in [1e-4, 0.1]",
-        ));
-    }
+    crate::sections::check::quantile_accuracy(o.quantile_accuracy)?;
     if o.histogram_bins > MAX_HISTOGRAM_BINS {
         return Err(Error::invalid(
             "output.histogram_bins",

@@ -1,6 +1,7 @@
 //! Value checks shared by every scene: each failure is `Error::Invalid`
 //! naming the key and the value as the scene file writes it.
 
+use super::ensemble::Ensemble;
 use crate::error::{Error, Result};
 
 /// Upper bounds that keep a run finite in time and memory.
@@ -48,4 +49,33 @@ pub(crate) fn non_negative(key: &str, x: f64, unit: &str) -> Result<f64> {
             format!("must be >= 0 ({unit})"),
         ))
     }
+}
+
+/// `[ensemble]` paths and chunk (its target is checked against the recorded
+/// variables by `target::check`).
+pub fn ensemble<V>(e: &Ensemble<V>) -> Result<()> {
+    if e.paths == 0 || e.paths > MAX_PATHS {
+        return Err(Error::invalid(
+            "ensemble.paths",
+            e.paths,
+            format!("must be between 1 and {MAX_PATHS}"),
+        ));
+    }
+    if e.chunk == 0 {
+        return Err(Error::invalid("ensemble.chunk", 0, "must be >= 1 path"));
+    }
+    Ok(())
+}
+
+/// `output.quantile_accuracy`: the sketches' relative value accuracy.
+pub fn quantile_accuracy(x: f64) -> Result<()> {
+    finite("output.quantile_accuracy", x)?;
+    if !(1e-4..=0.1).contains(&x) {
+        return Err(Error::invalid(
+            "output.quantile_accuracy",
+            num(x),
+            "the relative accuracy of quantiles must lie in [1e-4, 0.1]",
+        ));
+    }
+    Ok(())
 }

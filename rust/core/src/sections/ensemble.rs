@@ -71,6 +71,16 @@ fn default_chunk() -> u64 {
     256
 }
 
+impl<V> Ensemble<V> {
+    /// This section as a checkpoint fingerprint sees it: paths, chunk and
+    /// target change neither the paths nor how they merge, so they are blanked.
+    pub fn blank_for_fingerprint(&mut self) {
+        self.paths = 1;
+        self.chunk = 1;
+        self.target_sem = None;
+    }
+}
+
 /// Run-time choices that override the scene's `[ensemble]`.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Overrides {

@@ -123,3 +123,15 @@ pub fn resolve<V: PartialEq>(
         batch: t.batch,
     })
 }
+
+/// The scene's `target_sem`, if any, resolved as `resolve` does.
+pub fn resolve_opt<V: PartialEq>(
+    t: Option<&TargetSem<V>>,
+    t_end: f64,
+    times: &[f64],
+    vars: &[V],
+    stride: usize,
+) -> Result<Option<Target>> {
+    t.map(|t| resolve(t, t_end, times, vars, stride))
+        .transpose()
+}

@@ -24,7 +24,7 @@ use crate::flow::tensor::{COMPONENTS, Sym, asymmetry, from_rows, from_voigt};
 use crate::flow::yield_surface::{YieldSurface, mohr_coulomb_match};
 use crate::sections::Times;
 use crate::sections::check::{
-    MAX_HISTOGRAM_BINS, MAX_OUTPUT_TIMES, MAX_PATHS, finite, non_negative, num, positive,
+    MAX_HISTOGRAM_BINS, MAX_OUTPUT_TIMES, finite, non_negative, num, positive,
 };
 
 /// Largest relative asymmetry |a_ij - a_ji| / max|a| accepted in a tensor.
@@ -64,16 +64,7 @@ pub fn resolve(s: &FlowScene) -> Result<FlowModel> {
     let control = control(s)?;
     let noise = noise(&s.noise)?;
     positive("solver.dt", s.solver.dt, "s")?;
-    if s.ensemble.paths == 0 || s.ensemble.paths > MAX_PATHS {
-        return Err(Error::invalid(
-            "ensemble.paths",
-            s.ensemble.paths,
-            format!("must be between 1 and {MAX_PATHS}"),
-        ));
-    }
-    if s.ensemble.chunk == 0 {
-        return Err(Error::invalid("ensemble.chunk", 0, "must be >= 1 path"));
-    }
+    crate::sections::check::ensemble(&s.ensemble)?;
     output(s)?;
     if let Some(t) = &s.ensemble.target_sem {
         crate::sections::target::check(t, &s.output.variables, String::as_str)?;

@@ -118,14 +118,7 @@ pub(super) fn output(s: &FlowScene) -> Result<()> {
             ));
         }
     }
-    finite("output.quantile_accuracy", o.quantile_accuracy)?;
-    if !(1e-4..=0.1).contains(&o.quantile_accuracy) {
-        return Err(Error::invalid(
-            "output.quantile_accuracy",
-            num(o.quantile_accuracy),
-            "the relative accuracy of quantiles must lie in [1e-4, 0.1]",
-        ));
-    }
+    crate::sections::check::quantile_accuracy(o.quantile_accuracy)?;
     if o.histogram_bins > MAX_HISTOGRAM_BINS {
         return Err(Error::invalid(
             "output.histogram_bins",

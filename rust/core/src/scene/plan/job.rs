@@ -27,9 +27,7 @@ impl Job for Plan {
     /// The scene's TOML without paths, chunk and target.
     fn fingerprint(&self) -> u64 {
         let mut s = self.scene.clone();
-        s.ensemble.paths = 1;
-        s.ensemble.chunk = 1;
-        s.ensemble.target_sem = None;
+        s.ensemble.blank_for_fingerprint();
         fnv1a(s.to_toml().as_bytes())
     }
 

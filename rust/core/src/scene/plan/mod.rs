@@ -379,20 +379,13 @@ impl Plan {
 
     /// The resolved `[ensemble.target_sem]`, if the scene has one.
     pub fn target(&self) -> Result<Option<Target>> {
-        self.scene
-            .ensemble
-            .target_sem
-            .as_ref()
-            .map(|t| {
-                crate::sections::target::resolve(
-                    t,
-                    self.scene.output.t_end,
-                    &self.grid.times,
-                    &self.vars,
-                    self.layout().vars.len(),
-                )
-            })
-            .transpose()
+        crate::sections::target::resolve_opt(
+            self.scene.ensemble.target_sem.as_ref(),
+            self.scene.output.t_end,
+            &self.grid.times,
+            &self.vars,
+            self.layout().vars.len(),
+        )
     }
 
     /// The error a run of this plan must stop with, if any.
