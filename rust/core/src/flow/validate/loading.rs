@@ -1,7 +1,13 @@
 //! The flow scene's loading: tensors as written, the loading history and
 //! its control mode, checked and resolved.
 
-use super::*;
+use super::material::elastic;
+use super::{SYMMETRY_TOL, absent, list, need};
+use crate::error::{Error, Result};
+use crate::flow::loading::{Control, TensorPath};
+use crate::flow::scene::{ControlKind, FlowLoadingSpec, FlowScene, PathKind, TensorSpec};
+use crate::flow::tensor::{COMPONENTS, Sym, asymmetry, from_rows, from_voigt};
+use crate::sections::check::{finite, non_negative, num, positive};
 
 /// A tensor from its written form: length, finiteness and symmetry checked.
 pub fn tensor(key: &str, t: &TensorSpec) -> Result<Sym> {

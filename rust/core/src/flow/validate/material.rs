@@ -1,7 +1,17 @@
 //! The flow scene's material: elasticity, yield surface, flow potential
 //! and Perzyna viscosity, checked and resolved.
 
-use super::*;
+use super::{absent, need, opt};
+use crate::error::{Error, Result};
+use crate::flow::loading::Elastic;
+use crate::flow::perzyna::Perzyna;
+use crate::flow::potential::Potential;
+use crate::flow::scene::{
+    Cone, ElasticitySpec, FlowSpec, PotentialKind, ViscosityLaw, ViscositySpec, YieldKind,
+    YieldSpec,
+};
+use crate::flow::yield_surface::{YieldSurface, mohr_coulomb_match};
+use crate::sections::check::{finite, non_negative, num, positive};
 
 pub(super) fn elastic(e: &ElasticitySpec) -> Result<Elastic> {
     match (e.e, e.nu, e.g, e.k) {

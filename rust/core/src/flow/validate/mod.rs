@@ -8,24 +8,15 @@ mod output;
 
 use loading::control;
 pub use loading::tensor;
-use material::{elastic, potential, viscosity, yield_surface};
+use material::{potential, viscosity, yield_surface};
 use noise::noise;
 pub use output::known_variables;
 use output::output;
 
 use crate::error::{Error, Result};
-use crate::flow::loading::{Control, Elastic, TensorPath};
-use crate::flow::noise::{FlowNoise, Gating, Strength, Structure};
-use crate::flow::perzyna::Perzyna;
-use crate::flow::potential::Potential;
 use crate::flow::scene::*;
 use crate::flow::solver::FlowModel;
-use crate::flow::tensor::{COMPONENTS, Sym, asymmetry, from_rows, from_voigt};
-use crate::flow::yield_surface::{YieldSurface, mohr_coulomb_match};
-use crate::sections::Times;
-use crate::sections::check::{
-    MAX_HISTOGRAM_BINS, MAX_OUTPUT_TIMES, finite, non_negative, num, positive,
-};
+use crate::sections::check::{num, positive};
 
 /// Largest relative asymmetry |a_ij - a_ji| / max|a| accepted in a tensor.
 pub const SYMMETRY_TOL: f64 = 1e-12;

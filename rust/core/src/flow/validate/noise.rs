@@ -1,6 +1,10 @@
 //! The flow scene's `[noise]`, checked and resolved.
 
-use super::*;
+use super::{absent, need};
+use crate::error::Result;
+use crate::flow::noise::{FlowNoise, Gating, Strength, Structure};
+use crate::flow::scene::{FlowNoiseSpec, GatingSpec, StrengthSpec, StructureSpec};
+use crate::sections::check::{non_negative, positive};
 
 pub(super) fn noise(n: &FlowNoiseSpec) -> Result<Option<FlowNoise>> {
     let structure = match n.structure {

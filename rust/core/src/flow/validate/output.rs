@@ -1,7 +1,13 @@
 //! The flow scene's `[output]`: times, variables, quantiles, histograms
 //! and work windows.
 
-use super::*;
+use crate::error::{Error, Result};
+use crate::flow::scene::{ControlKind, FlowScene};
+use crate::flow::tensor::COMPONENTS;
+use crate::sections::Times;
+use crate::sections::check::{
+    MAX_HISTOGRAM_BINS, MAX_OUTPUT_TIMES, finite, non_negative, num, positive,
+};
 
 /// Every variable a flow scene can record, with its unit.
 pub fn known_variables() -> Vec<(String, &'static str)> {

@@ -1,7 +1,11 @@
 //! The step control of an adaptive scene, checked against the variant and
 //! the method.
 
-use super::*;
+use super::variant::Choice;
+use super::{Grid, Variant};
+use crate::error::{Error, Result};
+use crate::scene::schema::{BrownianKind, Method, Scene};
+use crate::solvers::adaptive::Tolerance;
 
 /// The step control of an adaptive scene, checked against the variant and
 /// the method.

@@ -1,7 +1,13 @@
 //! `method = "auto"` and a scene without `dt`: the scheme and step the plan
 //! picks from the scene's time scales.
 
-use super::*;
+use super::Variant;
+use super::grid::grid;
+use super::variant::{Choice, choose_variant};
+use crate::error::{Error, Result};
+use crate::models::loading::PressureHistory;
+use crate::models::pore_iso::PoreIso;
+use crate::scene::schema::{Method, Noise, Scene};
 
 /// `method = "auto"`: stiff scenes (dt beyond the explicit viscous limit at
 /// a0) take the drift-implicit step; otherwise the quasi-static SDE takes

@@ -1,7 +1,8 @@
 //! The step grid: segments of equal steps between knots, with a knot at
 //! every output time and loading breakpoint.
 
-use super::*;
+use crate::models::loading::{Linear, PressureHistory};
+use crate::scene::schema::{BrownianKind, Scene};
 
 /// A run of equal steps between two knots of the grid.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,6 +1,11 @@
 //! What `check` prints and Python's `Result.plan` holds.
 
-use super::*;
+use super::{Plan, Stability, Variant};
+use crate::ensemble::pore_path::PathModel;
+use crate::models::pore_thermal::ThermalMaterial;
+use crate::scene::material::IsothermalMaterial;
+use crate::scene::schema::{BrownianKind, Method};
+use serde::Serialize;
 
 /// What `check` prints and Python's `Result.plan` holds.
 #[derive(Debug, Clone, Serialize)]

@@ -1,6 +1,7 @@
 //! The peak memory estimate of a run (B).
 
-use super::*;
+use super::Plan;
+use crate::ensemble::LEAF;
 
 /// Typical size of one quantile sketch (B): a few thousand 8-byte buckets.
 const SKETCH_BYTES: u64 = 16 * 1024;

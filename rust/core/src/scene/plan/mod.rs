@@ -25,23 +25,21 @@ pub use grid::{Grid, Segment};
 pub use info::{AdaptiveInfo, PlanInfo};
 pub use stability::Stability;
 use stability::unstable_below;
+use variant::choose_variant;
 pub use variant::{AUTO_INERTIA_RATIO, Variant};
-use variant::{Choice, choose_variant};
 
 use super::material::IsothermalMaterial;
-use super::schema::{BrownianKind, Collapsed, Discretization, Inertia, Method, Noise, Scene, Var};
+use super::schema::{BrownianKind, Collapsed, Method, Scene, Var};
 use super::validate::validate;
 use crate::ensemble::LEAF;
 use crate::ensemble::pore_path::PathModel;
 use crate::error::Error;
 use crate::error::Result;
-use crate::models::loading::{Linear, PressureHistory};
+use crate::models::loading::PressureHistory;
 use crate::models::pore_iso::PoreIso;
-use crate::models::pore_quasi::PoreQuasi;
-use crate::models::pore_thermal::{FieldNoise, PoreThermal, ThermalMaterial};
+use crate::models::pore_thermal::ThermalMaterial;
 use crate::noise::NoiseGain;
 use crate::solvers::adaptive::Tolerance;
-use serde::Serialize;
 
 pub use crate::sections::Overrides;
 

@@ -1,6 +1,7 @@
 //! The convergence orders of the plan's scheme.
 
-use super::*;
+use super::{Plan, Variant};
+use crate::scene::schema::Method;
 
 impl Plan {
     /// (strong order, weak order, calculus) of the plan's scheme. The noise

@@ -1,6 +1,6 @@
 //! Weak Richardson extrapolation: the two plans it runs.
 
-use super::*;
+use super::Plan;
 
 impl Plan {
     /// The two runs of a Richardson plan: (fine at dt/2, coarse at dt on

@@ -1,6 +1,7 @@
 //! The explicit schemes' viscous stability limit along the collapse.
 
-use super::*;
+use crate::models::pore_iso::PoreIso;
+use serde::Serialize;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Stability {

@@ -1,7 +1,15 @@
 //! The model variant a scene needs (the cheapest its physics allows), and
 //! why.
 
-use super::*;
+use super::Grid;
+use crate::ensemble::pore_path::PathModel;
+use crate::error::{Error, Result};
+use crate::models::pore_iso::PoreIso;
+use crate::models::pore_quasi::PoreQuasi;
+use crate::models::pore_thermal::{FieldNoise, PoreThermal, ThermalMaterial};
+use crate::noise::NoiseGain;
+use crate::scene::schema::{Discretization, Inertia, Method, Noise, Scene};
+use serde::Serialize;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
