@@ -1,6 +1,6 @@
 //! Value checks on a parsed scene. Each failure names the key and the value.
 
-use super::schema::{Loading, Material, Noise, Scene, Times};
+use super::schema::{Loading, Material, Noise, Scene};
 use crate::error::{Error, Result};
 pub use crate::sections::check::{MAX_HISTOGRAM_BINS, MAX_OUTPUT_TIMES, MAX_PATHS, num};
 pub(crate) use crate::sections::check::{finite, non_negative, positive};
@@ -235,54 +235,7 @@ pub fn validate(s: &Scene) -> Result<()> {
     if let Some(t) = &s.ensemble.target_sem {
         crate::sections::target::check(t, &o.variables, |v| v.name())?;
     }
-    match &o.times {
-        Times::Count(n) => {
-            // Uniform times are t_end i / (n - 1): t_end (n - 1) must be finite.
-            if !(o.t_end * (*n as f64 - 1.0)).is_finite() {
-                return Err(Error::invalid(
-                    "output.t_end",
-                    num(o.t_end),
-                    format!("is too large for {n} uniform output times (s)"),
-                ));
-            }
-            if *n < 2 || *n > MAX_OUTPUT_TIMES {
-                return Err(Error::invalid(
-                    "output.times",
-                    n,
-                    format!(
-                        "a count of times must be between 2 and {MAX_OUTPUT_TIMES} (it includes 0 and t_end)"
-                    ),
-                ));
-            }
-        }
-        Times::List(v) => {
-            if v.is_empty() || v.len() as u64 > MAX_OUTPUT_TIMES {
-                return Err(Error::invalid(
-                    "output.times",
-                    format!("{} entries", v.len()),
-                    format!("a list of times needs 1 to {MAX_OUTPUT_TIMES} entries"),
-                ));
-            }
-            for (i, t) in v.iter().enumerate() {
-                let key = format!("output.times[{i}]");
-                non_negative(&key, *t, "s")?;
-                if *t > o.t_end {
-                    return Err(Error::invalid(
-                        key,
-                        num(*t),
-                        format!("lies after output.t_end = {}", num(o.t_end)),
-                    ));
-                }
-                if i > 0 && *t <= v[i - 1] {
-                    return Err(Error::invalid(
-                        key,
-                        num(*t),
-                        format!("times must increase strictly (previous {})", num(v[i - 1])),
-                    ));
-                }
-            }
-        }
-    }
+    crate::sections::check::times(&o.times, o.t_end)?;
     if o.variables.is_empty() {
         return Err(Error::invalid(
             "output.variables",
@@ -299,27 +252,7 @@ pub fn validate(s: &Scene) -> Result<()> {
             ));
         }
     }
-    let mut names: Vec<String> = Vec::new();
-    for (i, q) in o.quantiles.iter().enumerate() {
-        let key = format!("output.quantiles[{i}]");
-        finite(&key, *q)?;
-        if *q <= 0.0 || *q >= 1.0 {
-            return Err(Error::invalid(
-                key,
-                num(*q),
-                "a quantile must lie strictly between 0 and 1",
-            ));
-        }
-        let name = crate::ensemble::quantile_column(*q);
-        if names.contains(&name) {
-            return Err(Error::invalid(
-                key,
-                num(*q),
-                format!("gives the column name {name} twice"),
-            ));
-        }
-        names.push(name);
-    }
+    crate::sections::check::quantiles(&o.quantiles)?;
     if o.sample_paths > s.ensemble.paths {
         return Err(Error::invalid(
             "output.sample_paths",
@@ -375,13 +308,7 @@ pub fn validate(s: &Scene) -> Result<()> {
         ));
     }
     crate::sections::check::quantile_accuracy(o.quantile_accuracy)?;
-    if o.histogram_bins > MAX_HISTOGRAM_BINS {
-        return Err(Error::invalid(
-            "output.histogram_bins",
-            o.histogram_bins,
-            format!("at most {MAX_HISTOGRAM_BINS} bins (0 records no histograms)"),
-        ));
-    }
+    crate::sections::check::histogram_bins(o.histogram_bins)?;
     for (var, [lo, hi]) in &o.histogram_range {
         let key = format!("output.histogram_range.{}", var.name());
         finite(&key, *lo)?;

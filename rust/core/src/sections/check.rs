@@ -2,6 +2,7 @@
 //! naming the key and the value as the scene file writes it.
 
 use super::ensemble::Ensemble;
+use super::times::Times;
 use crate::error::{Error, Result};
 
 /// Upper bounds that keep a run finite in time and memory.
@@ -75,6 +76,98 @@ pub fn quantile_accuracy(x: f64) -> Result<()> {
             "output.quantile_accuracy",
             num(x),
             "the relative accuracy of quantiles must lie in [1e-4, 0.1]",
+        ));
+    }
+    Ok(())
+}
+
+/// `output.times` over [0, t_end] (s): a count of 2 to `MAX_OUTPUT_TIMES`
+/// uniform times, or an increasing list inside the window.
+pub fn times(times: &Times, t_end: f64) -> Result<()> {
+    match times {
+        Times::Count(n) => {
+            // Uniform times are t_end i / (n - 1): t_end (n - 1) must be finite.
+            if !(t_end * (*n as f64 - 1.0)).is_finite() {
+                return Err(Error::invalid(
+                    "output.t_end",
+                    num(t_end),
+                    format!("is too large for {n} uniform output times (s)"),
+                ));
+            }
+            if *n < 2 || *n > MAX_OUTPUT_TIMES {
+                return Err(Error::invalid(
+                    "output.times",
+                    n,
+                    format!(
+                        "a count of times must be between 2 and {MAX_OUTPUT_TIMES} (it includes 0 and t_end)"
+                    ),
+                ));
+            }
+        }
+        Times::List(v) => {
+            if v.is_empty() || v.len() as u64 > MAX_OUTPUT_TIMES {
+                return Err(Error::invalid(
+                    "output.times",
+                    format!("{} entries", v.len()),
+                    format!("a list of times needs 1 to {MAX_OUTPUT_TIMES} entries"),
+                ));
+            }
+            for (i, t) in v.iter().enumerate() {
+                let key = format!("output.times[{i}]");
+                non_negative(&key, *t, "s")?;
+                if *t > t_end {
+                    return Err(Error::invalid(
+                        key,
+                        num(*t),
+                        format!("lies after output.t_end = {}", num(t_end)),
+                    ));
+                }
+                if i > 0 && *t <= v[i - 1] {
+                    return Err(Error::invalid(
+                        key,
+                        num(*t),
+                        format!("times must increase strictly (previous {})", num(v[i - 1])),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `output.quantiles`: each strictly between 0 and 1, each its own column.
+pub fn quantiles(qs: &[f64]) -> Result<()> {
+    let mut names: Vec<String> = Vec::new();
+    for (i, q) in qs.iter().enumerate() {
+        let key = format!("output.quantiles[{i}]");
+        finite(&key, *q)?;
+        if *q <= 0.0 || *q >= 1.0 {
+            return Err(Error::invalid(
+                key,
+                num(*q),
+                "a quantile must lie strictly between 0 and 1",
+            ));
+        }
+        let name = crate::ensemble::quantile_column(*q);
+        if names.contains(&name) {
+            return Err(Error::invalid(
+                key,
+                num(*q),
+                format!("gives the column name {name} twice"),
+            ));
+        }
+        names.push(name);
+    }
+    Ok(())
+}
+
+/// `output.histogram_bins`.
+pub fn histogram_bins(n: u32) -> Result<()> {
+    if n > MAX_HISTOGRAM_BINS {
+        return Err(Error::invalid(
+            "output.histogram_bins",
+            n,
+            format!("at most {MAX_HISTOGRAM_BINS} bins (0 records no histograms)"),
         ));
     }
     Ok(())

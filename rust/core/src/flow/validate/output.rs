@@ -4,10 +4,7 @@
 use crate::error::{Error, Result};
 use crate::flow::scene::{ControlKind, FlowScene};
 use crate::flow::tensor::COMPONENTS;
-use crate::sections::Times;
-use crate::sections::check::{
-    MAX_HISTOGRAM_BINS, MAX_OUTPUT_TIMES, finite, non_negative, num, positive,
-};
+use crate::sections::check::{num, positive};
 
 /// Every variable a flow scene can record, with its unit.
 pub fn known_variables() -> Vec<(String, &'static str)> {
@@ -41,37 +38,7 @@ pub fn known_variables() -> Vec<(String, &'static str)> {
 pub(super) fn output(s: &FlowScene) -> Result<()> {
     let o = &s.output;
     positive("output.t_end", o.t_end, "s")?;
-    match &o.times {
-        Times::Count(n) => {
-            if *n < 2 || *n > MAX_OUTPUT_TIMES {
-                return Err(Error::invalid(
-                    "output.times",
-                    n,
-                    format!("a count of times must be between 2 and {MAX_OUTPUT_TIMES}"),
-                ));
-            }
-        }
-        Times::List(v) => {
-            if v.is_empty() || v.len() as u64 > MAX_OUTPUT_TIMES {
-                return Err(Error::invalid(
-                    "output.times",
-                    format!("{} entries", v.len()),
-                    format!("a list of times needs 1 to {MAX_OUTPUT_TIMES} entries"),
-                ));
-            }
-            for (i, t) in v.iter().enumerate() {
-                let key = format!("output.times[{i}]");
-                non_negative(&key, *t, "s")?;
-                if *t > o.t_end || (i > 0 && *t <= v[i - 1]) {
-                    return Err(Error::invalid(
-                        key,
-                        num(*t),
-                        "times must increase strictly and lie in [0, t_end]",
-                    ));
-                }
-            }
-        }
-    }
+    crate::sections::check::times(&o.times, o.t_end)?;
     let known = known_variables();
     if o.variables.is_empty() {
         return Err(Error::invalid(
@@ -102,36 +69,9 @@ pub(super) fn output(s: &FlowScene) -> Result<()> {
             ));
         }
     }
-    for (i, q) in o.quantiles.iter().enumerate() {
-        let key = format!("output.quantiles[{i}]");
-        finite(&key, *q)?;
-        if !(*q > 0.0 && *q < 1.0) {
-            return Err(Error::invalid(
-                key,
-                num(*q),
-                "a quantile must lie strictly between 0 and 1",
-            ));
-        }
-        let name = crate::ensemble::quantile_column(*q);
-        if o.quantiles[..i]
-            .iter()
-            .any(|p| crate::ensemble::quantile_column(*p) == name)
-        {
-            return Err(Error::invalid(
-                key,
-                num(*q),
-                format!("duplicates column {name}"),
-            ));
-        }
-    }
+    crate::sections::check::quantiles(&o.quantiles)?;
     crate::sections::check::quantile_accuracy(o.quantile_accuracy)?;
-    if o.histogram_bins > MAX_HISTOGRAM_BINS {
-        return Err(Error::invalid(
-            "output.histogram_bins",
-            o.histogram_bins,
-            format!("at most {MAX_HISTOGRAM_BINS}"),
-        ));
-    }
+    crate::sections::check::histogram_bins(o.histogram_bins)?;
     for (name, [lo, hi]) in &o.histogram_range {
         let key = format!("output.histogram_range.{name}");
         if !o.variables.contains(name) {
