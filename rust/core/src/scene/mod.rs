@@ -30,27 +30,38 @@ impl Scene {
 
     /// Read a scene file, or a built-in scene when `spec` is not an existing path.
     pub fn load(spec: &str) -> Result<Scene> {
-        let path = Path::new(spec);
-        if path.exists() {
-            let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-                path: path.to_path_buf(),
-                source,
-            })?;
-            Scene::from_toml(&text, spec)
-        } else if spec.ends_with(".toml") || spec.contains('/') {
-            Err(Error::Io {
-                path: path.to_path_buf(),
-                source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such scene file"),
-            })
-        } else {
-            let s = builtin::builtin(spec)?;
-            s.check()?;
-            Ok(s)
+        match file_text(spec)? {
+            Some(text) => Scene::from_toml(&text, spec),
+            None => {
+                let s = builtin::builtin(spec)?;
+                s.check()?;
+                Ok(s)
+            }
         }
     }
 
     pub fn to_toml(&self) -> String {
         parse::to_toml(self)
+    }
+}
+
+/// The text of scene file `spec`, or None when `spec` is no file and does
+/// not look like a path (then it names a built-in scene).
+fn file_text(spec: &str) -> Result<Option<String>> {
+    let path = Path::new(spec);
+    let io = |source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    if path.exists() {
+        std::fs::read_to_string(path).map(Some).map_err(io)
+    } else if spec.ends_with(".toml") || spec.contains('/') {
+        Err(io(std::io::Error::new(
+            std::io::ErrorKind::NotFound,
+            "no such scene file",
+        )))
+    } else {
+        Ok(None)
     }
 }
 
@@ -73,17 +84,9 @@ impl AnyScene {
 
     /// As `Scene::load`, for either model.
     pub fn load(spec: &str) -> Result<AnyScene> {
-        let path = Path::new(spec);
-        if path.exists() {
-            let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-                path: path.to_path_buf(),
-                source,
-            })?;
-            AnyScene::from_toml(&text, spec)
-        } else if spec.ends_with(".toml") || spec.contains('/') {
-            Scene::load(spec).map(AnyScene::Pore)
-        } else {
-            AnyScene::from_toml(builtin::builtin_toml(spec)?, spec)
+        match file_text(spec)? {
+            Some(text) => AnyScene::from_toml(&text, spec),
+            None => AnyScene::from_toml(builtin::builtin_toml(spec)?, spec),
         }
     }
 
