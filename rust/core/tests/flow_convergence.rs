@@ -44,6 +44,7 @@
 mod flow_util;
 
 use stochpore_core::brownian::PathNoise;
+use stochpore_core::flow::Steps as _;
 use stochpore_core::flow::plan::FlowPlan;
 use stochpore_core::flow::solver::{FlowMethod, State};
 use stochpore_core::flow::tensor::von_mises;

@@ -6,6 +6,7 @@ mod flow_util;
 
 use flow_util::{mean_var, plan, samples, var};
 use stochpore_core::Error;
+use stochpore_core::flow::Steps as _;
 use stochpore_core::flow::sampler::{EVENT_YIELD, simulate_path};
 use stochpore_core::flow::tensor::{Sym, ddot, deviator, from_voigt, identity, trace, von_mises};
 

@@ -10,8 +10,9 @@ use crate::error::{Error, Result};
 use crate::models::SecondOrder;
 use crate::models::pore_energy::{PoreEnergy, PoreState};
 use crate::models::pore_thermal::{PoreThermal, cbrt, kinetic_energy};
+use crate::models::var::{Collapsed, Var};
 use crate::scene::plan::Plan;
-use crate::scene::{Collapsed, Method, Var};
+use crate::solvers::Method;
 use crate::solvers::adaptive::{self, Counts, Stepper, Tolerance};
 use crate::solvers::{Euler, Heun, Implicit, Scheme, Stages, State};
 

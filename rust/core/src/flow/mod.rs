@@ -3,12 +3,15 @@
 //! non-associated flow, tensor noise, stress / strain / triaxial loading,
 //! and plastic-work statistics, on the generic ensemble runner.
 
+pub mod job;
 pub mod plan;
 pub mod sampler;
 pub mod scene;
+pub mod steps;
 pub mod validate;
 pub mod work;
 
 // The model's equations live in `models::flow`; the old paths stay.
 pub use crate::models::flow as solver;
 pub use crate::models::flow::{loading, noise, perzyna, potential, tensor, yield_surface};
+pub use steps::Steps;

@@ -8,8 +8,8 @@ use super::tensor::COMPONENTS;
 use super::validate::resolve;
 use crate::ensemble::LEAF;
 use crate::error::{Error, Result};
-use crate::scene::plan::Overrides;
-use crate::scene::validate::num;
+use crate::sections::Overrides;
+use crate::sections::check::num;
 use serde::Serialize;
 
 /// A recorded quantity of one path at an output time.
@@ -303,7 +303,7 @@ impl FlowPlan {
                 "the scene has no noise: one deterministic path stands for the {paths_requested} requested"
             ));
         }
-        Ok(FlowPlan {
+        let plan = FlowPlan {
             record_initial: times[0] == 0.0,
             scene,
             model,
@@ -325,7 +325,10 @@ impl FlowPlan {
             warnings,
             refusal,
         }
-        .with_seed())
+        .with_seed();
+        // Resolved here so that `check` reports bad target times too.
+        plan.target()?;
+        Ok(plan)
     }
 
     fn with_seed(mut self) -> Self {

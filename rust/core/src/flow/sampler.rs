@@ -9,13 +9,12 @@
 use super::plan::{FlowPlan, FlowVar, START};
 use super::solver::{FlowMethod, FlowModel, State};
 use super::tensor::{Sym, VOIGT, angle, equivalent_strain, mean, trace, von_mises};
-use crate::brownian::{PathBrownian, component_seed};
+use crate::brownian::{BrownianKind, PathBrownian, component_seed};
 use crate::ensemble::{
     ColumnData, Control, LEAF, Layout, Recorder, Sampler, Table, Tables, run_sampler,
 };
 use crate::error::{Error, Result};
 use crate::models::loading::Linear;
-use crate::scene::BrownianKind;
 use crate::solvers::{Euler, Implicit, Scheme, Stages};
 
 /// Event index of the first yield (f >= 0).

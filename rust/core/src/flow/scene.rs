@@ -2,7 +2,7 @@
 //! `validate` checks the values and resolves the model). SI units: Pa, s;
 //! strains are dimensionless, angles in degrees.
 
-use crate::scene::{Ensemble, Times};
+use crate::sections::{Ensemble, Times};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -29,8 +29,9 @@ pub struct FlowScene {
     #[serde(default)]
     pub noise: FlowNoiseSpec,
     pub solver: FlowSolver,
+    /// `target_sem.variables` name flow output variables.
     #[serde(default)]
-    pub ensemble: Ensemble,
+    pub ensemble: Ensemble<String>,
     pub output: FlowOutput,
 }
 

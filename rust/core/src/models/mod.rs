@@ -15,6 +15,8 @@ pub mod pore_energy;
 pub mod pore_iso;
 pub mod pore_quasi;
 pub mod pore_thermal;
+pub mod pressure;
+pub mod var;
 
 use crate::lanes::Real;
 
@@ -138,7 +140,7 @@ pub trait SecondOrder: Sync {
         f64::INFINITY
     }
     /// An output variable of state (a, v) under applied pressure p (Pa).
-    fn observe(&self, a: f64, v: f64, p: f64, var: crate::scene::Var) -> f64;
+    fn observe(&self, a: f64, v: f64, p: f64, var: var::Var) -> f64;
 }
 
 /// The rates of a second-order model at a stage: the forces, and the stage's

@@ -1,56 +1,13 @@
 //! Value checks on a parsed scene. Each failure names the key and the value.
 
-use super::schema::{Loading, Material, Noise, Scene, Times};
+use super::schema::{Loading, Material, Noise, Scene};
 use crate::error::{Error, Result};
+pub use crate::sections::check::{MAX_HISTOGRAM_BINS, MAX_OUTPUT_TIMES, MAX_PATHS, num};
+pub(crate) use crate::sections::check::{finite, non_negative, positive};
 
 /// Upper bounds that keep a run finite in time and memory.
 pub const MAX_STEPS: f64 = 1.0e11;
-pub const MAX_OUTPUT_TIMES: u64 = 100_000;
-pub const MAX_PATHS: u64 = 1 << 40;
-pub const MAX_HISTOGRAM_BINS: u32 = 10_000;
 pub const MAX_SHELLS: u32 = 4096;
-
-/// A number as a message shows it: plain in [1e-3, 1e6), otherwise in
-/// exponent form (`1e-12`, not `0.000000000001`), so that it reads like the
-/// scene file. Shortest round-trip digits either way.
-pub fn num(x: f64) -> String {
-    let m = x.abs();
-    if !x.is_finite() || m == 0.0 || (1e-3..1e6).contains(&m) {
-        format!("{x}")
-    } else {
-        format!("{x:e}")
-    }
-}
-
-pub(crate) fn finite(key: &str, x: f64) -> Result<f64> {
-    if x.is_finite() {
-        Ok(x)
-    } else {
-        Err(Error::invalid(key, num(x), "must be a finite number"))
-    }
-}
-
-pub(crate) fn positive(key: &str, x: f64, unit: &str) -> Result<f64> {
-    finite(key, x)?;
-    if x > 0.0 {
-        Ok(x)
-    } else {
-        Err(Error::invalid(key, num(x), format!("must be > 0 ({unit})")))
-    }
-}
-
-pub(crate) fn non_negative(key: &str, x: f64, unit: &str) -> Result<f64> {
-    finite(key, x)?;
-    if x >= 0.0 {
-        Ok(x)
-    } else {
-        Err(Error::invalid(
-            key,
-            num(x),
-            format!("must be >= 0 ({unit})"),
-        ))
-    }
-}
 
 fn material(m: &Material) -> Result<()> {
     let checks: [(&str, Option<f64>, &str, bool); 8] = [
@@ -274,67 +231,11 @@ pub fn validate(s: &Scene) -> Result<()> {
     } else {
         steps(s)?;
     }
-    if s.ensemble.paths == 0 || s.ensemble.paths > MAX_PATHS {
-        return Err(Error::invalid(
-            "ensemble.paths",
-            s.ensemble.paths,
-            format!("must be between 1 and {MAX_PATHS}"),
-        ));
-    }
-    if s.ensemble.chunk == 0 {
-        return Err(Error::invalid("ensemble.chunk", 0, "must be >= 1 path"));
-    }
+    crate::sections::check::ensemble(&s.ensemble)?;
     if let Some(t) = &s.ensemble.target_sem {
-        target_sem(t, &o.variables)?;
+        crate::sections::target::check(t, &o.variables, |v| v.name())?;
     }
-    match &o.times {
-        Times::Count(n) => {
-            // Uniform times are t_end i / (n - 1): t_end (n - 1) must be finite.
-            if !(o.t_end * (*n as f64 - 1.0)).is_finite() {
-                return Err(Error::invalid(
-                    "output.t_end",
-                    num(o.t_end),
-                    format!("is too large for {n} uniform output times (s)"),
-                ));
-            }
-            if *n < 2 || *n > MAX_OUTPUT_TIMES {
-                return Err(Error::invalid(
-                    "output.times",
-                    n,
-                    format!(
-                        "a count of times must be between 2 and {MAX_OUTPUT_TIMES} (it includes 0 and t_end)"
-                    ),
-                ));
-            }
-        }
-        Times::List(v) => {
-            if v.is_empty() || v.len() as u64 > MAX_OUTPUT_TIMES {
-                return Err(Error::invalid(
-                    "output.times",
-                    format!("{} entries", v.len()),
-                    format!("a list of times needs 1 to {MAX_OUTPUT_TIMES} entries"),
-                ));
-            }
-            for (i, t) in v.iter().enumerate() {
-                let key = format!("output.times[{i}]");
-                non_negative(&key, *t, "s")?;
-                if *t > o.t_end {
-                    return Err(Error::invalid(
-                        key,
-                        num(*t),
-                        format!("lies after output.t_end = {}", num(o.t_end)),
-                    ));
-                }
-                if i > 0 && *t <= v[i - 1] {
-                    return Err(Error::invalid(
-                        key,
-                        num(*t),
-                        format!("times must increase strictly (previous {})", num(v[i - 1])),
-                    ));
-                }
-            }
-        }
-    }
+    crate::sections::check::times(&o.times, o.t_end)?;
     if o.variables.is_empty() {
         return Err(Error::invalid(
             "output.variables",
@@ -351,27 +252,7 @@ pub fn validate(s: &Scene) -> Result<()> {
             ));
         }
     }
-    let mut names: Vec<String> = Vec::new();
-    for (i, q) in o.quantiles.iter().enumerate() {
-        let key = format!("output.quantiles[{i}]");
-        finite(&key, *q)?;
-        if *q <= 0.0 || *q >= 1.0 {
-            return Err(Error::invalid(
-                key,
-                num(*q),
-                "a quantile must lie strictly between 0 and 1",
-            ));
-        }
-        let name = crate::ensemble::quantile_column(*q);
-        if names.contains(&name) {
-            return Err(Error::invalid(
-                key,
-                num(*q),
-                format!("gives the column name {name} twice"),
-            ));
-        }
-        names.push(name);
-    }
+    crate::sections::check::quantiles(&o.quantiles)?;
     if o.sample_paths > s.ensemble.paths {
         return Err(Error::invalid(
             "output.sample_paths",
@@ -426,21 +307,8 @@ pub fn validate(s: &Scene) -> Result<()> {
             ),
         ));
     }
-    finite("output.quantile_accuracy", o.quantile_accuracy)?;
-    if o.quantile_accuracy < 1e-4 || o.quantile_accuracy > 0.1 {
-        return Err(Error::invalid(
-            "output.quantile_accuracy",
-            num(o.quantile_accuracy),
-            "the relative accuracy of quantiles must lie in [1e-4, 0.1]",
-        ));
-    }
-    if o.histogram_bins > MAX_HISTOGRAM_BINS {
-        return Err(Error::invalid(
-            "output.histogram_bins",
-            o.histogram_bins,
-            format!("at most {MAX_HISTOGRAM_BINS} bins (0 records no histograms)"),
-        ));
-    }
+    crate::sections::check::quantile_accuracy(o.quantile_accuracy)?;
+    crate::sections::check::histogram_bins(o.histogram_bins)?;
     for (var, [lo, hi]) in &o.histogram_range {
         let key = format!("output.histogram_range.{}", var.name());
         finite(&key, *lo)?;
@@ -521,60 +389,6 @@ pub fn steps(s: &Scene) -> Result<()> {
 /// `[ensemble.target_sem]`: one bound, positive and finite; variables that
 /// are recorded; a batch of whole leaves. Its times are matched against the
 /// output times by the plan.
-fn target_sem(t: &super::schema::TargetSem, recorded: &[super::schema::Var]) -> Result<()> {
-    let leaf = crate::ensemble::LEAF;
-    match (t.relative, t.absolute) {
-        (Some(_), Some(_)) => {
-            return Err(Error::invalid(
-                "ensemble.target_sem",
-                "{relative, absolute}",
-                "give one of relative or absolute, not both",
-            ));
-        }
-        (None, None) => {
-            return Err(Error::invalid(
-                "ensemble.target_sem",
-                "{}",
-                "needs relative (sem / |mean|) or absolute (sem in the variable's unit)",
-            ));
-        }
-        (Some(x), None) | (None, Some(x)) => {
-            let key = if t.relative.is_some() {
-                "ensemble.target_sem.relative"
-            } else {
-                "ensemble.target_sem.absolute"
-            };
-            if !(x.is_finite() && x > 0.0) {
-                return Err(Error::invalid(key, num(x), "must be positive and finite"));
-            }
-        }
-    }
-    for v in &t.variables {
-        if !recorded.contains(v) {
-            return Err(Error::invalid(
-                "ensemble.target_sem.variables",
-                v.name(),
-                format!(
-                    "is not an output variable; output.variables = [{}]",
-                    recorded
-                        .iter()
-                        .map(|v| v.name())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            ));
-        }
-    }
-    if t.batch == 0 || t.batch % leaf != 0 {
-        return Err(Error::invalid(
-            "ensemble.target_sem.batch",
-            t.batch,
-            format!("must be a positive multiple of {leaf} paths"),
-        ));
-    }
-    Ok(())
-}
-
 /// The adaptive-step keys: only with `adaptive = true`, and a finest step
 /// the refinement can reach.
 fn adaptive(solver: &super::schema::Solver) -> Result<()> {

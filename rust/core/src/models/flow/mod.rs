@@ -30,7 +30,6 @@ pub mod yield_surface;
 
 use super::loading::Linear;
 use super::{Model, Structure as NoiseStructure};
-use crate::solvers::{Euler, Implicit, Scheme, Stages};
 use loading::{Control, Elastic};
 use noise::{FlowNoise, Strength};
 use perzyna::Perzyna;
@@ -118,7 +117,7 @@ pub struct FlowRates {
 
 /// The flow rule's controls are functions of time: the pore's load piece
 /// has no part in them.
-const NO_LOAD: Linear = Linear { c0: 0.0, c1: 0.0 };
+pub const NO_LOAD: Linear = Linear { c0: 0.0, c1: 0.0 };
 
 /// What a step also reports (for outputs).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -198,41 +197,10 @@ impl FlowModel {
         }
     }
 
-    /// Advance `s` from t to t + h by Euler-Maruyama with standard normals z
-    /// (the increments are sqrt_h z).
-    #[inline]
-    pub fn step_euler(&self, s: &mut State, t: f64, h: f64, sqrt_h: f64, z: &[f64; 6]) -> StepInfo {
-        self.step_euler_with(s, t, h, sqrt_h, z, &mut DriftCache::default())
-    }
-
-    /// `step_euler` reusing the drift of the previous step when the stress
-    /// (and, with hardening, kappa) has not changed: constant-stress creep
-    /// then skips the invariants. The result is bitwise the same.
-    #[inline]
-    pub fn step_euler_with(
-        &self,
-        s: &mut State,
-        t: f64,
-        h: f64,
-        sqrt_h: f64,
-        z: &[f64; 6],
-        cache: &mut DriftCache,
-    ) -> StepInfo {
-        let mut ws = Stages::<FlowModel>::new(self);
-        ws.rates[0].cache = *cache;
-        let before = s.eps_p;
-        Euler::step_into(self, s, &mut ws, t, h, z.map(|x| sqrt_h * x), 0.0, NO_LOAD);
-        *cache = ws.rates[0].cache;
-        *s = ws.hi;
-        StepInfo {
-            d_eps_p: s.eps_p - before,
-        }
-    }
-
     /// Update eps_p, W_p, tau and eps for a plastic increment d over a step
     /// ending at t1, under the control (explicit in d).
     #[inline]
-    fn apply(&self, s: &mut State, t1: f64, d: &Sym) {
+    pub(crate) fn apply(&self, s: &mut State, t1: f64, d: &Sym) {
         s.w_p += ddot(&s.tau, d);
         s.eps_p += d;
         match &self.control {
@@ -249,25 +217,6 @@ impl FlowModel {
                 let de_zz = (ez - s.eps[(2, 2)]) - d[(2, 2)];
                 triaxial_update(s, elastic, d, de_zz, ez);
             }
-        }
-    }
-
-    /// Advance `s` from t to t + h by the drift-implicit scheme with standard
-    /// normals z.
-    pub fn step_implicit(
-        &self,
-        s: &mut State,
-        t: f64,
-        h: f64,
-        sqrt_h: f64,
-        z: &[f64; 6],
-    ) -> StepInfo {
-        let mut ws = Stages::<FlowModel>::new(self);
-        let before = s.eps_p;
-        Implicit::step_into(self, s, &mut ws, t, h, z.map(|x| sqrt_h * x), 0.0, NO_LOAD);
-        *s = ws.hi;
-        StepInfo {
-            d_eps_p: s.eps_p - before,
         }
     }
 
