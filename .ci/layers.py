@@ -18,10 +18,7 @@ MAX_LINES = 700
 # Edges known to close a cycle, each waiting on named work: listed here so the
 # check stays on for everything else. An entry that no longer occurs is an
 # error, so the list only shrinks.
-PENDING = {
-    ("ensemble/pore_path.rs", "scene"): "takes the pore Plan; goes with the model interface (issue 11 item 1)",
-    ("ensemble/iso_lanes.rs", "scene"): "takes the pore Plan; goes with the model interface (issue 11 item 1)",
-}
+PENDING = {}
 
 LINE_COMMENT = re.compile(r"//[^\n]*")
 BLOCK_COMMENT = re.compile(r"/\*.*?\*/", re.S)

@@ -1,6 +1,7 @@
 //! The isothermal pore's hot loop: a leaf of paths simulated in groups of
 //! `LANES` paths in lock step, `WIDTH` at a time in SIMD lanes.
 
+use super::pore_run::PoreRun;
 use super::sampler::{Layout, Recorder, Sampler};
 use crate::brownian::PathBrownian;
 use crate::error::{Error, Result};
@@ -8,7 +9,6 @@ use crate::lanes::{Lanes, WIDTH};
 use crate::models::SecondOrder;
 use crate::models::pore_iso::PoreIso;
 use crate::models::var::{Collapsed, Var};
-use crate::scene::plan::Plan;
 use crate::solvers::adaptive::{self, Counts};
 use crate::solvers::{Scheme, Stages, State};
 use std::marker::PhantomData;
@@ -55,13 +55,13 @@ fn lane_mask(alive: &[bool; LANES], q: usize) -> Lanes {
 
 /// The SIMD sampler of an isothermal plan with scheme `S`.
 pub struct IsoLanes<'p, S> {
-    plan: &'p Plan,
+    plan: PoreRun<'p>,
     layout: Layout,
     scheme: PhantomData<S>,
 }
 
 impl<'p, S: Scheme<PoreIso> + Scheme<PoreIso, Lanes>> IsoLanes<'p, S> {
-    pub fn new(plan: &'p Plan, layout: Layout) -> Self {
+    pub fn new(plan: PoreRun<'p>, layout: Layout) -> Self {
         IsoLanes {
             plan,
             layout,
@@ -80,7 +80,7 @@ impl<S: Scheme<PoreIso> + Scheme<PoreIso, Lanes>> Sampler for IsoLanes<'_, S> {
 
     /// A frozen collapsed pore sits at (a_min, 0) exactly.
     fn atoms(&self, k: usize, var: usize) -> Vec<f64> {
-        let m = &self.plan.model;
+        let m = self.plan.model;
         let counter = matches!(self.plan.vars[var], Var::Steps | Var::Rejected);
         if self.plan.collapsed == Collapsed::Freeze && !counter {
             vec![m.observe(
@@ -98,7 +98,7 @@ impl<S: Scheme<PoreIso> + Scheme<PoreIso, Lanes>> Sampler for IsoLanes<'_, S> {
         let mut p = first;
         while p < first + count {
             let lanes = (LANES as u64).min(first + count - p) as usize;
-            simulate_group::<S, _>(self.plan, &self.plan.model, p, lanes, rec)?;
+            simulate_group::<S, _>(&self.plan, self.plan.model, p, lanes, rec)?;
             p += lanes as u64;
         }
         Ok(())
@@ -106,7 +106,7 @@ impl<S: Scheme<PoreIso> + Scheme<PoreIso, Lanes>> Sampler for IsoLanes<'_, S> {
 }
 
 fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
-    plan: &Plan,
+    plan: &PoreRun,
     model: &M,
     first: u64,
     lanes: usize,
@@ -115,7 +115,7 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
     let a0 = plan.model.a0;
     let a_min = model.collapse_radius();
     let stochastic = !plan.model.noise.is_none();
-    let source = plan.scene.solver.brownian;
+    let source = plan.brownian;
     let mut noise: Vec<PathBrownian> = (0..lanes)
         .map(|l| {
             PathBrownian::new(source, plan.seed, first + l as u64).with_substeps(plan.substeps)
@@ -258,7 +258,7 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
                             path: first + l as u64,
                             t: t + seg.h,
                             what: unbounded(na[i], nv[i], model.thin_cube()),
-                            limit: plan.stability.dt_limit_at_a0,
+                            limit: plan.dt_limit,
                         });
                     }
                 }
@@ -277,7 +277,7 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
 /// Add the group's values at output k. A value that overflowed (a pore under
 /// tension expands without bound in finite time) is an error, not a statistic.
 fn record<M: SecondOrder>(
-    plan: &Plan,
+    plan: &PoreRun,
     model: &M,
     g: &Group,
     k: usize,
@@ -304,7 +304,7 @@ fn record<M: SecondOrder>(
                         "{} = {x} at a = {a:e} m, v = {v:e} m/s: the pore grew without bound",
                         var.name()
                     ),
-                    limit: plan.stability.dt_limit_at_a0,
+                    limit: plan.dt_limit,
                 });
             }
             rec.value(path, k, vi, x);

@@ -8,11 +8,13 @@
 
 pub mod accum;
 pub mod checkpoint;
+pub mod grid;
 pub mod iso_lanes;
 pub mod job;
 pub mod monitor;
 mod pieces;
 pub mod pore_path;
+pub mod pore_run;
 mod richardson;
 mod runner;
 pub mod sampler;

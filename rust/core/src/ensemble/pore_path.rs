@@ -4,6 +4,8 @@
 //! written against `Model`. Events are located: a step that crosses the
 //! collapse radius, Tm or T_ign is halved on the same Brownian path.
 
+use super::grid::Segment;
+use super::pore_run::PoreRun;
 use super::sampler::{Layout, Recorder, Sampler};
 use crate::brownian::PathBrownian;
 use crate::error::{Error, Result};
@@ -11,7 +13,6 @@ use crate::models::SecondOrder;
 use crate::models::pore_energy::{PoreEnergy, PoreState};
 use crate::models::pore_thermal::{PoreThermal, cbrt, kinetic_energy};
 use crate::models::var::{Collapsed, Var};
-use crate::scene::plan::Plan;
 use crate::solvers::Method;
 use crate::solvers::adaptive::{self, Counts, Stepper, Tolerance};
 use crate::solvers::{Euler, Heun, Implicit, Scheme, Stages, State};
@@ -24,7 +25,7 @@ pub const MELTING: usize = 1;
 pub const IGNITION: usize = 2;
 
 pub struct PorePath<'p> {
-    plan: &'p Plan,
+    plan: PoreRun<'p>,
     model: PoreEnergy<'p>,
     layout: Layout,
     /// Output variables, then (with profiles) T and r per cell.
@@ -129,17 +130,12 @@ impl<'p, S: Scheme<PoreEnergy<'p>>> Stepper for PathStepper<'_, 'p, '_, S> {
 }
 
 impl<'p> PorePath<'p> {
-    pub fn new(plan: &'p Plan, model: &'p PathModel, layout: Layout) -> Self {
-        let profile_cells = if plan.scene.output.profiles {
-            plan.cells()
-        } else {
-            0
-        };
+    pub fn new(plan: PoreRun<'p>, model: &'p PathModel, layout: Layout) -> Self {
         PorePath {
             plan,
-            model: PoreEnergy::new(&plan.model, model),
+            model: PoreEnergy::new(plan.model, model),
             layout,
-            profile_cells,
+            profile_cells: plan.profile_cells,
         }
     }
 
@@ -162,8 +158,6 @@ impl<'p> PorePath<'p> {
         (!st.reached[MELTING] && ts >= th.mat.tm)
             || self
                 .plan
-                .scene
-                .output
                 .t_ign
                 .is_some_and(|thr| !st.reached[IGNITION] && ts >= thr)
     }
@@ -179,14 +173,8 @@ impl<'p> PorePath<'p> {
     fn observe(&self, st: &PathState, p: f64, var: Var) -> f64 {
         let (th, s) = (self.thermal(), &st.s);
         match var {
-            Var::TSurface => th.map_or(self.plan.scene.physics.t0, |t| {
-                t.surface_temperature(&s.temps)
-            }),
-            Var::TMax => s
-                .temps
-                .iter()
-                .copied()
-                .fold(self.plan.scene.physics.t0, f64::max),
+            Var::TSurface => th.map_or(self.plan.t0, |t| t.surface_temperature(&s.temps)),
+            Var::TMax => s.temps.iter().copied().fold(self.plan.t0, f64::max),
             Var::HotspotRadius => match th {
                 Some(t) => t.hotspot_radius(s.a, &s.temps, self.plan.hotspot_t),
                 None => s.a,
@@ -214,7 +202,7 @@ impl<'p> PorePath<'p> {
                     path,
                     t: self.plan.grid.times[k],
                     what: format!("{} = {x} at a = {:e} m, v = {:e} m/s", var.name(), s.a, s.v),
-                    limit: self.plan.stability.dt_limit_at_a0,
+                    limit: self.plan.dt_limit,
                 });
             }
             rec.value(path, k, vi, x);
@@ -243,10 +231,7 @@ impl<'p> PorePath<'p> {
     ) {
         let Some(th) = self.thermal() else { return };
         let ts = th.surface_temperature(&st.s.temps);
-        let thresholds = [
-            (MELTING, Some(th.mat.tm)),
-            (IGNITION, self.plan.scene.output.t_ign),
-        ];
+        let thresholds = [(MELTING, Some(th.mat.tm)), (IGNITION, self.plan.t_ign)];
         for (e, thr) in thresholds {
             let Some(thr) = thr else { continue };
             if !st.reached[e] && ts >= thr {
@@ -273,7 +258,7 @@ impl<'p> PorePath<'p> {
         h: f64,
         rec: &mut Recorder<'_>,
     ) -> Result<bool> {
-        let plan = self.plan;
+        let plan = &self.plan;
         let a_min = plan.model.a_min;
         let s = &mut st.s;
         if s.a <= a_min {
@@ -282,7 +267,7 @@ impl<'p> PorePath<'p> {
             // which the caller has refined until it is short.
             let frac = ((before.a - a_min) / (before.a - s.a)).clamp(0.0, 1.0);
             PoreEnergy::interpolate(before, s, frac);
-            st.impact = kinetic_energy(&plan.model, a_min, s.v);
+            st.impact = kinetic_energy(plan.model, a_min, s.v);
             self.temperature_events(path, st, t, frac * h, rec);
             rec.event(path, COLLAPSE, t + frac * h);
             st.alive = false;
@@ -296,7 +281,7 @@ impl<'p> PorePath<'p> {
                 path,
                 t: t + h,
                 what: super::iso_lanes::unbounded(s.a, s.v, thin),
-                limit: plan.stability.dt_limit_at_a0,
+                limit: plan.dt_limit,
             });
         }
         self.temperature_events(path, st, t, h, rec);
@@ -311,7 +296,7 @@ impl<'p> PorePath<'p> {
         path: u64,
         st: &mut PathState<'p>,
         committed: &mut PoreState,
-        seg: &crate::scene::plan::Segment,
+        seg: &Segment,
         noise: &PathBrownian,
         w: Walk,
         rec: &mut Recorder<'_>,
@@ -351,11 +336,11 @@ impl<'p> PorePath<'p> {
         path: u64,
         rec: &mut Recorder<'_>,
     ) -> Result<()> {
-        let plan = self.plan;
-        let stochastic = plan.paths > 1 || !plan.noise_free();
-        let mut noise = PathBrownian::new(plan.scene.solver.brownian, plan.seed, path)
-            .with_substeps(plan.substeps);
-        let t0 = plan.scene.physics.t0;
+        let plan = &self.plan;
+        let stochastic = plan.paths > 1 || !plan.noise_free;
+        let mut noise =
+            PathBrownian::new(plan.brownian, plan.seed, path).with_substeps(plan.substeps);
+        let t0 = plan.t0;
         let mut st = PathState {
             s: self.model.initial(t0),
             ws: Stages::new(&self.model),
@@ -446,7 +431,7 @@ impl Sampler for PorePath<'_> {
     }
 
     fn atoms(&self, k: usize, var: usize) -> Vec<f64> {
-        let plan = self.plan;
+        let plan = &self.plan;
         if plan.collapsed != Collapsed::Freeze || var >= plan.vars.len() {
             return Vec::new();
         }

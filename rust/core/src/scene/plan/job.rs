@@ -6,10 +6,40 @@ use super::{Plan, Target};
 use crate::ensemble::iso_lanes::IsoLanes;
 use crate::ensemble::job::{Job, fnv1a};
 use crate::ensemble::pore_path::{PathModel, PorePath};
+use crate::ensemble::pore_run::PoreRun;
 use crate::ensemble::table::{Column, ColumnData, Table, Tables};
 use crate::ensemble::{Layout, Sampler};
 use crate::error::Result;
 use crate::solvers::{Euler, Heun, Implicit, Method, Platen15};
+
+impl Plan {
+    /// What the pore samplers take from the plan.
+    pub fn pore_run(&self) -> PoreRun<'_> {
+        PoreRun {
+            model: &self.model,
+            path_model: self.path_model.as_ref(),
+            grid: &self.grid,
+            vars: &self.vars,
+            collapsed: self.collapsed,
+            method: self.method,
+            paths: self.paths,
+            seed: self.seed,
+            brownian: self.scene.solver.brownian,
+            substeps: self.substeps,
+            adaptive: self.adaptive,
+            dt_limit: self.stability.dt_limit_at_a0,
+            noise_free: self.noise_free(),
+            t0: self.scene.physics.t0,
+            t_ign: self.scene.output.t_ign,
+            profile_cells: if self.scene.output.profiles {
+                self.cells()
+            } else {
+                0
+            },
+            hotspot_t: self.hotspot_t,
+        }
+    }
+}
 
 impl Job for Plan {
     fn paths(&self) -> u64 {
@@ -42,13 +72,13 @@ impl Job for Plan {
     fn with_sampler<T>(&self, f: impl FnOnce(&dyn Sampler) -> Result<T>) -> Result<T> {
         let layout = Plan::layout(self);
         if let Some(pm) = &self.path_model {
-            return f(&PorePath::new(self, pm, layout));
+            return f(&PorePath::new(self.pore_run(), pm, layout));
         }
         match self.method {
-            Method::Euler => f(&IsoLanes::<Euler>::new(self, layout)),
-            Method::Heun => f(&IsoLanes::<Heun>::new(self, layout)),
-            Method::Implicit => f(&IsoLanes::<Implicit>::new(self, layout)),
-            Method::Platen15 => f(&IsoLanes::<Platen15>::new(self, layout)),
+            Method::Euler => f(&IsoLanes::<Euler>::new(self.pore_run(), layout)),
+            Method::Heun => f(&IsoLanes::<Heun>::new(self.pore_run(), layout)),
+            Method::Implicit => f(&IsoLanes::<Implicit>::new(self.pore_run(), layout)),
+            Method::Platen15 => f(&IsoLanes::<Platen15>::new(self.pore_run(), layout)),
             Method::Auto => unreachable!("the plan resolves method = \"auto\""),
         }
     }
