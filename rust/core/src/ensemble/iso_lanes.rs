@@ -10,7 +10,7 @@ use crate::models::SecondOrder;
 use crate::models::pore_iso::PoreIso;
 use crate::models::var::{Collapsed, Var};
 use crate::solvers::adaptive::{self, Counts};
-use crate::solvers::{Scheme, Stages, State};
+use crate::solvers::{Scheme, Stages, State, Step};
 use std::marker::PhantomData;
 
 const LANES: usize = 8;
@@ -180,7 +180,16 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
                     dw * Lanes::splat(0.5 * seg.h)
                 };
                 <S as Scheme<M, Lanes>>::step_into(
-                    model, &state, &mut ws, t, seg.h, dw, dz, seg.load,
+                    model,
+                    &state,
+                    &mut ws,
+                    Step {
+                        t,
+                        h: seg.h,
+                        dw,
+                        dz,
+                        load: seg.load,
+                    },
                 );
                 let new = ws.hi;
                 let too_coarse = match &tol {

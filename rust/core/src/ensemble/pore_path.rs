@@ -15,7 +15,7 @@ use crate::models::pore_thermal::{PoreThermal, cbrt, kinetic_energy};
 use crate::models::var::{Collapsed, Var};
 use crate::solvers::Method;
 use crate::solvers::adaptive::{self, Counts, Stepper, Tolerance};
-use crate::solvers::{Euler, Heun, Implicit, Scheme, Stages, State};
+use crate::solvers::{Euler, Heun, Implicit, Scheme, Stages, State, Step};
 
 pub use crate::models::pore_energy::PathModel;
 
@@ -80,11 +80,13 @@ impl<'p, S: Scheme<PoreEnergy<'p>>> Stepper for PathStepper<'_, 'p, '_, S> {
             &self.pp.model,
             &self.committed,
             &mut st.ws,
-            t,
-            h,
-            dw,
-            0.0,
-            self.load,
+            Step {
+                t,
+                h,
+                dw,
+                dz: 0.0,
+                load: self.load,
+            },
         );
         // Every combination writes the whole state: ws.hi may take the old one.
         std::mem::swap(&mut st.s, &mut st.ws.hi);
@@ -388,11 +390,13 @@ impl<'p> PorePath<'p> {
                     &self.model,
                     &committed,
                     &mut st.ws,
-                    t,
-                    seg.h,
-                    dw,
-                    0.0,
-                    seg.load,
+                    Step {
+                        t,
+                        h: seg.h,
+                        dw,
+                        dz: 0.0,
+                        load: seg.load,
+                    },
                 );
                 std::mem::swap(&mut st.s, &mut st.ws.hi);
                 if !self.crosses_event(&st) {

@@ -15,7 +15,7 @@ use crate::ensemble::{
 };
 use crate::error::{Error, Result};
 use crate::models::loading::Linear;
-use crate::solvers::{Euler, Implicit, Scheme, Stages};
+use crate::solvers::{Euler, Implicit, Scheme, Stages, Step};
 
 /// Event index of the first yield (f >= 0).
 pub const EVENT_YIELD: usize = 0;
@@ -141,7 +141,18 @@ fn simulate<S: Scheme<FlowModel>>(
             }
             let [a, b] = &mut bufs;
             let (from, to) = if cur == 0 { (a, b) } else { (b, a) };
-            S::step_into(m, &from.hi, to, t, seg.h, dw, 0.0, NO_LOAD);
+            S::step_into(
+                m,
+                &from.hi,
+                to,
+                Step {
+                    t,
+                    h: seg.h,
+                    dw,
+                    dz: 0.0,
+                    load: NO_LOAD,
+                },
+            );
             cur = 1 - cur;
             let s = &bufs[cur].hi;
             if !yielded && m.f(&s.tau, s.kappa) >= 0.0 {

@@ -3,7 +3,7 @@
 //! tests drive directly (a path's sampler steps through `Scheme` itself).
 
 use crate::models::flow::{DriftCache, FlowModel, NO_LOAD, State, StepInfo};
-use crate::solvers::{Euler, Implicit, Scheme, Stages};
+use crate::solvers::{Euler, Implicit, Scheme, Stages, Step};
 
 pub trait Steps {
     /// Advance `s` from t to t + h by Euler-Maruyama with standard normals z
@@ -52,7 +52,18 @@ impl Steps for FlowModel {
         let mut ws = Stages::<FlowModel>::new(self);
         ws.rates[0].cache = *cache;
         let before = s.eps_p;
-        Euler::step_into(self, s, &mut ws, t, h, z.map(|x| sqrt_h * x), 0.0, NO_LOAD);
+        Euler::step_into(
+            self,
+            s,
+            &mut ws,
+            Step {
+                t,
+                h,
+                dw: z.map(|x| sqrt_h * x),
+                dz: 0.0,
+                load: NO_LOAD,
+            },
+        );
         *cache = ws.rates[0].cache;
         *s = ws.hi;
         StepInfo {
@@ -65,7 +76,18 @@ impl Steps for FlowModel {
     fn step_implicit(&self, s: &mut State, t: f64, h: f64, sqrt_h: f64, z: &[f64; 6]) -> StepInfo {
         let mut ws = Stages::<FlowModel>::new(self);
         let before = s.eps_p;
-        Implicit::step_into(self, s, &mut ws, t, h, z.map(|x| sqrt_h * x), 0.0, NO_LOAD);
+        Implicit::step_into(
+            self,
+            s,
+            &mut ws,
+            Step {
+                t,
+                h,
+                dw: z.map(|x| sqrt_h * x),
+                dz: 0.0,
+                load: NO_LOAD,
+            },
+        );
         *s = ws.hi;
         StepInfo {
             d_eps_p: s.eps_p - before,

@@ -3,43 +3,25 @@
 //! order 1 for this additive noise, weak order 1 as declared (we claim no
 //! more than we test), deterministic order 2.
 
-use super::{Scheme, SchemeInfo, Stages};
+use super::{Scheme, Stages, Step, scheme_info};
 use crate::lanes::Real;
-use crate::models::{Model, loading::Linear};
+use crate::models::Model;
 
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Heun;
-
-impl SchemeInfo for Heun {
-    const NAME: &'static str = "heun";
-    const STRONG_ORDER: f64 = 1.0;
+scheme_info!(
     /// The stochastic trapezoidal rule is weak order 2 when the noise enters
     /// v only with a gain free of v (Kloeden and Platen 1992, sec. 15.1); the
     /// plan lowers it under dry friction.
-    const WEAK_ORDER: f64 = 2.0;
-    const CALCULUS: &'static str = "stratonovich";
-    const DETERMINISTIC_ORDER: f64 = 2.0;
-    const STAGES: usize = 2;
-    const EMBEDDED: bool = true;
-}
+    Heun: "heun", strong 1.0, weak 2.0, "stratonovich", deterministic 2.0, stages 2, EMBEDDED
+);
 
 impl<M: Model<R>, R: Real> Scheme<M, R> for Heun {
     /// The corrector, and the Euler predictor as the embedded solution.
     #[inline(always)]
-    fn step_into(
-        model: &M,
-        s: &M::State,
-        ws: &mut Stages<M, R>,
-        t: f64,
-        h: f64,
-        dw: M::Dw,
-        _dz: R,
-        load: Linear,
-    ) {
+    fn step_into(model: &M, s: &M::State, ws: &mut Stages<M, R>, k: Step<M::Dw, R>) {
         let [r0, r1, _] = &mut ws.rates;
-        let p1 = R::splat(load.at(t + h));
-        model.rates(s, t, R::splat(load.at(t)), r0);
-        model.combine(s, &[(1.0, &*r0)], t, h, dw, p1, &mut ws.lo);
+        let (t, h, p1) = (k.t, k.h, k.p1());
+        model.rates(s, t, k.p0(), r0);
+        model.combine(s, &[(1.0, &*r0)], t, h, k.dw, p1, &mut ws.lo);
         // A predictor at or below the absorbing radius is outside the model's
         // domain (1/a terms; its rates may be NaN): the step ends the path
         // there instead, lane by lane.
@@ -48,7 +30,8 @@ impl<M: Model<R>, R: Real> Scheme<M, R> for Heun {
             return;
         }
         model.rates(&ws.lo, t + h, p1, r1);
-        model.combine(s, &[(0.5, &*r0), (0.5, &*r1)], t, h, dw, p1, &mut ws.hi);
+        let trapezoid = [(0.5, &*r0), (0.5, &*r1)];
+        model.combine(s, &trapezoid, t, h, k.dw, p1, &mut ws.hi);
         model.keep_outside(&ws.lo, &mut ws.hi);
     }
 }

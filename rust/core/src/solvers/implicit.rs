@@ -13,38 +13,18 @@
 //! Euler, which does not pump energy into the inertial motion as explicit
 //! Euler does. The set-valued friction stays exact (`Model::implicit`).
 
-use super::{Scheme, SchemeInfo, Stages};
+use super::{Scheme, Stages, Step, scheme_info};
 use crate::lanes::Real;
-use crate::models::{Model, loading::Linear};
+use crate::models::Model;
 
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Implicit;
-
-impl SchemeInfo for Implicit {
-    const NAME: &'static str = "implicit";
-    const STRONG_ORDER: f64 = 1.0;
-    const WEAK_ORDER: f64 = 1.0;
-    const CALCULUS: &'static str = "ito";
-    const DETERMINISTIC_ORDER: f64 = 1.0;
-    const STAGES: usize = 1;
-}
+scheme_info!(Implicit: "implicit", strong 1.0, weak 1.0, "ito", deterministic 1.0, stages 1);
 
 impl<M: Model<R>, R: Real> Scheme<M, R> for Implicit {
     #[inline(always)]
-    fn step_into(
-        model: &M,
-        s: &M::State,
-        ws: &mut Stages<M, R>,
-        t: f64,
-        h: f64,
-        dw: M::Dw,
-        _dz: R,
-        load: Linear,
-    ) {
+    fn step_into(model: &M, s: &M::State, ws: &mut Stages<M, R>, k: Step<M::Dw, R>) {
         let [r0, ..] = &mut ws.rates;
-        let p0 = R::splat(load.at(t));
-        model.rates(s, t, p0, r0);
-        let p1 = R::splat(load.at(t + h));
-        model.implicit(s, r0, t, p0, h, dw, p1, &mut ws.hi);
+        let p0 = k.p0();
+        model.rates(s, k.t, p0, r0);
+        model.implicit(s, r0, k.t, p0, k.h, k.dw, k.p1(), &mut ws.hi);
     }
 }

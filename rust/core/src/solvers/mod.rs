@@ -42,6 +42,53 @@ pub trait SchemeInfo: Copy + Send + Sync + 'static {
     const EMBEDDED: bool = false;
 }
 
+/// One step to take: from time t (s) over h (s) with the Wiener increments
+/// dw (s^0.5) and the space-time integral dz = int_t^(t+h) (W_r - W_t) dr
+/// (s^1.5; schemes that do not need it ignore it), under the load piece
+/// `load`.
+#[derive(Debug, Clone, Copy)]
+pub struct Step<D, R> {
+    pub t: f64,
+    pub h: f64,
+    pub dw: D,
+    pub dz: R,
+    pub load: Linear,
+}
+
+impl<D, R: Real> Step<D, R> {
+    /// The load at the step's start and end (Pa).
+    #[inline(always)]
+    pub fn p0(&self) -> R {
+        R::splat(self.load.at(self.t))
+    }
+
+    #[inline(always)]
+    pub fn p1(&self) -> R {
+        R::splat(self.load.at(self.t + self.h))
+    }
+}
+
+/// A scheme's unit type and what the plan reads off it.
+macro_rules! scheme_info {
+    ($(#[$doc:meta])* $name:ident: $text:literal, strong $s:expr, weak $w:expr,
+     $calc:literal, deterministic $d:expr, stages $n:expr $(, $flag:ident)*) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, Copy, Default)]
+        pub struct $name;
+
+        impl $crate::solvers::SchemeInfo for $name {
+            const NAME: &'static str = $text;
+            const STRONG_ORDER: f64 = $s;
+            const WEAK_ORDER: f64 = $w;
+            const CALCULUS: &'static str = $calc;
+            const DETERMINISTIC_ORDER: f64 = $d;
+            const STAGES: usize = $n;
+            $(const $flag: bool = true;)*
+        }
+    };
+}
+pub(crate) use scheme_info;
+
 /// A model's buffers for one step: up to three stage rates, the step's
 /// result `hi` and, for embedded schemes, the lower-order `lo`.
 pub struct Stages<M: Model<R>, R: Real = f64> {
@@ -62,20 +109,8 @@ impl<M: Model<R>, R: Real> Stages<M, R> {
 }
 
 pub trait Scheme<M: Model<R>, R: Real = f64>: SchemeInfo {
-    /// Advance s from time t over h (s) with Brownian increment dw (s^0.5)
-    /// and Delta Z = dz = int_t^(t+h) (W_r - W_t) dr (s^1.5; schemes that do
-    /// not need it ignore it), under the load piece `load`, into `ws.hi`.
-    #[allow(clippy::too_many_arguments)]
-    fn step_into(
-        model: &M,
-        s: &M::State,
-        ws: &mut Stages<M, R>,
-        t: f64,
-        h: f64,
-        dw: M::Dw,
-        dz: R,
-        load: Linear,
-    );
+    /// Take step `k` from s into `ws.hi` (and, embedded, `ws.lo`).
+    fn step_into(model: &M, s: &M::State, ws: &mut Stages<M, R>, k: Step<M::Dw, R>);
 
     /// The step and its embedded solution (the step twice without one).
     #[inline(always)]
@@ -90,7 +125,8 @@ pub trait Scheme<M: Model<R>, R: Real = f64>: SchemeInfo {
         load: Linear,
     ) -> (M::State, M::State) {
         let mut ws = Stages::new(model);
-        Self::step_into(model, &s, &mut ws, t, h, dw, dz, load);
+        let k = Step { t, h, dw, dz, load };
+        Self::step_into(model, &s, &mut ws, k);
         if Self::EMBEDDED {
             (ws.hi, ws.lo)
         } else {
@@ -110,9 +146,7 @@ pub trait Scheme<M: Model<R>, R: Real = f64>: SchemeInfo {
         dz: R,
         load: Linear,
     ) -> M::State {
-        let mut ws = Stages::new(model);
-        Self::step_into(model, &s, &mut ws, t, h, dw, dz, load);
-        ws.hi
+        Self::step_pair(model, s, t, h, dw, dz, load).0
     }
 
     /// The step without Delta Z: at its conditional mean h dw / 2 (a weakly

@@ -17,39 +17,18 @@
 //! takes the Moreau-projected Euler step instead: the set-valued friction is
 //! exact there, at first order, only at those instants.
 
-use super::{Scheme, SchemeInfo, Stages, State};
+use super::{Scheme, Stages, State, Step, scheme_info};
 use crate::lanes::Real;
-use crate::models::{Model, SecondOrder, StageForces, loading::Linear};
+use crate::models::{Model, SecondOrder, StageForces};
 
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Platen15;
-
-impl SchemeInfo for Platen15 {
-    const NAME: &'static str = "platen15";
-    const STRONG_ORDER: f64 = 1.5;
-    const WEAK_ORDER: f64 = 2.0;
-    const CALCULUS: &'static str = "ito";
-    const DETERMINISTIC_ORDER: f64 = 2.0;
-    const STAGES: usize = 3;
-    const NEEDS_AREA: bool = true;
-    const EMBEDDED: bool = true;
-}
+scheme_info!(Platen15: "platen15", strong 1.5, weak 2.0, "ito", deterministic 2.0, stages 3, NEEDS_AREA, EMBEDDED);
 
 impl<M: SecondOrder, R: Real> Scheme<M, R> for Platen15 {
     /// The step, and the (Moreau-projected) Euler step from the same first
     /// stage as the embedded solution.
     #[inline(always)]
-    fn step_into(
-        model: &M,
-        s: &State<R>,
-        ws: &mut Stages<M, R>,
-        t: f64,
-        h: f64,
-        dw: R,
-        dz: R,
-        load: Linear,
-    ) {
-        let s = *s;
+    fn step_into(model: &M, s: &State<R>, ws: &mut Stages<M, R>, k: Step<R, R>) {
+        let (s, Step { t, h, dw, dz, load }) = (*s, k);
         let (hr, zero, one) = (R::splat(h), R::splat(0.0), R::splat(1.0));
         let sqh = R::splat(h.sqrt());
         let f0 = model.forces(s.a, s.v, R::splat(load.at(t)));
