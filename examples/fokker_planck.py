@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import polars as pl  # noqa: E402
 import stochpore  # noqa: E402
-from stochpore import fokker_planck as fp  # noqa: E402
+from stochpore.baselines import fokker_planck as fp  # noqa: E402
 
 times = [0.0, 2e-10, 4e-10, 6e-10, 8e-10, 1e-9]  # s
 lo, hi, bins = 0.31e-6, 1.35e-6, 52  # histogram of a (m)

@@ -134,16 +134,20 @@ def test_cli_bench_work_precision(tmp_path: os.PathLike[str]) -> None:
     assert bad.returncode == 2 and "no-such-scene" in bad.stderr
 
 
-def test_rust_cli_bench_runs_the_python_report() -> None:
+def test_rust_cli_bench_times_the_engine_without_python() -> None:
     binary = str(rust_cli())
-    env = {**os.environ, "STOCHPORE_PYTHON": sys.executable}
-    r = subprocess.run([binary, "bench", "work-precision", "--help"], capture_output=True,
-                       text=True, env=env, timeout=60)
-    assert r.returncode == 0 and "--rtols" in r.stdout and "--adaptive-dt" in r.stdout
-    env["STOCHPORE_PYTHON"] = "/nonexistent/python"
+    # No Python on the way: the binary times the engine itself.
+    env = {**os.environ, "PATH": "/nonexistent"}
+    r = subprocess.run([binary, "bench", "throughput", "iso-bench", "--paths", "128",
+                        "--threads", "1", "--repeat", "1"], capture_output=True, text=True,
+                       env=env, timeout=60)
+    assert r.returncode == 0, r.stderr
+    row = r.stdout.splitlines()[-1].split()
+    assert "ns per path-step" in r.stdout and row[0] == "1" and float(row[2]) > 0, r.stdout
+    # The report against numpy is the Python package's; the binary says where it is.
     r = subprocess.run([binary, "bench", "work-precision", "iso-bench"], capture_output=True,
                        text=True, env=env, timeout=60)
-    assert r.returncode == 1 and "STOCHPORE_PYTHON" in r.stderr
+    assert r.returncode == 2 and "python -m stochpore.work_precision" in r.stderr, r.stderr
 
 
 def test_work_precision_example_runs(tmp_path) -> None:

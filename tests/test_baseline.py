@@ -1,4 +1,4 @@
-"""The numpy baseline (python/stochpore/baseline.py) against the engine, and the
+"""The numpy baseline (python/stochpore/baselines/pore.py) against the engine, and the
 benchmark script end to end. The modules are loaded from the repository by path, since
 the installed wheel may predate them. Nothing here is timed."""
 
@@ -18,7 +18,7 @@ PKG = Path(__file__).resolve().parents[1] / "python" / "stochpore"
 
 
 def _load(name: str):
-    mod_name = f"_test_stochpore_{name}"
+    mod_name = f"_test_stochpore_{name.replace('/', '_')}"
     if mod_name in sys.modules:
         return sys.modules[mod_name]
     spec = importlib.util.spec_from_file_location(mod_name, PKG / f"{name}.py")
@@ -29,7 +29,7 @@ def _load(name: str):
     return module
 
 
-baseline = _load("baseline")
+baseline = _load("baselines/pore")
 bench = _load("bench")
 
 

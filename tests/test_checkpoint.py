@@ -12,6 +12,7 @@ import time
 import polars as pl
 import pytest
 import stochpore
+import stochpore.cli
 from _scale import assert_bitwise, assert_same_result, small_scene
 
 
@@ -127,8 +128,8 @@ def test_cli_checkpoint_and_resume(tmp_path, capfd) -> None:
     scene_file = tmp_path / "s.toml"
     scene_file.write_text(sc.to_toml())
     ck = tmp_path / "cli.ck"
-    cli = stochpore._native.cli
-    base = ["stochpore", "run", str(scene_file), "-q", "--checkpoint", str(ck)]
+    cli = stochpore.cli.main
+    base = ["run", str(scene_file), "-q", "--checkpoint", str(ck)]
     assert cli([*base, "--seed", "3", "--paths", "256", "--checkpoint-every", "0"]) == 0
     out = tmp_path / "r.csv"
     assert cli([*base, "--seed", "3", "--paths", "640", "--resume", "--out", str(out)]) == 0
@@ -138,7 +139,7 @@ def test_cli_checkpoint_and_resume(tmp_path, capfd) -> None:
     assert got["mean"].to_list() == ref.moments["mean"].to_list()
     assert got["n"].to_list() == ref.moments["n"].to_list()
     capfd.readouterr()
-    assert cli(["stochpore", "run", str(scene_file), "--resume"]) == 2
+    assert cli(["run", str(scene_file), "--resume"]) == 2
     assert "--checkpoint" in capfd.readouterr().err
     assert cli([*base, "--paths", "64", "--resume", "--seed", "9"]) == 2
     assert "another scene" in capfd.readouterr().err

@@ -1,8 +1,8 @@
 """The `stochpore` command line end to end, run as a subprocess: the console
-script that the wheel installs (which runs the CLI in process, `_native.cli`) and
-the Rust binary of rust/cli, built by the tests if need be (`_helpers.rust_cli`).
-Both must print the same plan and write the same tables as the Python API, which
-runs the same engine."""
+script that the wheel installs (`stochpore.cli`, a front over the Python API that
+prints the engine's reports) and the Rust binary of rust/cli, built by the tests if
+need be (`_helpers.rust_cli`). Both must print the same plan and write the same tables
+as the Python API, which runs the same engine."""
 
 from __future__ import annotations
 

@@ -17,7 +17,8 @@ import pytest
 import stochpore
 from polars.testing import assert_frame_equal
 from scipy.stats import norm
-from stochpore import Scene, SceneError, flow_baseline, flow_bench
+from stochpore import Scene, SceneError, flow_bench
+from stochpore.baselines import flow as flow_baseline
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"

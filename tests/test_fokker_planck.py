@@ -1,4 +1,4 @@
-"""The Fokker-Planck solver of the quasi-static pore (stochpore.fokker_planck):
+"""The Fokker-Planck solver of the quasi-static pore (stochpore.baselines.fokker_planck):
 an analytic Ornstein-Uhlenbeck density, conservation and positivity, and the
 L1 distance to the engine's histograms (and to a numpy Euler-Maruyama), which
 stays under a stated bound and halves when the paths quadruple.
@@ -25,7 +25,7 @@ import polars as pl
 import pytest
 import stochpore
 from _scale import BASE
-from stochpore import fokker_planck as fp
+from stochpore.baselines import fokker_planck as fp
 
 TIMES = [0.0, 2.5e-10, 5e-10, 1e-9]
 LO, HI, BINS = 0.32e-6, 1.32e-6, 40  # a (m); just above a_min = 0.3 a0

@@ -7,6 +7,7 @@ from __future__ import annotations
 import polars as pl
 import pytest
 import stochpore
+import stochpore.cli
 from _scale import assert_bitwise, small_scene
 
 PARAMS = {"loading.P": [1e9, 2e9], "geometry.a0": [1e-6, 1.2e-6, 1.4e-6]}
@@ -89,8 +90,8 @@ def test_cli_sweep_writes_the_same_table(tmp_path, table, capfd) -> None:
     scene_file = tmp_path / "s.toml"
     scene_file.write_text(small_scene().to_toml())
     out = tmp_path / "sweep.csv"
-    code = stochpore._native.cli([
-        "stochpore", "sweep", str(scene_file), "--set", "loading.P=1e9,2e9",
+    code = stochpore.cli.main([
+        "sweep", str(scene_file), "--set", "loading.P=1e9,2e9",
         "--set", "geometry.a0=1e-6,1.2e-6,1.4e-6", "--paths", "200", "--seed", "5",
         "--threads", "2", "-q", "--out", str(out)])
     assert code == 0
@@ -101,11 +102,11 @@ def test_cli_sweep_writes_the_same_table(tmp_path, table, capfd) -> None:
         assert got[col].to_list() == table[col].to_list(), col
     # Without --out the table goes to stdout as CSV.
     capfd.readouterr()
-    assert stochpore._native.cli(["stochpore", "sweep", str(scene_file), "--set",
+    assert stochpore.cli.main(["sweep", str(scene_file), "--set",
                                   "loading.P=1e9", "--paths", "64", "-q"]) == 0
     text = capfd.readouterr().out
     assert text.splitlines()[0].startswith("loading.P,t,variable,n,mean")
-    assert stochpore._native.cli(["stochpore", "sweep", str(scene_file), "--set",
+    assert stochpore.cli.main(["sweep", str(scene_file), "--set",
                                   "noise.spatial=uniform,white", "--paths", "64", "-q",
                                   "--table", "events"]) == 0
     lines = capfd.readouterr().out.splitlines()
@@ -128,7 +129,7 @@ def test_cli_bad_set_exits_2_naming_it(tmp_path, capfd, arg, match) -> None:
     scene_file.write_text(small_scene().to_toml())
     capfd.readouterr()
     sets = [a for x in ([arg] if isinstance(arg, str) else arg) for a in ("--set", x)]
-    code = stochpore._native.cli(["stochpore", "sweep", str(scene_file), *sets,
+    code = stochpore.cli.main(["sweep", str(scene_file), *sets,
                                   "--paths", "64", "-q"])
     assert code == 2
     assert match in capfd.readouterr().err

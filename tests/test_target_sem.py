@@ -8,6 +8,7 @@ import copy
 import polars as pl
 import pytest
 import stochpore
+import stochpore.cli
 from _scale import BASE, assert_bitwise, assert_same_result, small_scene
 
 
@@ -108,20 +109,20 @@ def test_cli_reports_the_stop(tmp_path, capfd) -> None:
     sc = small_scene(**target(relative=2e-3))
     path = tmp_path / "t.toml"
     path.write_text(sc.to_toml())
-    code = stochpore._native.cli(["stochpore", "run", str(path), "--paths", "20000",
+    code = stochpore.cli.main(["run", str(path), "--paths", "20000",
                                   "--seed", "4", "--threads", "2"])
     out = capfd.readouterr().out
     assert code == 0
     n = run(sc, paths=20_000, seed=4).stop["paths"]
     assert f"target_sem met after {n} paths" in out
-    code = stochpore._native.cli(["stochpore", "run", str(path), "--paths", "20000",
+    code = stochpore.cli.main(["run", str(path), "--paths", "20000",
                                   "--seed", "4", "-q", "--out", str(tmp_path / "r.csv")])
     assert code == 0
     tgt = pl.read_csv(tmp_path / "r.target.csv")
     assert tgt["met"].to_list() == [1, 1, 1, 1]
     assert (tgt["n"] == n).all()
     capfd.readouterr()
-    assert stochpore._native.cli(["stochpore", "check", str(path)]) == 0
+    assert stochpore.cli.main(["check", str(path)]) == 0
     assert "sem <= 2e-3 |mean| in 4 cells, checked every 128 paths" in capfd.readouterr().out
     files = run(sc, paths=20_000, seed=4).write(tmp_path / "py.csv")
     assert tmp_path / "py.target.csv" in files

@@ -4,23 +4,24 @@ from typing import Any, final
 
 __all__ = [
     "NativeScene",
-    "NativeFlowScene",
-    "declares_flow",
     "run",
     "pilot",
     "run_range",
     "merge",
     "checkpoint_info",
     "fingerprint",
-    "run_flow",
+    "sweep_points",
+    "sweep_axis",
     "builtin_scenes",
     "builtin_scene_toml",
     "materials",
-    "cli",
+    "materials_table",
+    "LEAF",
     "__version__",
 ]
 
 __version__: str
+LEAF: int
 
 @final
 class NativeScene:
@@ -30,6 +31,8 @@ class NativeScene:
     def load(spec: str) -> NativeScene: ...
     @staticmethod
     def from_dict(d: dict[str, Any]) -> NativeScene: ...
+    @property
+    def model(self) -> str: ...
     def to_dict(self) -> dict[str, Any]: ...
     def to_toml(self) -> str: ...
     def plan(
@@ -39,34 +42,15 @@ class NativeScene:
         threads: int | None = None,
         chunk: int | None = None,
     ) -> dict[str, Any]: ...
-    def __eq__(self, value: object, /) -> bool: ...
-
-@final
-class NativeFlowScene:
-    @staticmethod
-    def from_toml(text: str, origin: str = "<string>") -> NativeFlowScene: ...
-    @staticmethod
-    def from_dict(d: dict[str, Any]) -> NativeFlowScene: ...
-    def to_dict(self) -> dict[str, Any]: ...
-    def to_toml(self) -> str: ...
-    def plan(
+    def describe(
         self,
         paths: int | None = None,
         seed: int | None = None,
         threads: int | None = None,
         chunk: int | None = None,
-    ) -> dict[str, Any]: ...
+    ) -> str: ...
     def __eq__(self, value: object, /) -> bool: ...
 
-def declares_flow(text: str) -> bool: ...
-def run_flow(
-    scene: NativeFlowScene,
-    paths: int | None = None,
-    seed: int | None = None,
-    threads: int | None = None,
-    chunk: int | None = None,
-    progress: bool = True,
-) -> dict[str, Any]: ...
 def run(
     scene: NativeScene,
     paths: int | None = None,
@@ -77,6 +61,7 @@ def run(
     checkpoint: str | None = None,
     checkpoint_every: float = 60.0,
     resume: bool = False,
+    summary: str | None = None,
 ) -> dict[str, Any]: ...
 def pilot(
     scene: NativeScene,
@@ -104,7 +89,11 @@ def merge(
 ) -> dict[str, Any]: ...
 def checkpoint_info(path: str) -> dict[str, Any]: ...
 def fingerprint(scene: NativeScene, seed: int | None = None) -> str: ...
+def sweep_points(
+    scene: NativeScene, axes: list[tuple[str, list[Any]]]
+) -> list[tuple[list[int], dict[str, Any]]]: ...
+def sweep_axis(spec: str) -> tuple[str, list[Any]]: ...
 def builtin_scenes() -> list[tuple[str, str]]: ...
 def builtin_scene_toml(name: str) -> str: ...
 def materials() -> list[dict[str, Any]]: ...
-def cli(argv: list[str]) -> int: ...
+def materials_table() -> str: ...

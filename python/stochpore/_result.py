@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from pathlib import Path
@@ -64,6 +65,11 @@ def _nan_to_null(frame: pl.DataFrame) -> pl.DataFrame:
     if not floats or frame.height == 0:
         return frame
     return frame.with_columns(pl.col(floats).fill_nan(None))
+
+
+def json_columns(frame: pl.DataFrame) -> dict[str, list[Any]]:
+    """A table as JSON columns: JSON has no NaN, so empty cells are null."""
+    return _nan_to_null(frame).to_dict(as_series=False)
 
 
 def _frame(columns: dict[str, Any], schema: dict[str, Any]) -> pl.DataFrame:
@@ -229,23 +235,32 @@ class Result:
         return [c for c in self.moments.columns if c.startswith("q")]
 
     def write(self, path: str | os.PathLike[str]) -> list[Path]:
-        """Write the tables; the format comes from the suffix (.parquet or .csv).
-        The moments go to ``path``; events and sampled paths beside it as
-        ``STEM.events.EXT``, ``STEM.paths.EXT``, ``STEM.histograms.EXT``, ``STEM.profiles.EXT``
-        and ``STEM.target.EXT`` (those that are not empty). Returns the files written."""
+        """Write the tables; the format comes from the suffix (.parquet, .csv or
+        .json), as in ``stochpore run --out``. The moments go to ``path``; events and
+        the other tables beside it as ``STEM.events.EXT``, ``STEM.paths.EXT``,
+        ``STEM.histograms.EXT``, ``STEM.profiles.EXT``, ``STEM.target.EXT`` and
+        ``STEM.work.EXT`` (those that are not empty). A .json file holds the plan and
+        every table in one object (columns as arrays, empty cells as null). Returns
+        the files written."""
         p = Path(path)
         ext = p.suffix.lower()
-        if ext not in (".parquet", ".csv"):
-            raise ValueError(f"Result.write: unknown suffix {p.suffix!r}; use .parquet or .csv")
+        if ext not in (".parquet", ".csv", ".json"):
+            raise ValueError(f"Result.write: unknown suffix {p.suffix!r}; use .parquet, .csv "
+                             f"or .json")
+        tables = {"moments": self.moments, "events": self.events, "paths": self.paths,
+                  "histograms": self.histograms, "profiles": self.profile_table,
+                  "target": self.target, "work": self.work}
+        if ext == ".json":
+            # The plan and the five tables always, as the Rust CLI writes them.
+            doc: dict[str, Any] = {"plan": self.plan}
+            for i, (name, frame) in enumerate(tables.items()):
+                if i < 5 or frame.height:
+                    doc[name] = json_columns(frame)
+            p.write_text(json.dumps(doc, indent=2), encoding="utf-8")
+            return [p]
         out = [(self.moments, p), (self.events, p.with_name(f"{p.stem}.events{ext}"))]
-        if self.paths.height:
-            out.append((self.paths, p.with_name(f"{p.stem}.paths{ext}")))
-        if self.histograms.height:
-            out.append((self.histograms, p.with_name(f"{p.stem}.histograms{ext}")))
-        if self.profile_table.height:
-            out.append((self.profile_table, p.with_name(f"{p.stem}.profiles{ext}")))
-        if self.target.height:
-            out.append((self.target, p.with_name(f"{p.stem}.target{ext}")))
+        out += [(frame, p.with_name(f"{p.stem}.{name}{ext}"))
+                for name, frame in list(tables.items())[2:] if frame.height]
         for frame, target in out:
             if ext == ".parquet":
                 frame.write_parquet(target)

@@ -6,35 +6,8 @@ import os
 
 from . import _args, _native
 from ._result import Result
-from ._scene import Scene
+from ._scene import Scene, as_scene, fit_samples
 from .errors import SceneError
-
-
-def as_scene(scene: Scene | str | os.PathLike[str]) -> Scene:
-    """A Scene, from a Scene, a scene file path or a built-in scene name."""
-    if isinstance(scene, Scene):
-        return scene
-    if not isinstance(scene, (str, os.PathLike)):
-        names = ", ".join(n for n, _ in _native.builtin_scenes())
-        raise SceneError(f"scene = {scene!r}: must be a Scene, a scene file path or a "
-                         f"built-in scene name ({names}), not {type(scene).__name__}")
-    spec = os.fspath(scene)
-    # As in the CLI: an existing path, or anything that looks like one, is a file.
-    looks_like_file = os.path.exists(spec) or spec.endswith(".toml") or os.sep in spec
-    return Scene.load(spec) if looks_like_file else Scene.builtin(spec)
-
-
-def fit_samples(scene: Scene, paths: int | None) -> tuple[Scene, str | None]:
-    """The scene with ``output.sample_paths`` capped at ``paths`` (a run of fewer
-    paths than the scene samples records every path it has), and a note saying so."""
-    if paths is None:
-        return scene, None
-    d = scene.to_dict()
-    sampled = int(d.get("output", {}).get("sample_paths", 0))
-    if sampled <= paths:
-        return scene, None
-    note = f"output.sample_paths = {sampled} exceeds paths = {paths}: capped at {paths}"
-    return scene.replace(output={"sample_paths": paths}), note
 
 
 def run(
@@ -70,6 +43,26 @@ def run(
 
     The GIL is released while the paths run; Ctrl-C raises KeyboardInterrupt.
     """
+    return execute(scene, paths=paths, seed=seed, threads=threads, progress=progress,
+                   chunk=chunk, checkpoint=checkpoint, checkpoint_every=checkpoint_every,
+                   resume=resume)[0]
+
+
+def execute(
+    scene: Scene | str | os.PathLike[str],
+    *,
+    paths: int | None,
+    seed: int | None,
+    threads: int | None,
+    progress: bool,
+    chunk: int | None,
+    checkpoint: str | os.PathLike[str] | None,
+    checkpoint_every: float,
+    resume: bool,
+    summary: str | None = None,
+) -> tuple[Result, str | None]:
+    """:func:`run`, and with ``summary`` (the name to show) the digest that
+    ``stochpore run`` prints (the console script's)."""
     paths, seed, chunk = _args.paths(paths), _args.seed(seed), _args.chunk(chunk)
     threads = _args.threads(threads)
     checkpoint_every = _args.seconds("checkpoint_every", checkpoint_every)
@@ -77,22 +70,12 @@ def run(
     if checkpoint is not None and not isinstance(checkpoint, (str, os.PathLike)):
         raise SceneError(f"checkpoint = {checkpoint!r}: must be a file path (str or "
                          f"os.PathLike) or None, not {type(checkpoint).__name__}")
-    if resume and checkpoint is None:
-        raise SceneError("resume = True: needs checkpoint = the file to resume from")
     scene, note = fit_samples(as_scene(scene), paths)
-    native = scene._native
-    if isinstance(native, _native.NativeFlowScene):
-        if checkpoint is not None or resume:
-            raise SceneError("checkpoint: model = \"flow\" scenes do not checkpoint yet; "
-                             "run them without checkpoint/resume")
-        raw = _native.run_flow(native, paths=paths, seed=seed, threads=threads, chunk=chunk,
-                               progress=progress)
-    else:
-        raw = _native.run(native, paths=paths, seed=seed, threads=threads, chunk=chunk,
-                          progress=progress,
-                          checkpoint=None if checkpoint is None else os.fspath(checkpoint),
-                          checkpoint_every=checkpoint_every, resume=resume)
+    raw = _native.run(scene._native, paths=paths, seed=seed, threads=threads, chunk=chunk,
+                      progress=progress,
+                      checkpoint=None if checkpoint is None else os.fspath(checkpoint),
+                      checkpoint_every=checkpoint_every, resume=resume, summary=summary)
     res = Result(raw, scene=scene.name)
     if note:
         res.plan.setdefault("notes", []).append(note)
-    return res
+    return res, raw.get("summary")

@@ -12,16 +12,6 @@ from typing import Any
 from . import _args, _native
 from .errors import SceneError
 
-_Native = _native.NativeScene | _native.NativeFlowScene
-
-
-def _from_toml(text: str, origin: str) -> _Native:
-    """The native scene of either model, by the text's `model` key."""
-    if _native.declares_flow(text):
-        return _native.NativeFlowScene.from_toml(text, origin)
-    return _native.NativeScene.from_toml(text, origin)
-
-
 # A float literal outside strings: digits, a point, digits, not part of a key or a word.
 _FLOAT = re.compile(r"(?<![\w.\-])-?\d+\.\d+(?:[eE][+-]?\d+)?(?![\w.])")
 
@@ -55,9 +45,9 @@ def readable_floats(toml_text: str) -> str:
     return "".join(out)
 
 
-# The pore scene's bool keys (rust/core/src/scene/schema.rs). The dict converter
-# reads a bool by the value's truthiness ("yes" would be true); a TOML file refuses a
-# non-bool, and so does from_dict, here.
+# The scene's bool keys (rust/core/src/scene/schema.rs). The dict converter reads a
+# bool by the value's truthiness ("yes" would be true); a TOML file refuses a non-bool,
+# and so does from_dict, here.
 _BOOL_KEYS = (("physics", "thermal"), ("solver", "adaptive"), ("solver", "richardson"),
               ("output", "profiles"))
 
@@ -80,7 +70,7 @@ class Scene:
 
     __slots__ = ("_native", "_name")
 
-    def __init__(self, native: _Native, name: str | None = None) -> None:
+    def __init__(self, native: _native.NativeScene, name: str | None = None) -> None:
         self._native = native
         # The built-in name or the file's stem: titles of plots. Not part of equality.
         self._name = name
@@ -97,17 +87,16 @@ class Scene:
         p = os.fspath(path)
         if not os.path.exists(p):
             raise FileNotFoundError(f"{p}: no such scene file")
-        with open(p, encoding="utf-8") as f:
-            return cls(_from_toml(f.read(), p), Path(p).stem)
+        return cls(_native.NativeScene.load(p), Path(p).stem)
 
     @classmethod
     def builtin(cls, name: str) -> Scene:
         """A scene shipped with the package (see :func:`stochpore.builtin_scenes`)."""
-        return cls(_from_toml(_native.builtin_scene_toml(name), name), name)
+        return cls(_native.NativeScene.from_toml(_native.builtin_scene_toml(name), name), name)
 
     @classmethod
     def from_toml(cls, text: str) -> Scene:
-        return cls(_from_toml(text, "<string>"))
+        return cls(_native.NativeScene.from_toml(text, "<string>"))
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Scene:
@@ -115,8 +104,6 @@ class Scene:
         if not isinstance(d, dict):
             raise SceneError(f"Scene.from_dict: d = {d!r}: must be a dict of sections (the "
                              f"TOML file's layout), not {type(d).__name__}")
-        if d.get("model") == "flow":
-            return cls(_native.NativeFlowScene.from_dict(d))
         _check_bools(d)
         return cls(_native.NativeScene.from_dict(d))
 
@@ -130,7 +117,7 @@ class Scene:
         raw = self._native.to_toml()
         text = readable_floats(raw)
         try:
-            same = text == raw or _from_toml(text, "<to_toml>") == self._native
+            same = text == raw or _native.NativeScene.from_toml(text, "<to_toml>") == self._native
         except ValueError:
             same = False
         return text if same else raw  # never trade exactness for looks
@@ -144,8 +131,6 @@ class Scene:
     ) -> dict[str, Any]:
         """What a run of this scene would do: variant, solver, steps, memory (B),
         stability limits (s), static threshold (Pa)."""
-        from ._run import fit_samples
-
         paths = _args.paths(paths)
         scene, note = fit_samples(self, paths)
         plan = scene._native.plan(paths=paths, seed=_args.seed(seed),
@@ -153,6 +138,16 @@ class Scene:
         if note:
             plan.setdefault("notes", []).append(note)
         return plan
+
+    @property
+    def model(self) -> str:
+        """``"pore"`` or ``"flow"``."""
+        return self._native.model
+
+    def describe(self, paths: int | None = None, threads: int | None = None) -> str:
+        """The plan in words, as ``stochpore check`` prints it."""
+        scene, _ = fit_samples(self, _args.paths(paths))
+        return scene._native.describe(paths=paths, threads=_args.threads(threads))
 
     def replace(self, **sections: dict[str, Any]) -> Scene:
         """A copy with some keys changed, e.g. ``scene.replace(noise={"sigma0": 0.0})``.
@@ -172,12 +167,34 @@ class Scene:
         return Scene(Scene.from_dict(d)._native, self._name)
 
     def __eq__(self, other: object) -> bool:
-        return (
-            isinstance(other, Scene)
-            and type(self._native) is type(other._native)
-            and self._native == other._native
-        )
+        return isinstance(other, Scene) and self._native == other._native
 
     def __repr__(self) -> str:
         d = self.to_dict()
         return f"Scene(model={d['model']!r}, loading={d['loading'].get('kind')!r}, ...)"
+
+
+def as_scene(scene: Scene | str | os.PathLike[str]) -> Scene:
+    """A Scene, from a Scene, a scene file path or a built-in scene name (the core's
+    rule: an existing path, or anything that looks like one, is a file)."""
+    if isinstance(scene, Scene):
+        return scene
+    if not isinstance(scene, (str, os.PathLike)):
+        names = ", ".join(n for n, _ in _native.builtin_scenes())
+        raise SceneError(f"scene = {scene!r}: must be a Scene, a scene file path or a "
+                         f"built-in scene name ({names}), not {type(scene).__name__}")
+    spec = os.fspath(scene)
+    return Scene(_native.NativeScene.load(spec), Path(spec).stem)
+
+
+def fit_samples(scene: Scene, paths: int | None) -> tuple[Scene, str | None]:
+    """The scene with ``output.sample_paths`` capped at ``paths`` (a run of fewer
+    paths than the scene samples records every path it has), and a note saying so."""
+    if paths is None:
+        return scene, None
+    d = scene.to_dict()
+    sampled = int(d.get("output", {}).get("sample_paths", 0))
+    if sampled <= paths:
+        return scene, None
+    note = f"output.sample_paths = {sampled} exceeds paths = {paths}: capped at {paths}"
+    return scene.replace(output={"sample_paths": paths}), note

@@ -5,7 +5,7 @@ Run it as ``python -m stochpore.bench`` or as a script path::
     python -m stochpore.bench --paths 100000 --threads 1 2 --repeat 3
 
 Both implementations integrate the same model with the same scheme on the same step
-grid (see :mod:`stochpore.baseline`), in one process, one after the other. Each is
+grid (see :mod:`stochpore.baselines.pore`), in one process, one after the other. Each is
 timed ``--repeat`` times and the best time is reported. Cost is counted in path-steps
 (paths x steps); ``speed-up`` is the numpy time per path-step over the implementation's.
 stochpore also computes skewness, kurtosis, min/max and quantile sketches of the
@@ -31,15 +31,15 @@ import stochpore
 def _load_baseline() -> Any:
     """The baseline module beside this file (also when run as a plain script)."""
     if __package__:
-        from . import baseline
+        from .baselines import pore
 
-        return baseline
+        return pore
     import importlib.util
 
     name = "_stochpore_bench_baseline"
     if name in sys.modules:
         return sys.modules[name]
-    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "baseline.py")
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "baselines", "pore.py")
     spec = importlib.util.spec_from_file_location(name, path)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)

@@ -20,8 +20,7 @@ import os
 from typing import Any
 
 from . import _args, _native
-from ._run import as_scene
-from ._scene import Scene
+from ._scene import Scene, as_scene
 from .errors import SceneError
 
 
@@ -36,10 +35,7 @@ def info(path: str | os.PathLike[str]) -> dict[str, Any]:
 def fingerprint(scene: Scene | str | os.PathLike[str], seed: int | None = None) -> str:
     """The fingerprint (hex) a checkpoint of ``scene`` run with ``seed`` (default: the
     scene's) carries."""
-    native = as_scene(scene)._native
-    if not isinstance(native, _native.NativeScene):
-        raise SceneError('model = "flow" scenes do not checkpoint yet')
-    return _native.fingerprint(native, seed=_args.seed(seed))
+    return _native.fingerprint(as_scene(scene)._native, seed=_args.seed(seed))
 
 
 def matches(path: str | os.PathLike[str], scene: Scene | str | os.PathLike[str],

@@ -18,7 +18,8 @@ import argparse
 import time
 
 from . import _args, _native
-from ._run import as_scene, run
+from ._run import run
+from ._scene import as_scene
 
 
 def _best(fn, repeat: int) -> float:
@@ -62,8 +63,6 @@ def main(argv: list[str] | None = None) -> None:
             tasks = remote.plan["tasks"]
             size = remote.plan["task_paths"]
             native = scene._native
-            if not isinstance(native, _native.NativeScene):
-                raise SystemExit(f"{args.scene}: a pore scene is needed")
             setup = _native.pilot(native, paths=n)
             one = _native.run_range(native, setup, 0, min(size, n), paths=n)
             t_local = _best(lambda s, n=n: run(scene, paths=n, seed=s, threads=args.workers,

@@ -21,14 +21,14 @@ from typing import TYPE_CHECKING, Any
 
 from . import _args, _native
 from ._result import Result
-from ._run import as_scene, fit_samples
-from ._scene import Scene
+from ._scene import Scene, as_scene, fit_samples
 from .errors import SceneError
 
 if TYPE_CHECKING:
     from distributed import Client, Future
 
-LEAF = 64
+# Ranges start on multiples of the engine's merge leaf (stochpore_core::ensemble::LEAF).
+LEAF: int = _native.LEAF
 EXTRA_HINT = (
     "stochpore.distributed needs Dask's distributed scheduler: install the extra with "
     "`pip install .[distributed]` (or `pip install \"stochpore[distributed]\"`)"
@@ -70,9 +70,6 @@ class Job:
     def __init__(self, scene: Scene, client: Client, paths: int | None, seed: int | None,
                  chunk: int | None, threads: int, retries: int) -> None:
         self.scene = scene
-        if not isinstance(scene._native, _native.NativeScene):
-            raise SceneError('model = "flow": stochpore.distributed runs pore scenes only '
-                             '(for now)')
         self.native: _native.NativeScene = scene._native
         self.client = client
         self.seed = seed
@@ -213,7 +210,7 @@ def run(
         ``"tcp://10.0.0.5:8786"`` (a client is opened and closed for the run).
     paths, seed : as in :func:`stochpore.run` (``[ensemble.target_sem]`` is honoured:
         batches run until the target holds at a check or the cap is reached).
-    chunk : paths per Dask task, rounded up to a multiple of 64 (default: about four
+    chunk : paths per Dask task, rounded up to a multiple of LEAF (64; default: about four
         tasks per worker).
     threads : engine threads inside each task (1 suits one-thread workers).
     retries : Dask retries of a task that raised; a task whose worker died is

@@ -1,5 +1,5 @@
 """Benchmark of the flow model: stochpore at 1 and 2 threads against the numpy
-baseline (:mod:`stochpore.flow_baseline`), measured side by side in one run.
+baseline (:mod:`stochpore.baselines.flow`), measured side by side in one run.
 
     python -m stochpore.flow_bench --paths 20000 --repeat 3
 
@@ -21,7 +21,8 @@ from typing import Any
 
 import stochpore
 
-from . import _args, flow_baseline
+from . import _args
+from .baselines import flow as flow_baseline
 
 
 def _best(fn: Any, repeat: int) -> float:

@@ -6,23 +6,22 @@ gathered into one tidy polars table whose first columns are the parameters.
 
 Keys are dotted paths into the scene dict (:meth:`Scene.to_dict`), e.g. ``loading.P``,
 ``noise.sigma0``, ``output.collapse``. A bad key or value raises
-:class:`stochpore.SceneError` naming both, before anything runs.
+:class:`stochpore.SceneError` naming both, before anything runs. The points are
+expanded by the engine (``stochpore_core::sweep``), as ``stochpore sweep --set`` is.
 """
 
 from __future__ import annotations
 
-import copy
-import itertools
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import polars as pl
 
-from . import _args
+from . import _args, _native
 from ._result import Result
-from ._run import as_scene, run
-from ._scene import Scene
+from ._run import run
+from ._scene import Scene, as_scene
 from .errors import SceneError
 
 if TYPE_CHECKING:
@@ -31,48 +30,27 @@ if TYPE_CHECKING:
 TABLES = ("moments", "events", "histograms", "target")
 
 
-def _values(key: str, values: Any) -> list[Any]:
+def _values(values: Any) -> list[Any]:
     if isinstance(values, (str, bytes)) or not hasattr(values, "__iter__"):
         values = [values]
-    out = list(values)
-    if not out:
-        raise SceneError(f"sweep {key}: needs at least one value, got an empty list")
-    return [v.item() if hasattr(v, "item") else v for v in out]
-
-
-def set_key(d: dict[str, Any], key: str, value: Any) -> None:
-    """Set dotted ``key`` of the scene dict ``d`` in place (missing tables are created)."""
-    parts = key.split(".")
-    if len(parts) < 2 or any(not p for p in parts):
-        raise SceneError(
-            f"sweep key {key!r}: must be a dotted scene key such as 'loading.P' or "
-            f"'geometry.a0'"
-        )
-    node = d
-    for i, part in enumerate(parts[:-1]):
-        nxt = node.setdefault(part, {})
-        if not isinstance(nxt, dict):
-            where = ".".join(parts[: i + 1])
-            raise SceneError(f"sweep key {key!r}: {where!r} is a value, not a table of the scene")
-        node = nxt
-    node[parts[-1]] = value
+    return [v.item() if hasattr(v, "item") else v for v in values]
 
 
 def scenes(scene: Scene | str | os.PathLike[str],
-           params: Mapping[str, Any]) -> list[tuple[dict[str, Any], Scene]]:
+           params: Mapping[str, Any] | Sequence[tuple[str, Any]]
+           ) -> list[tuple[dict[str, Any], Scene]]:
     """The sweep points in order (the last key varies fastest): (parameter values,
-    validated scene) each. Errors name the key and value."""
-    if not isinstance(params, Mapping) or not params:
+    validated scene) each. ``params`` maps keys to values (or lists (key, values)
+    pairs, where a repeated key is refused). Errors name the key and value."""
+    items = list(params.items()) if isinstance(params, Mapping) else list(params)
+    if not items:
         raise SceneError(f"sweep parameters: need a non-empty dict of key -> values, got "
                          f"{params!r}")
-    base = as_scene(scene).to_dict()
-    axes = {str(k): _values(str(k), v) for k, v in params.items()}
+    axes = [(str(k), _values(v)) for k, v in items]
+    base = as_scene(scene)
     out = []
-    for combo in itertools.product(*axes.values()):
-        point = dict(zip(axes, combo, strict=True))
-        d = copy.deepcopy(base)
-        for k, v in point.items():
-            set_key(d, k, v)
+    for picks, d in _native.sweep_points(base._native, axes):
+        point = {k: values[i] for (k, values), i in zip(axes, picks, strict=True)}
         try:
             sc = Scene.from_dict(d)
         except SceneError as e:
@@ -84,7 +62,7 @@ def scenes(scene: Scene | str | os.PathLike[str],
 
 def sweep(
     scene: Scene | str | os.PathLike[str],
-    params: Mapping[str, Any],
+    params: Mapping[str, Any] | Sequence[tuple[str, Any]],
     paths: int | None = None,
     seed: int | None = None,
     threads: int | None = None,
@@ -131,4 +109,4 @@ def sweep(
     return pl.concat(frames, how="vertical_relaxed")
 
 
-__all__ = ["sweep", "scenes", "set_key"]
+__all__ = ["sweep", "scenes"]

@@ -11,7 +11,7 @@ of a mean of per-path differences, far below the spread of the ensemble.
 Wall times are those of production runs: the same solver, step and paths with
 the fast sequential Brownian stream and no per-path output, timed apart.
 
-The numpy Euler-Maruyama baseline (:mod:`stochpore.baseline`) integrates the
+The numpy Euler-Maruyama baseline (:mod:`stochpore.baselines.pore`) integrates the
 same scheme on the same grid as the engine's ``euler`` (the two agree to
 rounding without noise), but draws its own normals. Its rows carry its own,
 unpaired weak errors; its discretization bias at a step is the engine Euler's
@@ -37,8 +37,8 @@ import numpy as np
 import polars as pl
 
 from . import _args
-from ._run import as_scene, run
-from ._scene import Scene
+from ._run import run
+from ._scene import Scene, as_scene
 
 COLUMNS = [
     "solver", "dt", "rtol", "steps", "rejected", "threads", "wall_s", "strong_error",
@@ -218,7 +218,7 @@ def _richardson_row(scene: Scene, method: str, dt: float, t: float, var: str, pa
 
 def _baseline_rows(scene: Scene, dts: Sequence[float], t: float, paths: int, seed: int,
                    m_ref: float, s_ref: float) -> list[dict[str, Any]]:
-    from .baseline import simulate_numpy
+    from .baselines.pore import simulate_numpy
 
     rows = []
     se_ref_m = s_ref / math.sqrt(paths)

@@ -1,8 +1,7 @@
-//! Writing run tables: the format comes from the file suffix. CSV and Parquet
-//! put the moments in FILE and the events and sampled paths beside it
-//! (FILE_STEM.events.EXT, FILE_STEM.paths.EXT, FILE_STEM.histograms.EXT,
-//! FILE_STEM.profiles.EXT); JSON
-//! holds all in one object.
+//! The one writer of tables: the format comes from the file suffix. CSV and
+//! Parquet put the first table in FILE and each further non-empty one beside
+//! it as FILE_STEM.NAME.EXT (events, paths, histograms, profiles, target,
+//! work); JSON holds all in one object, with the plan.
 
 use parquet::basic::{IntType, LogicalType, Repetition, Type as PhysicalType};
 use parquet::data_type::{ByteArray, ByteArrayType, DoubleType, Int64Type};
@@ -12,7 +11,7 @@ use parquet::schema::types::Type;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use stochpore_core::ensemble::{ColumnData, Table, Tables};
+use stochpore_core::ensemble::{ColumnData, Table};
 use stochpore_core::error::{Error, Result};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -54,45 +53,65 @@ fn out_err(path: &Path, e: impl std::fmt::Display) -> Error {
     }
 }
 
-/// Write all tables; returns the files written.
-pub fn write_tables(
-    tables: &Tables,
-    plan: &serde_json::Value,
-    path: &Path,
-) -> Result<Vec<PathBuf>> {
+/// Named tables of a run, the main one (moments) first. `always` is how many
+/// leading tables a JSON file holds even when empty (its fixed keys); CSV and
+/// Parquet skip every empty table but the first.
+pub struct Tables<'a> {
+    pub plan: Option<&'a serde_json::Value>,
+    pub parts: Vec<(&'static str, &'a Table)>,
+    pub always: usize,
+}
+
+/// Write the tables; returns the files written.
+pub fn write(t: &Tables<'_>, path: &Path) -> Result<Vec<PathBuf>> {
     let fmt = format_of(path)?;
     if fmt == Format::Json {
-        let doc = serde_json::json!({
-            "plan": plan,
-            "moments": json_columns(&tables.moments),
-            "events": json_columns(&tables.events),
-            "paths": json_columns(&tables.paths),
-            "histograms": json_columns(&tables.histograms),
-            "profiles": json_columns(&tables.profiles),
-        });
+        let mut doc = serde_json::Map::new();
+        if let Some(plan) = t.plan {
+            doc.insert("plan".into(), plan.clone());
+        }
+        for (i, (name, table)) in t.parts.iter().enumerate() {
+            if i < t.always || table.rows() > 0 {
+                doc.insert((*name).into(), json_columns(table));
+            }
+        }
+        // A single table is its columns, without a wrapper.
+        let doc = match (t.plan, t.parts.as_slice()) {
+            (None, [(_, table)]) => json_columns(table),
+            _ => serde_json::Value::Object(doc),
+        };
         let text = serde_json::to_string_pretty(&doc).map_err(|e| out_err(path, e))?;
         std::fs::write(path, text).map_err(|e| out_err(path, e))?;
         return Ok(vec![path.to_path_buf()]);
     }
     let mut written = Vec::new();
-    let parts = [
-        (&tables.moments, path.to_path_buf()),
-        (&tables.events, sibling(path, "events")),
-        (&tables.paths, sibling(path, "paths")),
-        (&tables.histograms, sibling(path, "histograms")),
-        (&tables.profiles, sibling(path, "profiles")),
-    ];
-    for (i, (table, p)) in parts.into_iter().enumerate() {
+    for (i, (name, table)) in t.parts.iter().enumerate() {
         if i > 0 && table.rows() == 0 {
             continue;
         }
-        match fmt {
-            Format::Csv => write_csv(table, &p)?,
-            _ => write_parquet(table, &p)?,
+        let p = if i == 0 {
+            path.to_path_buf()
+        } else {
+            sibling(path, name)
+        };
+        if fmt == Format::Csv {
+            write_csv(table, &p)?;
+        } else {
+            write_parquet(table, &p)?;
         }
         written.push(p);
     }
     Ok(written)
+}
+
+/// One table in the format of `path`'s suffix.
+pub fn write_table(t: &Table, path: &Path) -> Result<()> {
+    let one = Tables {
+        plan: None,
+        parts: vec![("table", t)],
+        always: 1,
+    };
+    write(&one, path).map(|_| ())
 }
 
 fn json_columns(t: &Table) -> serde_json::Value {
@@ -109,9 +128,8 @@ fn json_columns(t: &Table) -> serde_json::Value {
     serde_json::Value::Object(m)
 }
 
-pub fn write_csv(t: &Table, path: &Path) -> Result<()> {
-    let f = std::fs::File::create(path).map_err(|e| out_err(path, e))?;
-    let mut w = std::io::BufWriter::new(f);
+/// The table as CSV text; floats in shortest round-trip form.
+pub fn csv_text(t: &Table) -> String {
     let header: Vec<&str> = t.columns.iter().map(|c| c.name.as_str()).collect();
     let mut text = header.join(",");
     text.push('\n');
@@ -128,11 +146,18 @@ pub fn write_csv(t: &Table, path: &Path) -> Result<()> {
         text.push_str(&cells.join(","));
         text.push('\n');
     }
-    w.write_all(text.as_bytes()).map_err(|e| out_err(path, e))?;
+    text
+}
+
+fn write_csv(t: &Table, path: &Path) -> Result<()> {
+    let f = std::fs::File::create(path).map_err(|e| out_err(path, e))?;
+    let mut w = std::io::BufWriter::new(f);
+    w.write_all(csv_text(t).as_bytes())
+        .map_err(|e| out_err(path, e))?;
     w.flush().map_err(|e| out_err(path, e))
 }
 
-pub fn write_parquet(t: &Table, path: &Path) -> Result<()> {
+fn write_parquet(t: &Table, path: &Path) -> Result<()> {
     let fields = t
         .columns
         .iter()

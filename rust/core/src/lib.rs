@@ -10,9 +10,11 @@ pub mod flow;
 pub mod lanes;
 pub mod models;
 pub mod noise;
+pub mod report;
 pub mod scene;
 pub mod solvers;
 pub mod stats;
+pub mod sweep;
 
 pub use error::{Error, Result};
 pub use scene::Scene;

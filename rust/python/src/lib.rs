@@ -1,72 +1,91 @@
 //! `stochpore._native`: the pyo3 boundary. It converts types, releases the
-//! GIL while a run works, polls for Ctrl-C, and maps each core error to its
-//! own Python exception (classes live in `stochpore.errors`).
+//! GIL while a run works, polls for Ctrl-C, and maps the core's errors to the
+//! Python exceptions of `stochpore.errors` (in one place: `PyError`). Plans and
+//! results cross as dicts; the model of a scene is the core's business.
 
 use numpy::IntoPyArray;
 use pyo3::exceptions::{PyFileNotFoundError, PyKeyboardInterrupt, PyOSError, PyPermissionError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict, PyList, PyType};
+use pyo3::types::{PyBytes, PyDict, PyList};
 use std::path::PathBuf;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 use stochpore_core::ensemble::accum::{CellSetup, ChunkAcc, FORMAT_VERSION, Kind, decode, encode};
 use stochpore_core::ensemble::checkpoint;
-use stochpore_core::ensemble::monitor::run_job_polled;
-use stochpore_core::ensemble::{ColumnData, Control, Outcome, Table};
+use stochpore_core::ensemble::monitor::{RunHandle, run_job_polled};
+use stochpore_core::ensemble::{ColumnData, Control, Table};
 use stochpore_core::flow::plan::FlowPlan;
 use stochpore_core::flow::scene::FlowScene;
+use stochpore_core::scene::AnyScene;
 use stochpore_core::scene::builtin::{BUILTIN_SCENES, builtin_toml};
 use stochpore_core::scene::material::builtin_materials;
-use stochpore_core::{Error, Overrides, Plan, Scene};
+use stochpore_core::sweep::Axis;
+use stochpore_core::{Error, Overrides, Plan, Scene, report};
 
-fn error_class<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyType>> {
-    Ok(py
-        .import("stochpore.errors")?
-        .getattr(name)?
-        .cast_into::<PyType>()?)
+pyo3::import_exception!(stochpore.errors, SceneError);
+pyo3::import_exception!(stochpore.errors, SimulationError);
+
+/// A core error on its way to Python, or a Python error met on the way. The
+/// orphan rule forbids `From<stochpore_core::Error> for PyErr` here, so, as
+/// polars' `PyPolarsErr` does, every function returns this and pyo3 converts it.
+enum PyError {
+    Core(Error),
+    Py(PyErr),
 }
 
-fn raise(py: Python<'_>, name: &str, msg: String) -> PyErr {
-    match error_class(py, name) {
-        Ok(cls) => PyErr::from_type(cls, msg),
-        Err(e) => e,
+impl From<Error> for PyError {
+    fn from(e: Error) -> Self {
+        PyError::Core(e)
     }
 }
 
-fn to_pyerr(py: Python<'_>, e: Error) -> PyErr {
-    let msg = e.to_string();
-    match e {
-        Error::Invalid { .. } | Error::Parse(_) | Error::UnknownBuiltin { .. } => {
-            raise(py, "SceneError", msg)
+impl From<PyErr> for PyError {
+    fn from(e: PyErr) -> Self {
+        PyError::Py(e)
+    }
+}
+
+impl From<pythonize::PythonizeError> for PyError {
+    fn from(e: pythonize::PythonizeError) -> Self {
+        PyError::Py(e.into())
+    }
+}
+
+impl From<PyError> for PyErr {
+    fn from(e: PyError) -> PyErr {
+        let e = match e {
+            PyError::Py(e) => return e,
+            PyError::Core(e) => e,
+        };
+        let msg = e.to_string();
+        match e {
+            Error::Invalid { .. } | Error::Parse(_) | Error::UnknownBuiltin { .. } => {
+                SceneError::new_err(msg)
+            }
+            Error::Io { source, .. } => match source.kind() {
+                std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(msg),
+                std::io::ErrorKind::PermissionDenied => PyPermissionError::new_err(msg),
+                _ => PyOSError::new_err(msg),
+            },
+            Error::NonFinite { .. } => SimulationError::new_err(msg),
+            Error::Cancelled => PyKeyboardInterrupt::new_err(msg),
+            Error::Output { .. } => PyOSError::new_err(msg),
         }
-        Error::Io { source, .. } => match source.kind() {
-            std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(msg),
-            std::io::ErrorKind::PermissionDenied => PyPermissionError::new_err(msg),
-            _ => PyOSError::new_err(msg),
-        },
-        Error::NonFinite { .. } => raise(py, "SimulationError", msg),
-        Error::Cancelled => PyKeyboardInterrupt::new_err(msg),
-        Error::Output { .. } => PyOSError::new_err(msg),
     }
 }
+
+type Res<T> = Result<T, PyError>;
 
 /// A scene from a Python dict. A value of the wrong type is a `SceneError`
 /// naming the dotted key, the value and what the key takes, e.g.
 /// ``scene key `loading.P` = '1 GPa' (str): must be a number``, never the
 /// conversion's own exception text.
-fn depythonize_scene<T: serde::de::DeserializeOwned>(
-    py: Python<'_>,
-    d: &Bound<'_, PyAny>,
-) -> PyResult<T> {
+fn depythonize_scene<T: serde::de::DeserializeOwned>(d: &Bound<'_, PyAny>) -> PyResult<T> {
     if !d.is_instance_of::<PyDict>() {
-        return Err(raise(
-            py,
-            "SceneError",
-            format!(
-                "scene = {}: must be a dict of sections (the TOML file's layout), not {}",
-                short_repr(d),
-                type_name(d)
-            ),
-        ));
+        return Err(SceneError::new_err(format!(
+            "scene = {}: must be a dict of sections (the TOML file's layout), not {}",
+            short_repr(d),
+            type_name(d)
+        )));
     }
     let mut de = pythonize::Depythonizer::from_object(d);
     serde_path_to_error::deserialize(&mut de).map_err(|e| {
@@ -91,7 +110,7 @@ fn depythonize_scene<T: serde::de::DeserializeOwned>(
                 _ => core,
             }
         };
-        raise(py, "SceneError", msg)
+        SceneError::new_err(msg)
     })
 }
 
@@ -183,25 +202,61 @@ fn conversion_message(path: &str, value: Option<&Bound<'_, PyAny>>, inner: &str)
     }
 }
 
-/// A validated scene (see `stochpore.Scene` for the public face).
+/// A validated scene of either model (see `stochpore.Scene` for the public face).
 #[pyclass(name = "NativeScene", frozen, module = "stochpore._native")]
 struct NativeScene {
-    inner: Scene,
+    inner: AnyScene,
 }
 
-fn overrides(paths: Option<u64>, seed: Option<u64>, chunk: Option<u64>) -> Overrides {
-    Overrides { paths, seed, chunk }
+/// The planned run of a scene, by model.
+// One lives per run: boxing the larger plan would buy nothing.
+#[allow(clippy::large_enum_variant)]
+enum Job {
+    Pore(Plan),
+    Flow(FlowPlan),
 }
 
-fn threads_arg(py: Python<'_>, threads: Option<usize>) -> PyResult<usize> {
+impl Job {
+    fn info<'py>(&self, py: Python<'py>, threads: usize) -> Res<Bound<'py, PyAny>> {
+        Ok(match self {
+            Job::Pore(p) => pythonize::pythonize(py, &p.info(threads))?,
+            Job::Flow(p) => pythonize::pythonize(py, &p.info(threads))?,
+        })
+    }
+}
+
+fn threads_arg(threads: Option<usize>) -> Res<usize> {
     match threads {
-        Some(0) => Err(raise(
-            py,
-            "SceneError",
-            "threads = 0: must be >= 1 (or None for all cores)".into(),
-        )),
+        Some(0) => {
+            Err(SceneError::new_err("threads = 0: must be >= 1 (or None for all cores)").into())
+        }
         Some(t) => Ok(t),
         None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
+    }
+}
+
+impl NativeScene {
+    fn job(&self, paths: Option<u64>, seed: Option<u64>, chunk: Option<u64>) -> Res<Job> {
+        let o = Overrides { paths, seed, chunk };
+        Ok(match &self.inner {
+            AnyScene::Pore(s) => Job::Pore(Plan::new(s, &o)?),
+            AnyScene::Flow(f) => Job::Flow(FlowPlan::new(f, &o)?),
+        })
+    }
+
+    /// The runnable plan of a pore scene: checkpoints and ranges of paths
+    /// (`stochpore.distributed`) take the pore plan for now.
+    fn pore_plan(&self, what: &str, p: Option<u64>, s: Option<u64>, c: Option<u64>) -> Res<Plan> {
+        match self.job(p, s, c)? {
+            Job::Pore(plan) => {
+                plan.check_runnable()?;
+                Ok(plan)
+            }
+            Job::Flow(_) => Err(SceneError::new_err(format!(
+                "model = \"flow\" scenes do not {what} yet (pore scenes only)"
+            ))
+            .into()),
+        }
     }
 }
 
@@ -209,28 +264,55 @@ fn threads_arg(py: Python<'_>, threads: Option<usize>) -> PyResult<usize> {
 impl NativeScene {
     #[staticmethod]
     #[pyo3(signature = (text, origin = "<string>"))]
-    fn from_toml(py: Python<'_>, text: &str, origin: &str) -> PyResult<Self> {
-        Scene::from_toml(text, origin)
-            .map(|inner| NativeScene { inner })
-            .map_err(|e| to_pyerr(py, e))
+    fn from_toml(text: &str, origin: &str) -> Res<Self> {
+        Ok(NativeScene {
+            inner: AnyScene::from_toml(text, origin)?,
+        })
     }
 
-    /// A scene file path, or a built-in scene name.
+    /// A scene file path, or a built-in scene name (the core's rule).
     #[staticmethod]
-    fn load(py: Python<'_>, spec: &str) -> PyResult<Self> {
-        Scene::load(spec)
-            .map(|inner| NativeScene { inner })
-            .map_err(|e| to_pyerr(py, e))
+    fn load(spec: &str) -> Res<Self> {
+        match AnyScene::load(spec) {
+            Ok(inner) => Ok(NativeScene { inner }),
+            Err(Error::Io { source, path }) if source.kind() == std::io::ErrorKind::NotFound => {
+                let msg = format!("{}: no such scene file", path.display());
+                Err(PyFileNotFoundError::new_err(msg).into())
+            }
+            Err(e) => Err(e.into()),
+        }
     }
 
+    /// A scene from a dict with the TOML file's layout; `model` picks the model.
     #[staticmethod]
-    fn from_dict(py: Python<'_>, d: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let scene: Scene = depythonize_scene(py, d)?;
-        scene.check().map_err(|e| to_pyerr(py, e))?;
-        Ok(NativeScene { inner: scene })
+    fn from_dict(d: &Bound<'_, PyAny>) -> Res<Self> {
+        let flow = d.is_instance_of::<PyDict>()
+            && d.get_item("model")
+                .ok()
+                .and_then(|m| m.extract::<String>().ok())
+                .is_some_and(|m| m == "flow");
+        let inner = if flow {
+            let scene: FlowScene = depythonize_scene(d)?;
+            stochpore_core::flow::validate::resolve(&scene)?;
+            AnyScene::Flow(scene)
+        } else {
+            let scene: Scene = depythonize_scene(d)?;
+            scene.check()?;
+            AnyScene::Pore(scene)
+        };
+        Ok(NativeScene { inner })
     }
 
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+    /// "pore" or "flow".
+    #[getter]
+    fn model(&self) -> &'static str {
+        match self.inner {
+            AnyScene::Pore(_) => "pore",
+            AnyScene::Flow(_) => "flow",
+        }
+    }
+
+    fn to_dict<'py>(&self, py: Python<'py>) -> Res<Bound<'py, PyAny>> {
         Ok(pythonize::pythonize(py, &self.inner)?)
     }
 
@@ -246,11 +328,25 @@ impl NativeScene {
         seed: Option<u64>,
         threads: Option<usize>,
         chunk: Option<u64>,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let threads = threads_arg(py, threads)?;
-        let plan =
-            Plan::new(&self.inner, &overrides(paths, seed, chunk)).map_err(|e| to_pyerr(py, e))?;
-        Ok(pythonize::pythonize(py, &plan.info(threads))?)
+    ) -> Res<Bound<'py, PyAny>> {
+        let threads = threads_arg(threads)?;
+        self.job(paths, seed, chunk)?.info(py, threads)
+    }
+
+    /// The plan in words, as `stochpore check` prints it.
+    #[pyo3(signature = (paths = None, seed = None, threads = None, chunk = None))]
+    fn describe(
+        &self,
+        paths: Option<u64>,
+        seed: Option<u64>,
+        threads: Option<usize>,
+        chunk: Option<u64>,
+    ) -> Res<String> {
+        let threads = threads_arg(threads)?;
+        Ok(match self.job(paths, seed, chunk)? {
+            Job::Pore(p) => report::describe(&p, &p.info(threads)),
+            Job::Flow(p) => report::describe_flow(&p.info(threads)),
+        })
     }
 
     fn __eq__(&self, other: &Self) -> bool {
@@ -270,29 +366,31 @@ fn table_dict<'py>(py: Python<'py>, t: Table) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-enum RunError {
-    Core(Error),
-    Py(PyErr),
-}
-
-impl From<Error> for RunError {
-    fn from(e: Error) -> Self {
-        RunError::Core(e)
-    }
-}
-
-fn outcome_dict<'py>(
+/// The result dict of a run: the plan and the tables (columns each), and
+/// whatever the model adds ("stop" and "target" of a pore run, "work" of a
+/// flow run).
+fn result_dict<'py>(
     py: Python<'py>,
     info: Bound<'py, PyAny>,
-    o: Outcome,
+    t: stochpore_core::ensemble::Tables,
 ) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
     out.set_item("plan", info)?;
-    out.set_item("moments", table_dict(py, o.tables.moments)?)?;
-    out.set_item("events", table_dict(py, o.tables.events)?)?;
-    out.set_item("paths", table_dict(py, o.tables.paths)?)?;
-    out.set_item("histograms", table_dict(py, o.tables.histograms)?)?;
-    out.set_item("profiles", table_dict(py, o.tables.profiles)?)?;
+    out.set_item("moments", table_dict(py, t.moments)?)?;
+    out.set_item("events", table_dict(py, t.events)?)?;
+    out.set_item("paths", table_dict(py, t.paths)?)?;
+    out.set_item("histograms", table_dict(py, t.histograms)?)?;
+    out.set_item("profiles", table_dict(py, t.profiles)?)?;
+    Ok(out)
+}
+
+/// A pore run's result dict: the tables and how the run stopped.
+fn pore_result_dict<'py>(
+    py: Python<'py>,
+    info: Bound<'py, PyAny>,
+    o: stochpore_core::ensemble::Outcome,
+) -> PyResult<Bound<'py, PyDict>> {
+    let out = result_dict(py, info, o.tables)?;
     let stop = PyDict::new(py);
     stop.set_item("paths", o.stop.paths)?;
     stop.set_item("target_met", o.stop.target_met)?;
@@ -301,26 +399,33 @@ fn outcome_dict<'py>(
     Ok(out)
 }
 
-fn plan_of(
+/// Waits on a run in the background with the GIL released, checking for
+/// Ctrl-C every 100 ms.
+fn wait_polled<T: Send + 'static>(
     py: Python<'_>,
-    scene: &NativeScene,
-    paths: Option<u64>,
-    seed: Option<u64>,
-    chunk: Option<u64>,
-) -> PyResult<Plan> {
-    let plan =
-        Plan::new(&scene.inner, &overrides(paths, seed, chunk)).map_err(|e| to_pyerr(py, e))?;
-    plan.check_runnable().map_err(|e| to_pyerr(py, e))?;
-    Ok(plan)
+    total: u64,
+    progress: bool,
+    job: impl FnOnce(&Control) -> stochpore_core::Result<T> + Send + 'static,
+) -> Res<T> {
+    run_job_polled(total, job, progress, |h: &mut RunHandle<T>| {
+        let r = py.detach(|| h.wait(Duration::from_millis(100)));
+        if r.is_none() {
+            py.check_signals()?;
+        }
+        Ok(r)
+    })
 }
 
-/// Run a scene; returns {"plan": dict, "stop": {"paths", "target_met"}, and
-/// "moments", "events", "paths", "histograms", "target": columns}. With
-/// `checkpoint`, the accumulators are saved there at least `checkpoint_every`
-/// seconds apart and at the end; `resume` continues from that file.
+/// Run a scene of either model; returns {"plan": dict, and "moments",
+/// "events", "paths", "histograms", "profiles": columns}, plus for a pore scene
+/// "stop" ({"paths", "target_met"}) and "target", for a flow scene "work".
+/// With `checkpoint` (pore scenes), the accumulators are saved there at least
+/// `checkpoint_every` seconds apart and at the end; `resume` continues from
+/// that file. With `summary` (the scene's name), "summary" holds the digest
+/// `stochpore run` prints.
 #[pyfunction]
 #[pyo3(signature = (scene, paths = None, seed = None, threads = None, chunk = None, progress = true,
-                    checkpoint = None, checkpoint_every = 60.0, resume = false))]
+                    checkpoint = None, checkpoint_every = 60.0, resume = false, summary = None))]
 #[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
@@ -333,47 +438,69 @@ fn run<'py>(
     checkpoint: Option<PathBuf>,
     checkpoint_every: f64,
     resume: bool,
-) -> PyResult<Bound<'py, PyDict>> {
-    let threads = threads_arg(py, threads)?;
+    summary: Option<&str>,
+) -> Res<Bound<'py, PyDict>> {
+    let threads = threads_arg(threads)?;
     if !(checkpoint_every.is_finite() && checkpoint_every >= 0.0) {
-        return Err(raise(
-            py,
-            "SceneError",
-            format!("checkpoint_every = {checkpoint_every}: must be a number of seconds >= 0"),
-        ));
+        return Err(SceneError::new_err(format!(
+            "checkpoint_every = {checkpoint_every}: must be a number of seconds >= 0"
+        ))
+        .into());
     }
     if resume && checkpoint.is_none() {
-        return Err(raise(
-            py,
-            "SceneError",
-            "resume = True: needs checkpoint = the file to resume from".into(),
-        ));
+        return Err(SceneError::new_err(
+            "resume = True: needs checkpoint = the file to resume from",
+        )
+        .into());
     }
-    let plan = plan_of(py, scene, paths, seed, chunk)?;
-    let info = pythonize::pythonize(py, &plan.info(threads))?;
-    let opts = checkpoint.map(|path| checkpoint::Options {
-        path,
-        every: Duration::from_secs_f64(checkpoint_every),
-        resume,
-    });
-    let total = plan.paths;
-    let outcome = run_job_polled(
-        total,
-        move |c| checkpoint::run(&plan, threads, c, opts.as_ref()),
-        progress,
-        |h| {
-            let r = py.detach(|| h.wait(Duration::from_millis(100)));
-            if r.is_none() {
-                py.check_signals().map_err(RunError::Py)?;
+    let job = scene.job(paths, seed, chunk)?;
+    let info = job.info(py, threads)?;
+    let started = Instant::now();
+    match job {
+        Job::Pore(plan) => {
+            plan.check_runnable()?;
+            let opts = checkpoint.map(|path| checkpoint::Options {
+                path,
+                every: Duration::from_secs_f64(checkpoint_every),
+                resume,
+            });
+            let job_plan = plan.clone();
+            let o = wait_polled(py, plan.paths, progress, move |c| {
+                checkpoint::run(&job_plan, threads, c, opts.as_ref())
+            })?;
+            let text = summary.map(|name| {
+                let secs = started.elapsed().as_secs_f64();
+                report::summary(name, &plan, &o.tables, threads, secs) + &report::stop_line(&o.stop)
+            });
+            let out = pore_result_dict(py, info, o)?;
+            out.set_item("summary", text)?;
+            Ok(out)
+        }
+        Job::Flow(plan) => {
+            if let Some(c) = checkpoint {
+                return Err(SceneError::new_err(format!(
+                    "checkpoint = {}: model = \"flow\" scenes do not checkpoint yet; run them \
+                     without checkpoint/resume",
+                    c.display()
+                ))
+                .into());
             }
-            Ok(r)
-        },
-    )
-    .map_err(|e| match e {
-        RunError::Core(e) => to_pyerr(py, e),
-        RunError::Py(e) => e,
-    })?;
-    outcome_dict(py, info, outcome)
+            plan.check_runnable()?;
+            let job_plan = plan.clone();
+            let tables = wait_polled(py, plan.paths, progress, move |c| {
+                stochpore_core::flow::sampler::run(&job_plan, threads, c)
+            })?;
+            let (tables, work) = stochpore_core::flow::sampler::finish(&plan, tables);
+            let text = summary.map(|_| {
+                let secs = started.elapsed().as_secs_f64();
+                report::flow_summary(&plan, &tables, &work, threads, secs)
+            });
+            let out = result_dict(py, info, tables)?;
+            out.set_item("work", table_dict(py, work)?)?;
+            out.set_item("summary", text)?;
+            Ok(out)
+        }
+    }
 }
 
 /// The pilot setup of a run (quantile references, histogram ranges) as
@@ -386,32 +513,28 @@ fn pilot<'py>(
     paths: Option<u64>,
     seed: Option<u64>,
     chunk: Option<u64>,
-) -> PyResult<Bound<'py, PyBytes>> {
-    let plan = plan_of(py, scene, paths, seed, chunk)?;
-    let setup = py
-        .detach(|| stochpore_core::ensemble::pilot_setup(&plan, &Control::default()))
-        .map_err(|e| to_pyerr(py, e))?;
+) -> Res<Bound<'py, PyBytes>> {
+    let plan = scene.pore_plan("run distributed", paths, seed, chunk)?;
+    let setup = py.detach(|| stochpore_core::ensemble::pilot_setup(&plan, &Control::default()))?;
     let fp = checkpoint::fingerprint(&plan);
     Ok(PyBytes::new(py, &encode(Kind::Setup, fp, &setup)))
 }
 
-fn setup_of(py: Python<'_>, plan: &Plan, bytes: &[u8]) -> PyResult<CellSetup> {
-    let (fp, setup): (u64, CellSetup) =
-        decode(bytes, Kind::Setup, "setup").map_err(|e| to_pyerr(py, e))?;
-    check_fp(py, plan, fp, "setup")?;
+fn setup_of(plan: &Plan, bytes: &[u8]) -> Res<CellSetup> {
+    let (fp, setup): (u64, CellSetup) = decode(bytes, Kind::Setup, "setup")?;
+    check_fp(plan, fp, "setup")?;
     Ok(setup)
 }
 
-fn check_fp(py: Python<'_>, plan: &Plan, fp: u64, what: &str) -> PyResult<()> {
+fn check_fp(plan: &Plan, fp: u64, what: &str) -> Res<()> {
     let want = checkpoint::fingerprint(plan);
     if fp == want {
         Ok(())
     } else {
-        Err(raise(
-            py,
-            "SceneError",
-            format!("{what}: made for another scene (fingerprint {fp:016x}, this one {want:016x})"),
+        Err(SceneError::new_err(format!(
+            "{what}: made for another scene (fingerprint {fp:016x}, this one {want:016x})"
         ))
+        .into())
     }
 }
 
@@ -430,24 +553,22 @@ fn run_range<'py>(
     seed: Option<u64>,
     chunk: Option<u64>,
     threads: Option<usize>,
-) -> PyResult<Bound<'py, PyBytes>> {
-    let threads = threads_arg(py, threads)?;
-    let plan = plan_of(py, scene, paths, seed, chunk)?;
-    let setup = setup_of(py, &plan, setup)?;
+) -> Res<Bound<'py, PyBytes>> {
+    let threads = threads_arg(threads)?;
+    let plan = scene.pore_plan("run distributed", paths, seed, chunk)?;
+    let setup = setup_of(&plan, setup)?;
     let fp = checkpoint::fingerprint(&plan);
-    let bytes = py
-        .detach(|| {
-            stochpore_core::ensemble::run_range(
-                &plan,
-                &setup,
-                first,
-                count,
-                threads,
-                &Control::default(),
-            )
-            .map(|acc| encode(Kind::Chunk, fp, &acc))
-        })
-        .map_err(|e| to_pyerr(py, e))?;
+    let bytes = py.detach(|| {
+        stochpore_core::ensemble::run_range(
+            &plan,
+            &setup,
+            first,
+            count,
+            threads,
+            &Control::default(),
+        )
+        .map(|acc| encode(Kind::Chunk, fp, &acc))
+    })?;
     Ok(PyBytes::new(py, &bytes))
 }
 
@@ -463,27 +584,25 @@ fn merge<'py>(
     paths: Option<u64>,
     seed: Option<u64>,
     chunk: Option<u64>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let plan = plan_of(py, scene, paths, seed, chunk)?;
-    let setup = setup_of(py, &plan, setup)?;
+) -> Res<Bound<'py, PyDict>> {
+    let plan = scene.pore_plan("run distributed", paths, seed, chunk)?;
+    let setup = setup_of(&plan, setup)?;
     let mut accs = Vec::with_capacity(chunks.len());
     for (i, b) in chunks.iter().enumerate() {
-        let (fp, acc): (u64, ChunkAcc) = decode(b.as_bytes(), Kind::Chunk, &format!("chunk {i}"))
-            .map_err(|e| to_pyerr(py, e))?;
-        check_fp(py, &plan, fp, &format!("chunk {i}"))?;
+        let what = format!("chunk {i}");
+        let (fp, acc): (u64, ChunkAcc) = decode(b.as_bytes(), Kind::Chunk, &what)?;
+        check_fp(&plan, fp, &what)?;
         accs.push(acc);
     }
     let info = pythonize::pythonize(py, &plan.info(1))?;
-    let outcome = py
-        .detach(|| stochpore_core::ensemble::merge_chunks(&plan, setup, accs))
-        .map_err(|e| to_pyerr(py, e))?;
-    outcome_dict(py, info, outcome)
+    let o = py.detach(|| stochpore_core::ensemble::merge_chunks(&plan, setup, accs))?;
+    Ok(pore_result_dict(py, info, o)?)
 }
 
 /// {"paths": paths held, "fingerprint": hex, "format_version": int} of a checkpoint file.
 #[pyfunction]
-fn checkpoint_info<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
-    let (fp, paths) = checkpoint::peek(&path).map_err(|e| to_pyerr(py, e))?;
+fn checkpoint_info<'py>(py: Python<'py>, path: PathBuf) -> Res<Bound<'py, PyDict>> {
+    let (fp, paths) = checkpoint::peek(&path)?;
     let d = PyDict::new(py);
     d.set_item("paths", paths)?;
     d.set_item("fingerprint", format!("{fp:016x}"))?;
@@ -494,112 +613,47 @@ fn checkpoint_info<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, P
 /// The fingerprint (hex) a checkpoint of this scene (with this seed) carries.
 #[pyfunction]
 #[pyo3(signature = (scene, seed = None))]
-fn fingerprint(py: Python<'_>, scene: &NativeScene, seed: Option<u64>) -> PyResult<String> {
-    let plan =
-        Plan::new(&scene.inner, &overrides(None, seed, None)).map_err(|e| to_pyerr(py, e))?;
+fn fingerprint(scene: &NativeScene, seed: Option<u64>) -> Res<String> {
+    let plan = match scene.job(None, seed, None)? {
+        Job::Pore(plan) => plan,
+        Job::Flow(_) => {
+            return Err(
+                SceneError::new_err("model = \"flow\" scenes do not checkpoint yet").into(),
+            );
+        }
+    };
     Ok(format!("{:016x}", checkpoint::fingerprint(&plan)))
 }
 
-/// A validated `model = "flow"` scene (see `stochpore.Scene`).
-#[pyclass(name = "NativeFlowScene", frozen, module = "stochpore._native")]
-struct NativeFlowScene {
-    inner: FlowScene,
-}
-
-#[pymethods]
-impl NativeFlowScene {
-    #[staticmethod]
-    #[pyo3(signature = (text, origin = "<string>"))]
-    fn from_toml(py: Python<'_>, text: &str, origin: &str) -> PyResult<Self> {
-        FlowScene::from_toml(text, origin)
-            .map(|inner| NativeFlowScene { inner })
-            .map_err(|e| to_pyerr(py, e))
-    }
-
-    #[staticmethod]
-    fn from_dict(py: Python<'_>, d: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let scene: FlowScene = depythonize_scene(py, d)?;
-        stochpore_core::flow::validate::resolve(&scene).map_err(|e| to_pyerr(py, e))?;
-        Ok(NativeFlowScene { inner: scene })
-    }
-
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        Ok(pythonize::pythonize(py, &self.inner)?)
-    }
-
-    fn to_toml(&self) -> String {
-        self.inner.to_toml()
-    }
-
-    #[pyo3(signature = (paths = None, seed = None, threads = None, chunk = None))]
-    fn plan<'py>(
-        &self,
-        py: Python<'py>,
-        paths: Option<u64>,
-        seed: Option<u64>,
-        threads: Option<usize>,
-        chunk: Option<u64>,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let threads = threads_arg(py, threads)?;
-        let plan = FlowPlan::new(&self.inner, &overrides(paths, seed, chunk))
-            .map_err(|e| to_pyerr(py, e))?;
-        Ok(pythonize::pythonize(py, &plan.info(threads))?)
-    }
-
-    fn __eq__(&self, other: &Self) -> bool {
-        self.inner == other.inner
-    }
-}
-
-/// Whether TOML text declares `model = "flow"`.
+/// The scene dict of every point of a sweep over `axes` ([(dotted key,
+/// [values])]), the last key varying fastest: [(value index per axis, dict)].
+/// The dicts are not validated yet (the caller names the point in errors).
 #[pyfunction]
-fn declares_flow(text: &str) -> bool {
-    stochpore_core::flow::scene::declares_flow(text)
-}
-
-/// Run a flow scene; as `run`, plus "work": the plastic-work window statistics.
-#[pyfunction]
-#[pyo3(signature = (scene, paths = None, seed = None, threads = None, chunk = None, progress = true))]
-fn run_flow<'py>(
+fn sweep_points<'py>(
     py: Python<'py>,
-    scene: &NativeFlowScene,
-    paths: Option<u64>,
-    seed: Option<u64>,
-    threads: Option<usize>,
-    chunk: Option<u64>,
-    progress: bool,
-) -> PyResult<Bound<'py, PyDict>> {
-    let threads = threads_arg(py, threads)?;
-    let plan =
-        FlowPlan::new(&scene.inner, &overrides(paths, seed, chunk)).map_err(|e| to_pyerr(py, e))?;
-    plan.check_runnable().map_err(|e| to_pyerr(py, e))?;
-    let info = pythonize::pythonize(py, &plan.info(threads))?;
-    let job = plan.clone();
-    let tables = run_job_polled(
-        plan.paths,
-        move |c| stochpore_core::flow::sampler::run(&job, threads, c),
-        progress,
-        |h| {
-            let r = py.detach(|| h.wait(Duration::from_millis(100)));
-            if r.is_none() {
-                py.check_signals().map_err(RunError::Py)?;
-            }
-            Ok(r)
-        },
-    )
-    .map_err(|e| match e {
-        RunError::Core(e) => to_pyerr(py, e),
-        RunError::Py(e) => e,
-    })?;
-    let (tables, work) = stochpore_core::flow::sampler::finish(&plan, tables);
-    let out = PyDict::new(py);
-    out.set_item("plan", info)?;
-    out.set_item("moments", table_dict(py, tables.moments)?)?;
-    out.set_item("events", table_dict(py, tables.events)?)?;
-    out.set_item("paths", table_dict(py, tables.paths)?)?;
-    out.set_item("histograms", table_dict(py, tables.histograms)?)?;
-    out.set_item("work", table_dict(py, work)?)?;
-    Ok(out)
+    scene: &NativeScene,
+    axes: Vec<(String, Bound<'py, PyAny>)>,
+) -> Res<Vec<(Vec<usize>, Bound<'py, PyAny>)>> {
+    let axes = axes
+        .iter()
+        .map(|(key, values)| {
+            let values: Vec<serde_json::Value> = pythonize::depythonize(values)?;
+            Ok(Axis::new(key, values)?)
+        })
+        .collect::<Res<Vec<_>>>()?;
+    let base = serde_json::to_value(&scene.inner)
+        .map_err(|e| Error::invalid("scene", "<scene>", e.to_string()))?;
+    stochpore_core::sweep::expand(&base, &axes)?
+        .into_iter()
+        .map(|(p, doc)| Ok((p, pythonize::pythonize(py, &doc)?)))
+        .collect()
+}
+
+/// The CLI's `--set section.key=v1,v2`: (key, values read as TOML).
+#[pyfunction]
+fn sweep_axis<'py>(py: Python<'py>, spec: &str) -> Res<(String, Bound<'py, PyAny>)> {
+    let a = stochpore_core::sweep::parse_axis(spec)?;
+    Ok((a.key, pythonize::pythonize(py, &a.values)?))
 }
 
 /// [(name, summary)] of the built-in scenes.
@@ -609,8 +663,8 @@ fn builtin_scenes() -> Vec<(&'static str, &'static str)> {
 }
 
 #[pyfunction]
-fn builtin_scene_toml(py: Python<'_>, name: &str) -> PyResult<&'static str> {
-    builtin_toml(name).map_err(|e| to_pyerr(py, e))
+fn builtin_scene_toml(name: &str) -> Res<&'static str> {
+    Ok(builtin_toml(name)?)
 }
 
 /// Built-in materials as dicts of their constants (SI units) and source.
@@ -628,29 +682,29 @@ fn materials<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyAny>>> {
         .collect()
 }
 
-/// The `stochpore` command line, in process; returns the exit code.
+/// The built-in materials as `stochpore materials` prints them.
 #[pyfunction]
-fn cli(py: Python<'_>, argv: Vec<String>) -> i32 {
-    let args = argv.into_iter().map(Into::into).collect();
-    stochpore_cli::main_with(args, &mut || py.check_signals().is_err())
+fn materials_table() -> String {
+    report::materials_table()
 }
 
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NativeScene>()?;
-    m.add_class::<NativeFlowScene>()?;
-    m.add_function(wrap_pyfunction!(declares_flow, m)?)?;
-    m.add_function(wrap_pyfunction!(run_flow, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(pilot, m)?)?;
     m.add_function(wrap_pyfunction!(run_range, m)?)?;
     m.add_function(wrap_pyfunction!(merge, m)?)?;
     m.add_function(wrap_pyfunction!(checkpoint_info, m)?)?;
     m.add_function(wrap_pyfunction!(fingerprint, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_points, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_axis, m)?)?;
     m.add_function(wrap_pyfunction!(builtin_scenes, m)?)?;
     m.add_function(wrap_pyfunction!(builtin_scene_toml, m)?)?;
     m.add_function(wrap_pyfunction!(materials, m)?)?;
-    m.add_function(wrap_pyfunction!(cli, m)?)?;
+    m.add_function(wrap_pyfunction!(materials_table, m)?)?;
+    // The leaf of the in-order merge: distributed ranges start on its multiples.
+    m.add("LEAF", stochpore_core::ensemble::LEAF)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -50,8 +50,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._scene import Scene
-from .errors import SceneError
+from .._scene import Scene
+from ..errors import SceneError
 
 
 def _loading(d: dict) -> Callable[[float], float]:

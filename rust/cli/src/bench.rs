@@ -1,0 +1,81 @@
+//! `stochpore bench`: the engine's own speed, timed in Rust (no Python
+//! needed). The comparisons against numpy and the work-precision report are
+//! the Python package's (`python -m stochpore.bench`, `stochpore bench` of the
+//! wheel's console script).
+
+use crate::args::{Ensemble, parse_count};
+use crate::run::Job;
+use clap::Args;
+use std::time::Instant;
+use stochpore_core::ensemble::Control;
+use stochpore_core::error::{Error, Result};
+use stochpore_core::scene::AnyScene;
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// throughput (path-steps per second of the engine) or work-precision
+    /// (the Python package's report: it needs numpy).
+    #[arg(value_parser = ["throughput", "work-precision"])]
+    pub kind: String,
+    #[command(flatten)]
+    pub ens: Ensemble,
+    /// Timed runs per thread count; the best is shown.
+    #[arg(long, value_name = "N", default_value_t = 3, value_parser = repeat_arg)]
+    pub repeat: u64,
+}
+
+fn repeat_arg(s: &str) -> std::result::Result<u64, String> {
+    parse_count(s, 1, "a number of runs")
+}
+
+pub fn bench(a: BenchArgs) -> Result<()> {
+    if a.kind == "work-precision" {
+        return Err(Error::invalid(
+            "bench",
+            "work-precision",
+            "is the Python package's report (it needs numpy): run `python -m \
+             stochpore.work_precision`, or `stochpore bench work-precision` of the wheel",
+        ));
+    }
+    let job = Job::new(&AnyScene::load(&a.ens.scene)?, &a.ens.overrides())?;
+    job.check_runnable()?;
+    // --threads times that count alone; else one thread and all cores.
+    let all = a.ens.threads();
+    let counts = match a.ens.threads {
+        Some(_) => vec![all],
+        None if all > 1 => vec![1, all],
+        None => vec![1],
+    };
+    let path_steps = job.paths() as f64 * job.steps();
+    println!(
+        "{}: {} paths x {} steps, best of {}",
+        a.ens.scene,
+        job.paths(),
+        job.steps(),
+        a.repeat
+    );
+    println!(
+        "{:>8} {:>12} {:>18} {:>16}",
+        "threads", "wall (s)", "ns per path-step", "path-steps/s"
+    );
+    for threads in counts {
+        let mut best = f64::INFINITY;
+        for _ in 0..a.repeat {
+            let started = Instant::now();
+            let control = Control::default();
+            match &job {
+                Job::Pore(p) => stochpore_core::ensemble::run(p, threads, &control).map(drop)?,
+                Job::Flow(p) => {
+                    stochpore_core::flow::sampler::run(p, threads, &control).map(drop)?
+                }
+            }
+            best = best.min(started.elapsed().as_secs_f64());
+        }
+        println!(
+            "{threads:>8} {best:>12.4} {:>18.2} {:>16.4e}",
+            best * 1e9 / path_steps.max(1.0),
+            path_steps / best
+        );
+    }
+    Ok(())
+}

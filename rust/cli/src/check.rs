@@ -1,0 +1,28 @@
+//! `stochpore check`: validate a scene and print its plan (or its JSON).
+
+use crate::args::Ensemble;
+use crate::run::Job;
+use clap::Args;
+use stochpore_core::error::Result;
+use stochpore_core::scene::AnyScene;
+
+#[derive(Args, Debug)]
+pub struct CheckArgs {
+    #[command(flatten)]
+    pub ens: Ensemble,
+    /// Print the plan as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn check(a: CheckArgs) -> Result<()> {
+    let job = Job::new(&AnyScene::load(&a.ens.scene)?, &a.ens.overrides())?;
+    let threads = a.ens.threads();
+    if a.json {
+        let text = serde_json::to_string_pretty(&job.info(threads)).unwrap_or_default();
+        println!("{text}");
+    } else {
+        print!("{}", job.describe(threads));
+    }
+    Ok(())
+}
