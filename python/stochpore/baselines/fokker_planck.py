@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._scene import Scene
+from .._scene import Scene, as_scene
 from ..errors import SceneError
 
 
@@ -91,8 +91,6 @@ class QuasiStaticPore:
     @classmethod
     def from_scene(cls, scene: Scene | str | os.PathLike[str]) -> QuasiStaticPore:
         """The model of a scene (Y must be 0 and the noise constant)."""
-        from ._run import as_scene
-
         sc = as_scene(scene)
         d = sc.to_dict()
         mat = sc.plan()["material"]
