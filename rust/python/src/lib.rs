@@ -366,37 +366,45 @@ fn table_dict<'py>(py: Python<'py>, t: Table) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-/// The result dict of a run: the plan and the tables (columns each), and
-/// whatever the model adds ("stop" and "target" of a pore run, "work" of a
-/// flow run).
+/// The result dict of a run: the plan and the tables (columns each), the
+/// model's extra table ("target" of a pore run, "work" of a flow run) and, for
+/// a pore run, "stop": how it ended.
 fn result_dict<'py>(
     py: Python<'py>,
     info: Bound<'py, PyAny>,
     t: stochpore_core::ensemble::Tables,
+    extra: (&str, Table),
+    stop: Option<(u64, Option<bool>)>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
     out.set_item("plan", info)?;
-    out.set_item("moments", table_dict(py, t.moments)?)?;
-    out.set_item("events", table_dict(py, t.events)?)?;
-    out.set_item("paths", table_dict(py, t.paths)?)?;
-    out.set_item("histograms", table_dict(py, t.histograms)?)?;
-    out.set_item("profiles", table_dict(py, t.profiles)?)?;
+    for (name, table) in [
+        ("moments", t.moments),
+        ("events", t.events),
+        ("paths", t.paths),
+        ("histograms", t.histograms),
+        ("profiles", t.profiles),
+        extra,
+    ] {
+        out.set_item(name, table_dict(py, table)?)?;
+    }
+    if let Some((paths, target_met)) = stop {
+        let d = PyDict::new(py);
+        d.set_item("paths", paths)?;
+        d.set_item("target_met", target_met)?;
+        out.set_item("stop", d)?;
+    }
     Ok(out)
 }
 
-/// A pore run's result dict: the tables and how the run stopped.
+/// A pore run's result dict.
 fn pore_result_dict<'py>(
     py: Python<'py>,
     info: Bound<'py, PyAny>,
     o: stochpore_core::ensemble::Outcome,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let out = result_dict(py, info, o.tables)?;
-    let stop = PyDict::new(py);
-    stop.set_item("paths", o.stop.paths)?;
-    stop.set_item("target_met", o.stop.target_met)?;
-    out.set_item("stop", stop)?;
-    out.set_item("target", table_dict(py, o.stop.target)?)?;
-    Ok(out)
+    let stop = Some((o.stop.paths, o.stop.target_met));
+    result_dict(py, info, o.tables, ("target", o.stop.target), stop)
 }
 
 /// Waits on a run in the background with the GIL released, checking for
@@ -495,8 +503,7 @@ fn run<'py>(
                 let secs = started.elapsed().as_secs_f64();
                 report::flow_summary(&plan, &tables, &work, threads, secs)
             });
-            let out = result_dict(py, info, tables)?;
-            out.set_item("work", table_dict(py, work)?)?;
+            let out = result_dict(py, info, tables, ("work", work), None)?;
             out.set_item("summary", text)?;
             Ok(out)
         }
