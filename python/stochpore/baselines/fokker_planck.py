@@ -50,8 +50,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._scene import Scene
-from .errors import SceneError
+from .._scene import Scene, as_scene
+from ..errors import SceneError
 
 
 def _loading(d: dict) -> Callable[[float], float]:
@@ -91,8 +91,6 @@ class QuasiStaticPore:
     @classmethod
     def from_scene(cls, scene: Scene | str | os.PathLike[str]) -> QuasiStaticPore:
         """The model of a scene (Y must be 0 and the noise constant)."""
-        from ._run import as_scene
-
         sc = as_scene(scene)
         d = sc.to_dict()
         mat = sc.plan()["material"]
