@@ -1,6 +1,10 @@
 //! stochpore-core: stochastic pore-collapse ensembles.
 //!
-//! Scene (TOML) -> [`scene::plan::Plan`] -> [`ensemble::run`] -> [`ensemble::Tables`].
+//! scene (TOML) -> validate -> plan (an [`ensemble::Job`]) -> (model, scheme,
+//! Brownian path) -> runner -> accumulators -> [`ensemble::Tables`].
+//! Every model implements [`models::Model`]; every scheme in [`solvers`] is
+//! written once against it. A new model goes under `models/` with a sampler
+//! in `ensemble/` and its scene front; a new scheme is one file in `solvers/`.
 //! Units are SI throughout: Pa, m, s, K, kg.
 //!
 //! Layers, low to high; a module imports only from layers below it
