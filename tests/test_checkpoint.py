@@ -92,6 +92,20 @@ def test_ctrl_c_keeps_the_last_checkpoint_and_resume_completes_it(tmp_path) -> N
     assert_same_result(resumed, run(sc, paths=total, seed=2))
 
 
+def test_a_flow_run_checkpointed_and_resumed_equals_one_run(tmp_path) -> None:
+    # j2-creep at 192 paths (3 leaves), resumed to 384: the same tables, work
+    # windows included, as one 384-path run, bitwise.
+    ck = tmp_path / "flow.ck"
+    first = run("j2-creep", paths=192, seed=4, checkpoint=ck)
+    assert first.stop["paths"] == 192
+    resumed = run("j2-creep", paths=384, seed=4, checkpoint=ck, resume=True)
+    one = run("j2-creep", paths=384, seed=4)
+    assert_same_result(resumed, one)
+    assert_bitwise(resumed.work, one.work)
+    assert one.work.height > 0
+    assert not resumed.moments["mean"].equals(first.moments["mean"])
+
+
 def test_mismatched_checkpoints_are_refused(tmp_path) -> None:
     sc = small_scene()
     ck = tmp_path / "run.ck"
@@ -106,8 +120,10 @@ def test_mismatched_checkpoints_are_refused(tmp_path) -> None:
         run(sc, paths=1024, seed=1, checkpoint=tmp_path / "none.ck", resume=True)
     with pytest.raises(FileNotFoundError, match="no directory"):
         run(sc, paths=64, checkpoint=tmp_path / "missing" / "run.ck")
-    with pytest.raises(stochpore.SceneError, match="flow. scenes do not checkpoint"):
-        run("j2-creep", paths=64, checkpoint=ck)
+    flow_ck = tmp_path / "flow.ck"
+    run("j2-creep", paths=192, checkpoint=flow_ck)
+    with pytest.raises(stochpore.SceneError, match="another scene"):
+        run(sc, paths=1024, seed=1, checkpoint=flow_ck, resume=True)
     with pytest.raises(stochpore.SceneError, match="resume = True"):
         run(sc, paths=1024, resume=True)
     with pytest.raises(stochpore.SceneError, match="checkpoint_every = -1"):

@@ -69,13 +69,22 @@ def test_target_sem_stops_where_a_local_run_stops(client) -> None:
     assert_bitwise(dist.target, ref.target)
 
 
+def test_flow_scenes_are_bitwise_a_local_run(client) -> None:
+    # The flow rule on the same runner: work windows and the yield event too.
+    for name, paths in (("j2-creep", 600), ("dp-triaxial", 200)):
+        sc = stochpore.Scene.load(name)
+        dist = stochpore.distributed.run(sc, client, paths=paths, seed=3, chunk=128)
+        ref = local(sc, paths=paths, seed=3)
+        assert dist.plan["tasks"] > 1
+        assert_same_result(dist, ref)
+        assert_bitwise(dist.work, ref.work)
+
+
 def test_bad_task_size_threads_and_client(client) -> None:
     with pytest.raises(stochpore.SceneError, match="chunk = 0"):
         stochpore.distributed.run(small_scene(), client, paths=64, chunk=0)
     with pytest.raises(stochpore.SceneError, match="threads = 0"):
         stochpore.distributed.run(small_scene(), client, paths=64, threads=0)
-    with pytest.raises(stochpore.SceneError, match='model = "flow"'):
-        stochpore.distributed.run("j2-creep", client, paths=64)
     with pytest.raises(TypeError, match="tcp://10.0.0.5:8786"):
         stochpore.distributed.run(small_scene(), object(), paths=64)  # type: ignore[arg-type]
 

@@ -8,6 +8,7 @@ use crate::run::Job;
 use clap::Args;
 use std::time::Instant;
 use stochpore_core::ensemble::Control;
+use stochpore_core::ensemble::Job as _;
 use stochpore_core::error::{Error, Result};
 use stochpore_core::scene::AnyScene;
 
@@ -63,12 +64,7 @@ pub fn bench(a: BenchArgs) -> Result<()> {
         for _ in 0..a.repeat {
             let started = Instant::now();
             let control = Control::default();
-            match &job {
-                Job::Pore(p) => stochpore_core::ensemble::run(p, threads, &control).map(drop)?,
-                Job::Flow(p) => {
-                    stochpore_core::flow::sampler::run(p, threads, &control).map(drop)?
-                }
-            }
+            stochpore_core::ensemble::run(&job, threads, &control).map(drop)?;
             best = best.min(started.elapsed().as_secs_f64());
         }
         println!(

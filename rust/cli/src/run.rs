@@ -8,12 +8,12 @@ use crate::write;
 use clap::Args;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
+use stochpore_core::ensemble::Job as _;
 use stochpore_core::ensemble::monitor::{RunHandle, run_job_polled};
 use stochpore_core::ensemble::{Table, Tables, checkpoint};
 use stochpore_core::error::{Error, Result};
-use stochpore_core::flow::plan::FlowPlan;
+use stochpore_core::report;
 use stochpore_core::scene::AnyScene;
-use stochpore_core::{Overrides, Plan, report};
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
@@ -44,65 +44,14 @@ pub struct RunArgs {
     pub resume: bool,
 }
 
-/// A planned run of either model.
-// One lives per run: boxing the larger plan would buy nothing.
-#[allow(clippy::large_enum_variant)]
-pub enum Job {
-    Pore(Plan),
-    Flow(FlowPlan),
-}
+/// A planned run of either model: the core's.
+pub use stochpore_core::scene::any_plan::AnyPlan as Job;
 
-impl Job {
-    pub fn new(scene: &AnyScene, o: &Overrides) -> Result<Job> {
-        Ok(match scene {
-            AnyScene::Pore(s) => Job::Pore(Plan::new(s, o)?),
-            AnyScene::Flow(f) => Job::Flow(FlowPlan::new(f, o)?),
-        })
-    }
-
-    pub fn check_runnable(&self) -> Result<()> {
-        match self {
-            Job::Pore(p) => p.check_runnable(),
-            Job::Flow(p) => p.check_runnable(),
-        }
-    }
-
-    pub fn paths(&self) -> u64 {
-        match self {
-            Job::Pore(p) => p.paths,
-            Job::Flow(p) => p.paths,
-        }
-    }
-
-    /// Fixed steps per path (adaptive pore runs count theirs in the tables).
-    pub fn steps(&self) -> f64 {
-        match self {
-            Job::Pore(p) => (if p.richardson { 3 } else { 1 } * p.grid.total_steps) as f64,
-            Job::Flow(p) => p.total_steps as f64,
-        }
-    }
-
-    pub fn warnings(&self) -> &[String] {
-        match self {
-            Job::Pore(p) => &p.warnings,
-            Job::Flow(p) => &p.warnings,
-        }
-    }
-
-    pub fn info(&self, threads: usize) -> serde_json::Value {
-        match self {
-            Job::Pore(p) => serde_json::to_value(p.info(threads)),
-            Job::Flow(p) => serde_json::to_value(p.info(threads)),
-        }
-        .unwrap_or_default()
-    }
-
-    /// The plan as `check` prints it.
-    pub fn describe(&self, threads: usize) -> String {
-        match self {
-            Job::Pore(p) => report::describe(p, &p.info(threads)),
-            Job::Flow(p) => report::describe_flow(&p.info(threads)),
-        }
+/// The plan as `check` prints it.
+pub fn describe(job: &Job, threads: usize) -> String {
+    match job {
+        Job::Pore(p) => report::describe(p, &p.info(threads)),
+        Job::Flow(p) => report::describe_flow(&p.info(threads)),
     }
 }
 
@@ -110,7 +59,7 @@ impl Job {
 /// digest `run` prints without --out.
 struct Done {
     tables: Tables,
-    extra: (&'static str, Table),
+    target: Table,
     summary: String,
 }
 
@@ -133,64 +82,38 @@ pub fn run(a: RunArgs, interrupted: &mut dyn FnMut() -> bool) -> Result<()> {
         write::format_of(p)?;
     }
     let scene = AnyScene::load(&a.ens.scene)?;
-    if let (AnyScene::Flow(_), Some(c)) = (&scene, &a.checkpoint) {
-        return Err(Error::invalid(
-            "--checkpoint",
-            c.display(),
-            "model = \"flow\" scenes do not checkpoint yet",
-        ));
-    }
     let job = Job::new(&scene, &a.ens.overrides())?;
     job.check_runnable()?;
     let threads = a.ens.threads();
-    let info = job.info(threads);
+    let info = job.info_json(threads);
     if !a.quiet {
         for w in job.warnings() {
             eprintln!("stochpore: warning: {w}");
         }
     }
     let started = Instant::now();
-    let progress = !a.quiet;
-    let done = match job {
-        Job::Pore(plan) => {
-            let opts = a.checkpoint.clone().map(|path| checkpoint::Options {
-                path,
-                every: Duration::from_secs_f64(a.checkpoint_every),
-                resume: a.resume,
-            });
-            let job_plan = plan.clone();
-            let o = run_job_polled(
-                plan.paths,
-                move |c| checkpoint::run(&job_plan, threads, c, opts.as_ref()),
-                progress,
-                poll(interrupted),
-            )?;
-            let secs = started.elapsed().as_secs_f64();
-            let mut summary = report::summary(&a.ens.scene, &plan, &o.tables, threads, secs);
-            summary.push_str(&report::stop_line(&o.stop));
-            Done {
-                tables: o.tables,
-                extra: ("target", o.stop.target),
-                summary,
-            }
-        }
-        Job::Flow(plan) => {
-            let job_plan = plan.clone();
-            let tables = run_job_polled(
-                plan.paths,
-                move |c| stochpore_core::flow::sampler::run(&job_plan, threads, c),
-                progress,
-                poll(interrupted),
-            )?;
-            let secs = started.elapsed().as_secs_f64();
-            let (tables, work) = stochpore_core::flow::sampler::finish(&plan, tables);
-            let summary = report::flow_summary(&plan, &tables, &work, threads, secs);
-            Done {
-                tables,
-                extra: ("work", work),
-                summary,
-            }
-        }
+    let opts = a.checkpoint.clone().map(|path| checkpoint::Options {
+        path,
+        every: Duration::from_secs_f64(a.checkpoint_every),
+        resume: a.resume,
+    });
+    let job_plan = job.clone();
+    let o = run_job_polled(
+        job.paths(),
+        move |c| checkpoint::run(&job_plan, threads, c, opts.as_ref()),
+        !a.quiet,
+        poll(interrupted),
+    )?;
+    let secs = started.elapsed().as_secs_f64();
+    let mut summary = match &job {
+        Job::Pore(plan) => report::summary(&a.ens.scene, plan, &o.tables, threads, secs),
+        Job::Flow(plan) => report::flow_summary(plan, &o.tables, &o.tables.work, threads, secs),
+    };
+    summary.push_str(&report::stop_line(&o.stop));
+    let done = Done {
+        tables: o.tables,
+        target: o.stop.target,
+        summary,
     };
     match &a.out {
         Some(p) => {
@@ -204,7 +127,8 @@ pub fn run(a: RunArgs, interrupted: &mut dyn FnMut() -> bool) -> Result<()> {
                         ("paths", &t.paths),
                         ("histograms", &t.histograms),
                         ("profiles", &t.profiles),
-                        (done.extra.0, &done.extra.1),
+                        ("work", &t.work),
+                        ("target", &done.target),
                     ],
                     always: 5,
                 },

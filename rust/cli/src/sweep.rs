@@ -9,6 +9,7 @@ use crate::write;
 use clap::Args;
 use serde_json::Value;
 use std::path::PathBuf;
+use stochpore_core::ensemble::Job as _;
 use stochpore_core::ensemble::monitor::run_polled;
 use stochpore_core::ensemble::{Column, ColumnData, Table};
 use stochpore_core::error::{Error, Result};
@@ -36,13 +37,8 @@ pub fn sweep(a: SweepArgs, interrupted: &mut dyn FnMut() -> bool) -> Result<()> 
     if let Some(p) = &a.out {
         write::format_of(p)?;
     }
-    let AnyScene::Pore(base) = AnyScene::load(&a.ens.scene)? else {
-        return Err(Error::invalid(
-            "sweep",
-            &a.ens.scene,
-            "model = \"flow\" scenes cannot be swept yet (pore scenes only)",
-        ));
-    };
+    let base = AnyScene::load(&a.ens.scene)?;
+    let flow = matches!(base, AnyScene::Flow(_));
     let axes = a
         .set
         .iter()
@@ -53,11 +49,16 @@ pub fn sweep(a: SweepArgs, interrupted: &mut dyn FnMut() -> bool) -> Result<()> 
     // Every point is checked before any runs: a bad value fails fast.
     let mut plans = Vec::new();
     for (point, doc) in expand(&base, &axes)? {
-        let scene = stochpore_core::scene::parse::from_deserializer(doc)?;
-        stochpore_core::scene::validate::validate(&scene)?;
-        let Job::Pore(plan) = Job::new(&AnyScene::Pore(scene), &a.ens.overrides())? else {
-            unreachable!("a pore scene plans as a pore job")
+        let scene = if flow {
+            let scene = stochpore_core::flow::scene::FlowScene::from_deserializer(doc)?;
+            stochpore_core::flow::validate::resolve(&scene)?;
+            AnyScene::Flow(scene)
+        } else {
+            let scene = stochpore_core::scene::parse::from_deserializer(doc)?;
+            stochpore_core::scene::validate::validate(&scene)?;
+            AnyScene::Pore(scene)
         };
+        let plan = Job::new(&scene, &a.ens.overrides())?;
         plan.check_runnable()?;
         plans.push((point, plan));
     }

@@ -9,17 +9,18 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
+use stochpore_core::ensemble::Job as _;
 use stochpore_core::ensemble::accum::{CellSetup, ChunkAcc, FORMAT_VERSION, Kind, decode, encode};
 use stochpore_core::ensemble::checkpoint;
 use stochpore_core::ensemble::monitor::{RunHandle, run_job_polled};
 use stochpore_core::ensemble::{ColumnData, Control, Table};
-use stochpore_core::flow::plan::FlowPlan;
 use stochpore_core::flow::scene::FlowScene;
 use stochpore_core::scene::AnyScene;
+use stochpore_core::scene::any_plan::AnyPlan as Job;
 use stochpore_core::scene::builtin::{BUILTIN_SCENES, builtin_toml};
 use stochpore_core::scene::material::builtin_materials;
 use stochpore_core::sweep::Axis;
-use stochpore_core::{Error, Overrides, Plan, Scene, report};
+use stochpore_core::{Error, Overrides, Scene, report};
 
 mod convert;
 mod errors;
@@ -33,21 +34,12 @@ struct NativeScene {
     inner: AnyScene,
 }
 
-/// The planned run of a scene, by model.
-// One lives per run: boxing the larger plan would buy nothing.
-#[allow(clippy::large_enum_variant)]
-enum Job {
-    Pore(Plan),
-    Flow(FlowPlan),
-}
-
-impl Job {
-    fn info<'py>(&self, py: Python<'py>, threads: usize) -> Res<Bound<'py, PyAny>> {
-        Ok(match self {
-            Job::Pore(p) => pythonize::pythonize(py, &p.info(threads))?,
-            Job::Flow(p) => pythonize::pythonize(py, &p.info(threads))?,
-        })
-    }
+/// The plan's summary dict.
+fn info<'py>(py: Python<'py>, job: &Job, threads: usize) -> Res<Bound<'py, PyAny>> {
+    Ok(match job {
+        Job::Pore(p) => pythonize::pythonize(py, &p.info(threads))?,
+        Job::Flow(p) => pythonize::pythonize(py, &p.info(threads))?,
+    })
 }
 
 fn threads_arg(threads: Option<usize>) -> Res<usize> {
@@ -62,26 +54,15 @@ fn threads_arg(threads: Option<usize>) -> Res<usize> {
 
 impl NativeScene {
     fn job(&self, paths: Option<u64>, seed: Option<u64>, chunk: Option<u64>) -> Res<Job> {
-        let o = Overrides { paths, seed, chunk };
-        Ok(match &self.inner {
-            AnyScene::Pore(s) => Job::Pore(Plan::new(s, &o)?),
-            AnyScene::Flow(f) => Job::Flow(FlowPlan::new(f, &o)?),
-        })
+        Ok(Job::new(&self.inner, &Overrides { paths, seed, chunk })?)
     }
 
-    /// The runnable plan of a pore scene: checkpoints and ranges of paths
-    /// (`stochpore.distributed`) take the pore plan for now.
-    fn pore_plan(&self, what: &str, p: Option<u64>, s: Option<u64>, c: Option<u64>) -> Res<Plan> {
-        match self.job(p, s, c)? {
-            Job::Pore(plan) => {
-                plan.check_runnable()?;
-                Ok(plan)
-            }
-            Job::Flow(_) => Err(SceneError::new_err(format!(
-                "model = \"flow\" scenes do not {what} yet (pore scenes only)"
-            ))
-            .into()),
-        }
+    /// The runnable plan: checkpoints and the ranges of paths of
+    /// `stochpore.distributed` take either model's.
+    fn runnable(&self, p: Option<u64>, s: Option<u64>, c: Option<u64>) -> Res<Job> {
+        let job = self.job(p, s, c)?;
+        job.check_runnable()?;
+        Ok(job)
     }
 }
 
@@ -155,7 +136,7 @@ impl NativeScene {
         chunk: Option<u64>,
     ) -> Res<Bound<'py, PyAny>> {
         let threads = threads_arg(threads)?;
-        self.job(paths, seed, chunk)?.info(py, threads)
+        info(py, &self.job(paths, seed, chunk)?, threads)
     }
 
     /// The plan in words, as `stochpore check` prints it.
@@ -191,45 +172,33 @@ fn table_dict<'py>(py: Python<'py>, t: Table) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-/// The result dict of a run: the plan and the tables (columns each), the
-/// model's extra table ("target" of a pore run, "work" of a flow run) and, for
-/// a pore run, "stop": how it ended.
-fn result_dict<'py>(
+/// The result dict of a run of either model: the plan, the tables (columns
+/// each; "work" holds a flow run's work windows, "target" the checked cells
+/// of a run with a target) and "stop": how it ended.
+fn outcome_dict<'py>(
     py: Python<'py>,
     info: Bound<'py, PyAny>,
-    t: stochpore_core::ensemble::Tables,
-    extra: (&str, Table),
-    stop: Option<(u64, Option<bool>)>,
+    o: stochpore_core::ensemble::Outcome,
 ) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
     out.set_item("plan", info)?;
+    let t = o.tables;
     for (name, table) in [
         ("moments", t.moments),
         ("events", t.events),
         ("paths", t.paths),
         ("histograms", t.histograms),
         ("profiles", t.profiles),
-        extra,
+        ("work", t.work),
+        ("target", o.stop.target),
     ] {
         out.set_item(name, table_dict(py, table)?)?;
     }
-    if let Some((paths, target_met)) = stop {
-        let d = PyDict::new(py);
-        d.set_item("paths", paths)?;
-        d.set_item("target_met", target_met)?;
-        out.set_item("stop", d)?;
-    }
+    let d = PyDict::new(py);
+    d.set_item("paths", o.stop.paths)?;
+    d.set_item("target_met", o.stop.target_met)?;
+    out.set_item("stop", d)?;
     Ok(out)
-}
-
-/// A pore run's result dict.
-fn pore_result_dict<'py>(
-    py: Python<'py>,
-    info: Bound<'py, PyAny>,
-    o: stochpore_core::ensemble::Outcome,
-) -> PyResult<Bound<'py, PyDict>> {
-    let stop = Some((o.stop.paths, o.stop.target_met));
-    result_dict(py, info, o.tables, ("target", o.stop.target), stop)
 }
 
 /// Waits on a run in the background with the GIL released, checking for
@@ -252,7 +221,7 @@ fn wait_polled<T: Send + 'static>(
 /// Run a scene of either model; returns {"plan": dict, and "moments",
 /// "events", "paths", "histograms", "profiles": columns}, plus for a pore scene
 /// "stop" ({"paths", "target_met"}) and "target", for a flow scene "work".
-/// With `checkpoint` (pore scenes), the accumulators are saved there at least
+/// With `checkpoint`, the accumulators are saved there at least
 /// `checkpoint_every` seconds apart and at the end; `resume` continues from
 /// that file. With `summary` (the scene's name), "summary" holds the digest
 /// `stochpore run` prints.
@@ -286,53 +255,33 @@ fn run<'py>(
         )
         .into());
     }
-    let job = scene.job(paths, seed, chunk)?;
-    let info = job.info(py, threads)?;
+    let job = scene.runnable(paths, seed, chunk)?;
+    let info = info(py, &job, threads)?;
     let started = Instant::now();
-    match job {
-        Job::Pore(plan) => {
-            plan.check_runnable()?;
-            let opts = checkpoint.map(|path| checkpoint::Options {
-                path,
-                every: Duration::from_secs_f64(checkpoint_every),
-                resume,
-            });
-            let job_plan = plan.clone();
-            let o = wait_polled(py, plan.paths, progress, move |c| {
-                checkpoint::run(&job_plan, threads, c, opts.as_ref())
-            })?;
-            let text = summary.map(|name| {
-                let secs = started.elapsed().as_secs_f64();
-                report::summary(name, &plan, &o.tables, threads, secs) + &report::stop_line(&o.stop)
-            });
-            let out = pore_result_dict(py, info, o)?;
-            out.set_item("summary", text)?;
-            Ok(out)
-        }
-        Job::Flow(plan) => {
-            if let Some(c) = checkpoint {
-                return Err(SceneError::new_err(format!(
-                    "checkpoint = {}: model = \"flow\" scenes do not checkpoint yet; run them \
-                     without checkpoint/resume",
-                    c.display()
-                ))
-                .into());
+    let opts = checkpoint.map(|path| checkpoint::Options {
+        path,
+        every: Duration::from_secs_f64(checkpoint_every),
+        resume,
+    });
+    let job_plan = job.clone();
+    let o = wait_polled(py, job.paths(), progress, move |c| {
+        checkpoint::run(&job_plan, threads, c, opts.as_ref())
+    })?;
+    let text = summary.map(|name| {
+        let secs = started.elapsed().as_secs_f64();
+        match &job {
+            Job::Pore(plan) => {
+                report::summary(name, plan, &o.tables, threads, secs) + &report::stop_line(&o.stop)
             }
-            plan.check_runnable()?;
-            let job_plan = plan.clone();
-            let tables = wait_polled(py, plan.paths, progress, move |c| {
-                stochpore_core::flow::sampler::run(&job_plan, threads, c)
-            })?;
-            let (tables, work) = stochpore_core::flow::sampler::finish(&plan, tables);
-            let text = summary.map(|_| {
-                let secs = started.elapsed().as_secs_f64();
-                report::flow_summary(&plan, &tables, &work, threads, secs)
-            });
-            let out = result_dict(py, info, tables, ("work", work), None)?;
-            out.set_item("summary", text)?;
-            Ok(out)
+            Job::Flow(plan) => {
+                report::flow_summary(plan, &o.tables, &o.tables.work, threads, secs)
+                    + &report::stop_line(&o.stop)
+            }
         }
-    }
+    });
+    let out = outcome_dict(py, info, o)?;
+    out.set_item("summary", text)?;
+    Ok(out)
 }
 
 /// The pilot setup of a run (quantile references, histogram ranges) as
@@ -346,19 +295,19 @@ fn pilot<'py>(
     seed: Option<u64>,
     chunk: Option<u64>,
 ) -> Res<Bound<'py, PyBytes>> {
-    let plan = scene.pore_plan("run distributed", paths, seed, chunk)?;
+    let plan = scene.runnable(paths, seed, chunk)?;
     let setup = py.detach(|| stochpore_core::ensemble::pilot_setup(&plan, &Control::default()))?;
     let fp = checkpoint::fingerprint(&plan);
     Ok(PyBytes::new(py, &encode(Kind::Setup, fp, &setup)))
 }
 
-fn setup_of(plan: &Plan, bytes: &[u8]) -> Res<CellSetup> {
+fn setup_of(plan: &Job, bytes: &[u8]) -> Res<CellSetup> {
     let (fp, setup): (u64, CellSetup) = decode(bytes, Kind::Setup, "setup")?;
     check_fp(plan, fp, "setup")?;
     Ok(setup)
 }
 
-fn check_fp(plan: &Plan, fp: u64, what: &str) -> Res<()> {
+fn check_fp(plan: &Job, fp: u64, what: &str) -> Res<()> {
     let want = checkpoint::fingerprint(plan);
     if fp == want {
         Ok(())
@@ -387,7 +336,7 @@ fn run_range<'py>(
     threads: Option<usize>,
 ) -> Res<Bound<'py, PyBytes>> {
     let threads = threads_arg(threads)?;
-    let plan = scene.pore_plan("run distributed", paths, seed, chunk)?;
+    let plan = scene.runnable(paths, seed, chunk)?;
     let setup = setup_of(&plan, setup)?;
     let fp = checkpoint::fingerprint(&plan);
     let bytes = py.detach(|| {
@@ -417,7 +366,7 @@ fn merge<'py>(
     seed: Option<u64>,
     chunk: Option<u64>,
 ) -> Res<Bound<'py, PyDict>> {
-    let plan = scene.pore_plan("run distributed", paths, seed, chunk)?;
+    let plan = scene.runnable(paths, seed, chunk)?;
     let setup = setup_of(&plan, setup)?;
     let mut accs = Vec::with_capacity(chunks.len());
     for (i, b) in chunks.iter().enumerate() {
@@ -426,9 +375,9 @@ fn merge<'py>(
         check_fp(&plan, fp, &what)?;
         accs.push(acc);
     }
-    let info = pythonize::pythonize(py, &plan.info(1))?;
+    let info = info(py, &plan, 1)?;
     let o = py.detach(|| stochpore_core::ensemble::merge_chunks(&plan, setup, accs))?;
-    Ok(pore_result_dict(py, info, o)?)
+    Ok(outcome_dict(py, info, o)?)
 }
 
 /// {"paths": paths held, "fingerprint": hex, "format_version": int} of a checkpoint file.
@@ -446,14 +395,7 @@ fn checkpoint_info<'py>(py: Python<'py>, path: PathBuf) -> Res<Bound<'py, PyDict
 #[pyfunction]
 #[pyo3(signature = (scene, seed = None))]
 fn fingerprint(scene: &NativeScene, seed: Option<u64>) -> Res<String> {
-    let plan = match scene.job(None, seed, None)? {
-        Job::Pore(plan) => plan,
-        Job::Flow(_) => {
-            return Err(
-                SceneError::new_err("model = \"flow\" scenes do not checkpoint yet").into(),
-            );
-        }
-    };
+    let plan = scene.job(None, seed, None)?;
     Ok(format!("{:016x}", checkpoint::fingerprint(&plan)))
 }
 

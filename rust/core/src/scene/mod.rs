@@ -1,6 +1,7 @@
 //! Scenes: the TOML schema, its parsing and validation, the built-ins, and the
 //! plan that compiles a scene into the model variant and step grid it needs.
 
+pub mod any_plan;
 pub mod builtin;
 pub mod material;
 pub mod parse;
