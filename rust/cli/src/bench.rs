@@ -48,16 +48,19 @@ pub fn bench(a: BenchArgs) -> Result<()> {
         None => vec![1],
     };
     let path_steps = job.paths() as f64 * job.steps();
-    println!(
+    outln!(
         "{}: {} paths x {} steps, best of {}",
         a.ens.scene,
         job.paths(),
         job.steps(),
         a.repeat
     );
-    println!(
+    outln!(
         "{:>8} {:>12} {:>18} {:>16}",
-        "threads", "wall (s)", "ns per path-step", "path-steps/s"
+        "threads",
+        "wall (s)",
+        "ns per path-step",
+        "path-steps/s"
     );
     for threads in counts {
         let mut best = f64::INFINITY;
@@ -67,7 +70,7 @@ pub fn bench(a: BenchArgs) -> Result<()> {
             stochpore_core::ensemble::run(&job, threads, &control).map(drop)?;
             best = best.min(started.elapsed().as_secs_f64());
         }
-        println!(
+        outln!(
             "{threads:>8} {best:>12.4} {:>18.2} {:>16.4e}",
             best * 1e9 / path_steps.max(1.0),
             path_steps / best

@@ -20,9 +20,9 @@ pub fn check(a: CheckArgs) -> Result<()> {
     let threads = a.ens.threads();
     if a.json {
         let text = serde_json::to_string_pretty(&job.info_json(threads)).unwrap_or_default();
-        println!("{text}");
+        outln!("{text}");
     } else {
-        print!("{}", describe(&job, threads));
+        out!("{}", describe(&job, threads));
     }
     Ok(())
 }

@@ -3,6 +3,23 @@
 //! summaries, the materials table) is the core's `report`, which the Python
 //! package's console script prints too.
 
+/// `print!` that stops quietly when stdout is closed (`stochpore sweep ... |
+/// head`): a broken pipe is not an error of the run.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stdout(), $($t)*);
+    }};
+}
+
+/// `println!` the same way.
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
 pub mod args;
 pub mod bench;
 pub mod check;

@@ -140,7 +140,7 @@ pub fn run(a: RunArgs, interrupted: &mut dyn FnMut() -> bool) -> Result<()> {
                 }
             }
         }
-        None if !a.quiet => print!("{}", done.summary),
+        None if !a.quiet => out!("{}", done.summary),
         None => {}
     }
     Ok(())

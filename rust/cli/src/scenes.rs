@@ -14,15 +14,15 @@ pub fn scenes(action: Option<ScenesAction>) -> Result<()> {
     match action {
         None => {
             for s in BUILTIN_SCENES {
-                println!("{:<12} {}", s.name, s.summary);
+                outln!("{:<12} {}", s.name, s.summary);
             }
         }
-        Some(ScenesAction::Show { name }) => print!("{}", builtin_toml(&name)?),
+        Some(ScenesAction::Show { name }) => out!("{}", builtin_toml(&name)?),
     }
     Ok(())
 }
 
 pub fn materials() -> Result<()> {
-    print!("{}", stochpore_core::report::materials_table());
+    out!("{}", stochpore_core::report::materials_table());
     Ok(())
 }

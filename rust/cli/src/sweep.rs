@@ -95,7 +95,7 @@ pub fn sweep(a: SweepArgs, interrupted: &mut dyn FnMut() -> bool) -> Result<()> 
                 eprintln!("wrote {} ({} rows)", p.display(), all.rows());
             }
         }
-        None => print!("{}", write::csv_text(&all)),
+        None => out!("{}", write::csv_text(&all)),
     }
     Ok(())
 }
