@@ -72,7 +72,7 @@ def test_target_sem_stops_where_a_local_run_stops(client) -> None:
 def test_flow_scenes_are_bitwise_a_local_run(client) -> None:
     # The flow rule on the same runner: work windows and the yield event too.
     for name, paths in (("j2-creep", 600), ("dp-triaxial", 200)):
-        sc = stochpore.Scene.load(name)
+        sc = stochpore.Scene.builtin(name)
         dist = stochpore.distributed.run(sc, client, paths=paths, seed=3, chunk=128)
         ref = local(sc, paths=paths, seed=3)
         assert dist.plan["tasks"] > 1
