@@ -134,21 +134,6 @@ pub trait Scheme<M: Model<R>, R: Real = f64>: SchemeInfo {
         }
     }
 
-    /// The step given the space-time integral too.
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn step_area(
-        model: &M,
-        s: M::State,
-        t: f64,
-        h: f64,
-        dw: M::Dw,
-        dz: R,
-        load: Linear,
-    ) -> M::State {
-        Self::step_pair(model, s, t, h, dw, dz, load).0
-    }
-
     /// The step without Delta Z: at its conditional mean h dw / 2 (a weakly
     /// consistent, strong order 1 use where a scheme needs it).
     #[inline(always)]
@@ -156,6 +141,6 @@ pub trait Scheme<M: Model<R>, R: Real = f64>: SchemeInfo {
     where
         M: Model<R, Dw = R>,
     {
-        Self::step_area(model, s, t, h, dw, dw * R::splat(0.5 * h), load)
+        Self::step_pair(model, s, t, h, dw, dw * R::splat(0.5 * h), load).0
     }
 }
