@@ -150,25 +150,38 @@ pub struct FlowPlanInfo {
     pub warnings: Vec<String>,
 }
 
+const NO_NOISE: &str = "the scene has no noise: ";
+
+fn no_noise(paths_requested: u64) -> String {
+    format!("{NO_NOISE}one deterministic path stands for the {paths_requested} requested")
+}
+
+/// Run-time overrides, checked here where they are applied (the scene's own
+/// values passed validation).
+fn apply(scene: &mut FlowScene, ov: &Overrides) -> Result<()> {
+    if let Some(p) = ov.paths {
+        scene.ensemble.paths = p;
+    }
+    if let Some(s) = ov.seed {
+        scene.ensemble.seed = s;
+    }
+    if let Some(c) = ov.chunk {
+        scene.ensemble.chunk = c;
+    }
+    if scene.ensemble.paths == 0 {
+        return Err(Error::invalid("paths", 0, "must be >= 1"));
+    }
+    if scene.ensemble.chunk == 0 {
+        return Err(Error::invalid("chunk", 0, "must be >= 1"));
+    }
+    Ok(())
+}
+
 impl FlowPlan {
     pub fn new(scene: &FlowScene, ov: &Overrides) -> Result<FlowPlan> {
         let model = resolve(scene)?;
         let mut scene = scene.clone();
-        if let Some(p) = ov.paths {
-            scene.ensemble.paths = p;
-        }
-        if let Some(s) = ov.seed {
-            scene.ensemble.seed = s;
-        }
-        if let Some(c) = ov.chunk {
-            scene.ensemble.chunk = c;
-        }
-        if scene.ensemble.paths == 0 {
-            return Err(Error::invalid("paths", 0, "must be >= 1"));
-        }
-        if scene.ensemble.chunk == 0 {
-            return Err(Error::invalid("chunk", 0, "must be >= 1"));
-        }
+        apply(&mut scene, ov)?;
         let times = scene.output.times.resolve(scene.output.t_end);
         let last = times[times.len() - 1];
         let tol = 1e-12 * last.max(f64::MIN_POSITIVE);
@@ -299,11 +312,9 @@ impl FlowPlan {
             warnings.push(format!("solver.dt = {dt:e} {r}; `run` refuses this scene"));
         }
         if !stochastic && paths_requested > 1 {
-            warnings.push(format!(
-                "the scene has no noise: one deterministic path stands for the {paths_requested} requested"
-            ));
+            warnings.push(no_noise(paths_requested));
         }
-        let plan = FlowPlan {
+        Ok(FlowPlan {
             record_initial: times[0] == 0.0,
             scene,
             model,
@@ -325,10 +336,25 @@ impl FlowPlan {
             warnings,
             refusal,
         }
-        .with_seed();
-        // Resolved here so that `check` reports bad target times too.
-        plan.target()?;
-        Ok(plan)
+        .with_seed())
+    }
+
+    /// The plan under other run-time overrides, without planning again:
+    /// they change only the ensemble's paths, seed and chunk.
+    pub fn overridden(mut self, ov: &Overrides) -> Result<FlowPlan> {
+        apply(&mut self.scene, ov)?;
+        self.paths_requested = self.scene.ensemble.paths;
+        self.paths = if self.model.noise.is_some() {
+            self.paths_requested
+        } else {
+            1
+        };
+        self.chunk = self.scene.ensemble.chunk.div_ceil(LEAF) * LEAF;
+        self.warnings.retain(|w| !w.starts_with(NO_NOISE));
+        if self.model.noise.is_none() && self.paths_requested > 1 {
+            self.warnings.push(no_noise(self.paths_requested));
+        }
+        Ok(self.with_seed())
     }
 
     fn with_seed(mut self) -> Self {

@@ -309,6 +309,12 @@ impl FlowScene {
         Ok(s)
     }
 
+    /// Validate and plan the scene: a run takes this plan (with
+    /// `FlowPlan::overridden` for run-time overrides) instead of planning again.
+    pub fn check_plan(&self) -> crate::Result<super::plan::FlowPlan> {
+        super::plan::FlowPlan::new(self, &crate::sections::Overrides::default())
+    }
+
     /// Deserialize (not validate) from any serde source, naming the key path.
     pub fn from_deserializer<'de, D>(de: D) -> crate::Result<FlowScene>
     where

@@ -25,7 +25,33 @@ impl Scene {
     /// Every value check, and whether some model variant can run the scene's
     /// physics (the plan's choice refuses what no variant models).
     pub fn check(&self) -> Result<()> {
-        plan::Plan::new(self, &plan::Overrides::default()).map(|_| ())
+        self.check_plan().map(|_| ())
+    }
+
+    /// As `check`, returning the plan it built: a run takes it (with
+    /// `Plan::overridden` for run-time overrides) instead of planning again.
+    pub fn check_plan(&self) -> Result<plan::Plan> {
+        plan::Plan::compile(self.clone())
+    }
+
+    /// Parse and validate TOML text, with the plan the check built.
+    pub fn from_toml_planned(text: &str, origin: &str) -> Result<(Scene, plan::Plan)> {
+        let s = parse::from_toml(text, origin)?;
+        let p = s.check_plan()?;
+        Ok((s, p))
+    }
+
+    /// As `load`, with the plan the check built: loading and running plan
+    /// the scene once.
+    pub fn load_planned(spec: &str) -> Result<(Scene, plan::Plan)> {
+        match file_text(spec)? {
+            Some(text) => Scene::from_toml_planned(&text, spec),
+            None => {
+                let s = builtin::builtin(spec)?;
+                let p = s.check_plan()?;
+                Ok((s, p))
+            }
+        }
     }
 
     /// Read a scene file, or a built-in scene when `spec` is not an existing path.

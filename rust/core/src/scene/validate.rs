@@ -1,5 +1,7 @@
 //! Value checks on a parsed scene. Each failure names the key and the value.
 
+pub mod planned;
+
 use super::schema::{Loading, Material, Noise, Scene};
 use crate::error::{Error, Result};
 pub use crate::sections::check::{MAX_HISTOGRAM_BINS, MAX_OUTPUT_TIMES, MAX_PATHS, num};
@@ -114,6 +116,24 @@ fn geometry_representable(g: &super::schema::Geometry) -> Result<()> {
                 num(vol),
                 num(g.a0)
             ),
+        ));
+    }
+    Ok(())
+}
+
+/// The checks of the values run-time overrides change (paths, seed, chunk).
+pub fn ensemble(s: &Scene) -> Result<()> {
+    crate::sections::check::ensemble(&s.ensemble)?;
+    sample_paths(s)
+}
+
+fn sample_paths(s: &Scene) -> Result<()> {
+    let o = &s.output;
+    if o.sample_paths > s.ensemble.paths {
+        return Err(Error::invalid(
+            "output.sample_paths",
+            o.sample_paths,
+            format!("cannot exceed ensemble.paths = {}", s.ensemble.paths),
         ));
     }
     Ok(())
@@ -236,6 +256,11 @@ pub fn validate(s: &Scene) -> Result<()> {
         crate::sections::target::check(t, &o.variables, |v| v.name())?;
     }
     crate::sections::check::times(&o.times, o.t_end)?;
+    if let Some(t) = &s.ensemble.target_sem {
+        // Its times must be output times: resolved against them here, once.
+        let times = o.times.resolve(o.t_end);
+        crate::sections::target::resolve(t, o.t_end, &times, &o.variables, o.variables.len())?;
+    }
     if o.variables.is_empty() {
         return Err(Error::invalid(
             "output.variables",
@@ -253,13 +278,7 @@ pub fn validate(s: &Scene) -> Result<()> {
         }
     }
     crate::sections::check::quantiles(&o.quantiles)?;
-    if o.sample_paths > s.ensemble.paths {
-        return Err(Error::invalid(
-            "output.sample_paths",
-            o.sample_paths,
-            format!("cannot exceed ensemble.paths = {}", s.ensemble.paths),
-        ));
-    }
+    sample_paths(s)?;
     finite("output.collapse", o.collapse)?;
     if o.collapse <= 0.0 || o.collapse >= 1.0 {
         return Err(Error::invalid(

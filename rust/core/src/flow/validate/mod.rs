@@ -59,6 +59,14 @@ pub fn resolve(s: &FlowScene) -> Result<FlowModel> {
     output(s)?;
     if let Some(t) = &s.ensemble.target_sem {
         crate::sections::target::check(t, &s.output.variables, String::as_str)?;
+        let times = s.output.times.resolve(s.output.t_end);
+        crate::sections::target::resolve(
+            t,
+            s.output.t_end,
+            &times,
+            &s.output.variables,
+            s.output.variables.len(),
+        )?;
     }
     if s.output.t_end / s.solver.dt > MAX_STEPS_PER_PATH {
         return Err(Error::invalid(

@@ -29,11 +29,10 @@ use variant::choose_variant;
 pub use variant::{AUTO_INERTIA_RATIO, Variant};
 
 use super::material::IsothermalMaterial;
-use super::schema::{BrownianKind, Collapsed, Method, Scene, Var};
-use super::validate::validate;
+use super::schema::{Collapsed, Method, Scene, Var};
+use super::validate::{planned, validate};
 use crate::ensemble::LEAF;
 use crate::ensemble::pore_path::PathModel;
-use crate::error::Error;
 use crate::error::Result;
 use crate::models::loading::PressureHistory;
 use crate::models::pore_iso::PoreIso;
@@ -89,18 +88,51 @@ pub struct Plan {
 
 pub use crate::ensemble::target::{SemBound, Target};
 
+fn apply(scene: &mut Scene, o: &Overrides) {
+    if let Some(p) = o.paths {
+        scene.ensemble.paths = p;
+    }
+    if let Some(s) = o.seed {
+        scene.ensemble.seed = s;
+    }
+    if let Some(c) = o.chunk {
+        scene.ensemble.chunk = c;
+    }
+}
+
 impl Plan {
+    /// Validate and plan `scene` with the run-time overrides applied first
+    /// (so an override can mend the scene's own paths or chunk).
     pub fn new(scene: &Scene, o: &Overrides) -> Result<Plan> {
         let mut scene = scene.clone();
-        if let Some(p) = o.paths {
-            scene.ensemble.paths = p;
+        apply(&mut scene, o);
+        Plan::compile(scene)
+    }
+
+    /// The plan of a validated plan's scene under other run-time overrides,
+    /// without planning again: overrides change only the ensemble's paths,
+    /// seed and chunk, so only their checks run.
+    pub fn overridden(mut self, o: &Overrides) -> Result<Plan> {
+        if o.paths.is_none() && o.seed.is_none() && o.chunk.is_none() {
+            return Ok(self);
         }
-        if let Some(s) = o.seed {
-            scene.ensemble.seed = s;
-        }
-        if let Some(c) = o.chunk {
-            scene.ensemble.chunk = c;
-        }
+        apply(&mut self.scene, o);
+        super::validate::ensemble(&self.scene)?;
+        let paths = if self.noise_free() {
+            1
+        } else {
+            self.scene.ensemble.paths
+        };
+        self.paths = paths;
+        self.seed = self.scene.ensemble.seed;
+        self.chunk = self.scene.ensemble.chunk.div_ceil(LEAF) * LEAF;
+        self.sample_paths = self.scene.output.sample_paths.min(paths);
+        Ok(self)
+    }
+
+    /// Validate and plan a scene as given: every invalid-scene error comes
+    /// from `validate` and its plan-stage checks (`validate::planned`).
+    pub fn compile(mut scene: Scene) -> Result<Plan> {
         validate(&scene)?;
         let t0 = scene.physics.t0;
         let material = super::material::at_t0(&scene.material, t0, scene.physics.thermal)?;
@@ -130,20 +162,7 @@ impl Plan {
             None
         };
         let grid = grid(&scene, &history);
-        if scene.solver.brownian == BrownianKind::Tree
-            && grid.segments.len() as u64 > crate::brownian::tree::MAX_SEGMENTS
-        {
-            return Err(Error::invalid(
-                "solver.brownian",
-                "tree",
-                format!(
-                    "the grid has {} segments (output times and loading breakpoints); a tree \
-                     path supports {}",
-                    grid.segments.len(),
-                    crate::brownian::tree::MAX_SEGMENTS
-                ),
-            ));
-        }
+        planned::tree_segments(&scene, grid.segments.len())?;
         let auto_reason = if scene.solver.method == Method::Auto {
             let mut probe = scene.clone();
             probe.solver.method = Method::Euler;
@@ -229,20 +248,7 @@ impl Plan {
                 "solver.dt = {dt:e} s is coarse against the inertial time {t_inertial:.3e} s: expect O(dt) bias"
             ));
         }
-        if scene.solver.method == Method::Platen15 && choice.path_model.is_some() {
-            return Err(Error::invalid(
-                "solver.method",
-                "platen15",
-                format!(
-                    "runs the isothermal (a, v) variants; the {} variant takes euler, heun or \
-                     implicit",
-                    serde_json::to_value(choice.variant)
-                        .ok()
-                        .and_then(|v| v.as_str().map(String::from))
-                        .unwrap_or_default()
-                ),
-            ));
-        }
+        planned::platen_variant(&scene, choice.variant, choice.path_model.is_some())?;
         warnings.extend(choice.warnings);
         let paths = if choice.noise_free {
             1
@@ -255,16 +261,6 @@ impl Plan {
             .or(choice.thermal.map(|t| t.tm))
             .unwrap_or(f64::INFINITY);
         let chunk = scene.ensemble.chunk.div_ceil(LEAF) * LEAF;
-        // Resolved here so that `check` reports bad target times too.
-        if let Some(t) = &scene.ensemble.target_sem {
-            crate::sections::target::resolve(
-                t,
-                scene.output.t_end,
-                &grid.times,
-                &scene.output.variables,
-                scene.output.variables.len(),
-            )?;
-        }
         let o = &scene.output;
         let mut vars = o.variables.clone();
         // Thermal runs always carry the energy balance, so drift is visible;

@@ -1,0 +1,65 @@
+//! A checked scene's plan, given run-time overrides afterwards, is the plan a
+//! run would build from scratch: a run after `check` need not plan again.
+
+use stochpore_core::flow::plan::FlowPlan;
+use stochpore_core::scene::AnyScene;
+use stochpore_core::{Overrides, Plan, Scene};
+
+fn overrides() -> Vec<Overrides> {
+    vec![
+        Overrides::default(),
+        Overrides {
+            paths: Some(200),
+            seed: Some(7),
+            chunk: Some(100),
+        },
+        Overrides {
+            paths: Some(1),
+            seed: None,
+            chunk: None,
+        },
+    ]
+}
+
+#[test]
+fn pore_plan_after_check_equals_a_fresh_plan() {
+    for name in ["iso-bench", "hmx-step", "hmx-hotspot"] {
+        let (scene, checked) = Scene::load_planned(name).unwrap();
+        for o in overrides() {
+            let fresh = Plan::new(&scene, &o);
+            let reused = checked.clone().overridden(&o);
+            match (fresh, reused) {
+                (Ok(f), Ok(r)) => assert_eq!(format!("{f:?}"), format!("{r:?}"), "{name} {o:?}"),
+                (Err(f), Err(r)) => assert_eq!(f.to_string(), r.to_string(), "{name} {o:?}"),
+                (f, r) => panic!("{name} {o:?}: fresh {:?} vs reused {:?}", f.err(), r.err()),
+            }
+        }
+    }
+}
+
+#[test]
+fn flow_plan_after_check_equals_a_fresh_plan() {
+    for name in ["j2-creep", "dp-triaxial"] {
+        let AnyScene::Flow(scene) = AnyScene::load(name).unwrap() else {
+            panic!("{name} is a flow scene")
+        };
+        let checked = scene.check_plan().unwrap();
+        for o in overrides() {
+            let fresh = FlowPlan::new(&scene, &o).unwrap();
+            let reused = checked.clone().overridden(&o).unwrap();
+            assert_eq!(format!("{fresh:?}"), format!("{reused:?}"), "{name} {o:?}");
+        }
+    }
+}
+
+#[test]
+fn override_errors_keep_their_wording() {
+    let (_, checked) = Scene::load_planned("iso-bench").unwrap();
+    let zero = Overrides {
+        paths: Some(0),
+        seed: None,
+        chunk: None,
+    };
+    let e = checked.overridden(&zero).unwrap_err().to_string();
+    assert!(e.contains("ensemble.paths"), "{e}");
+}
