@@ -63,3 +63,21 @@ fn override_errors_keep_their_wording() {
     let e = checked.overridden(&zero).unwrap_err().to_string();
     assert!(e.contains("ensemble.paths"), "{e}");
 }
+
+#[test]
+fn noise_is_resolved_once_into_the_plan() {
+    let (_, p) = Scene::load_planned("iso-bench").unwrap();
+    let d = p.describe_noise();
+    assert!(d.starts_with("uniform, sigma0 = "), "{d}");
+    assert!(d.ends_with("Pa s^0.5"), "{d}");
+    assert_eq!(p.noise.gain(), p.model.noise);
+    let (scene, _) = Scene::load_planned("hmx-hotspot").unwrap();
+    let mut quiet = scene.clone();
+    quiet.noise = stochpore_core::noise::NoiseSpec::from(stochpore_core::noise::Noise::Constant {
+        sigma0: 0.0,
+        spatial: stochpore_core::noise::Spatial::Uniform,
+    });
+    let p = quiet.check_plan().unwrap();
+    assert!(p.noise.is_none() && p.noise_free());
+    assert_eq!(p.describe_noise(), "none (one deterministic path)");
+}

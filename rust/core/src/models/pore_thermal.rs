@@ -114,11 +114,11 @@ pub enum FieldNoise {
 }
 
 impl FieldNoise {
-    pub fn new(n: &crate::noise::Noise) -> Self {
+    /// From the plan's resolved noise (zero strengths already folded).
+    pub fn new(n: &crate::noise::PlanNoise) -> Self {
         use crate::noise::Noise;
-        match *n {
+        match n.noise() {
             Noise::None => FieldNoise::None,
-            Noise::Constant { sigma0: 0.0, .. } => FieldNoise::None,
             Noise::Constant { sigma0, spatial } => FieldNoise::Constant {
                 sigma: sigma0,
                 white: spatial == Spatial::White,
@@ -132,7 +132,6 @@ impl FieldNoise {
                 sigma_m,
                 white: spatial == Spatial::White,
             },
-            Noise::Fdt { theta: 0.0 } => FieldNoise::None,
             Noise::Fdt { theta } => FieldNoise::Fdt { theta },
         }
     }

@@ -8,6 +8,75 @@ pub mod spec;
 
 pub use spec::{Noise, NoiseKind, NoiseSpec, Spatial};
 
+/// The scene's noise, resolved once by the plan at the initial temperature
+/// and the material's viscosity there: the one value the isothermal gain,
+/// the thermal field noise and the variant choice all take. Zero strengths
+/// fold to `Noise::None` here, so "noise-free" has one definition.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanNoise {
+    noise: Noise,
+    /// Initial temperature T0 (K).
+    t0: f64,
+    /// Viscosity eta(T0) (Pa s).
+    eta: f64,
+}
+
+impl PlanNoise {
+    pub fn new(noise: Noise, t0: f64, eta: f64) -> Self {
+        let noise = match noise {
+            Noise::Constant { sigma0: 0.0, .. } | Noise::Fdt { theta: 0.0 } => Noise::None,
+            n => n,
+        };
+        PlanNoise { noise, t0, eta }
+    }
+
+    /// The resolved model (zero strengths folded to `None`).
+    pub fn noise(&self) -> Noise {
+        self.noise
+    }
+
+    /// No random stress at any temperature: one path stands for the ensemble.
+    pub fn is_none(&self) -> bool {
+        self.noise == Noise::None
+    }
+
+    /// The gain at uniform temperature T0 (the isothermal variants).
+    pub fn gain(&self) -> NoiseGain {
+        NoiseGain::new(&self.noise, self.t0, self.eta)
+    }
+
+    /// The model in words, with its strengths in SI units. A thermal plan
+    /// evaluates the strength on the shell temperatures; an isothermal one
+    /// at T0, where a fluctuation-dissipation strength can vanish with eta.
+    pub fn describe(&self, thermal: bool) -> String {
+        let unit = |spatial| match spatial {
+            Spatial::White => ("white", "Pa m^0.5 s^0.5"),
+            Spatial::Uniform => ("uniform", "Pa s^0.5"),
+        };
+        if !thermal && self.gain().is_none() {
+            return "none (one deterministic path)".into();
+        }
+        match self.noise {
+            Noise::None => "none (one deterministic path)".into(),
+            Noise::Constant { sigma0, spatial } => {
+                let (structure, unit) = unit(spatial);
+                format!("{structure}, sigma0 = {sigma0:e} {unit}")
+            }
+            Noise::DraftFd {
+                c_fd,
+                sigma_m,
+                spatial,
+            } => format!(
+                "draft fluctuation-dissipation ({}): c_fd = {c_fd:e}, sigma_m = {sigma_m:e} Pa s^0.5",
+                unit(spatial).0
+            ),
+            Noise::Fdt { theta } => {
+                format!("consistent fluctuation-dissipation: theta = {theta:e} J")
+            }
+        }
+    }
+}
+
 /// The gain as a function of the pore radius alone: uniform temperature
 /// (isothermal scenes), so every strength model has a closed form.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]

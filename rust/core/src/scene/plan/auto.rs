@@ -7,7 +7,8 @@ use super::variant::{Choice, choose_variant};
 use crate::error::{Error, Result};
 use crate::models::loading::PressureHistory;
 use crate::models::pore_iso::PoreIso;
-use crate::scene::schema::{Method, Noise, Scene};
+use crate::noise::PlanNoise;
+use crate::scene::schema::{Method, Scene};
 
 /// `method = "auto"`: stiff scenes (dt beyond the explicit viscous limit at
 /// a0) take the drift-implicit step; otherwise the quasi-static SDE takes
@@ -103,7 +104,7 @@ pub const AUTO_DT_RELAX_FRACTION: f64 = 1e-3;
 pub(super) fn auto_dt(
     scene: &mut Scene,
     model: &PoreIso,
-    noise: &Noise,
+    noise: &PlanNoise,
     history: &PressureHistory,
 ) -> Result<String> {
     use crate::scene::validate::num;

@@ -37,7 +37,7 @@ use crate::error::Result;
 use crate::models::loading::PressureHistory;
 use crate::models::pore_iso::PoreIso;
 use crate::models::pore_thermal::ThermalMaterial;
-use crate::noise::NoiseGain;
+use crate::noise::PlanNoise;
 use crate::solvers::adaptive::Tolerance;
 
 pub use crate::sections::Overrides;
@@ -77,6 +77,8 @@ pub struct Plan {
     /// Hot-spot temperature of `hotspot_radius` (K).
     pub hotspot_t: f64,
     pub thermal_material: Option<ThermalMaterial>,
+    /// The scene's noise, resolved once (sigma0 and the other strengths).
+    pub noise: PlanNoise,
     /// The step control of adaptive runs.
     pub adaptive: Option<Tolerance>,
     /// Weak Richardson extrapolation: the runner runs `richardson_pair`.
@@ -142,8 +144,13 @@ impl Plan {
             (None, Some(al)) => g.a0.powi(3) / (al - 1.0),
             (None, None) => unreachable!("validate requires b0 or alpha0"),
         };
-        let noise_spec = super::resolve::noise(&scene.noise)?;
-        let noise = NoiseGain::new(&noise_spec, scene.physics.t0, material.eta);
+        // sigma0 and the other strengths are resolved here, once.
+        let plan_noise = PlanNoise::new(
+            super::resolve::noise(&scene.noise)?,
+            scene.physics.t0,
+            material.eta,
+        );
+        let noise = plan_noise.gain();
         let model = PoreIso::new(
             material.rho,
             material.y,
@@ -155,7 +162,7 @@ impl Plan {
         );
         let history = PressureHistory::new(&super::resolve::loading(&scene.loading)?);
         let dt_rule = if scene.solver.dt_is_auto() {
-            let rule = auto_dt(&mut scene, &model, &noise_spec, &history)?;
+            let rule = auto_dt(&mut scene, &model, &plan_noise, &history)?;
             super::validate::steps(&scene)?;
             Some(rule)
         } else {
@@ -166,14 +173,14 @@ impl Plan {
         let auto_reason = if scene.solver.method == Method::Auto {
             let mut probe = scene.clone();
             probe.solver.method = Method::Euler;
-            let c = choose_variant(&probe, &model, &noise_spec, &grid)?;
+            let c = choose_variant(&probe, &model, &plan_noise, &grid)?;
             let (m, why) = auto_method(&c, &model, scene.solver.dt, scene.solver.adaptive);
             scene.solver.method = m;
             Some(why)
         } else {
             None
         };
-        let mut choice = choose_variant(&scene, &model, &noise_spec, &grid)?;
+        let mut choice = choose_variant(&scene, &model, &plan_noise, &grid)?;
         choice.reasons.extend(auto_reason);
         let variant = choice.variant;
         let rate_a0 = model.viscous_rate(g.a0);
@@ -309,6 +316,7 @@ impl Plan {
             reasons: choice.reasons,
             hotspot_t,
             thermal_material: choice.thermal,
+            noise: plan_noise,
             scene,
         })
     }
@@ -319,6 +327,12 @@ impl Plan {
             Some(PathModel::Shells(t) | PathModel::ClosedForm(t)) => t.cells.len(),
             _ => 0,
         }
+    }
+
+    /// The noise model in words, as `check` prints it (from the resolved
+    /// noise, not the plan's JSON).
+    pub fn describe_noise(&self) -> String {
+        self.noise.describe(self.cells() > 0)
     }
 
     /// No noise: one path stands for the ensemble.

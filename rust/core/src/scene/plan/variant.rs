@@ -7,8 +7,8 @@ use crate::error::{Error, Result};
 use crate::models::pore_iso::PoreIso;
 use crate::models::pore_quasi::PoreQuasi;
 use crate::models::pore_thermal::{FieldNoise, PoreThermal, ThermalMaterial};
-use crate::noise::NoiseGain;
-use crate::scene::schema::{Discretization, Inertia, Method, Noise, Scene};
+use crate::noise::PlanNoise;
+use crate::scene::schema::{Discretization, Inertia, Method, Scene};
 use serde::Serialize;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -46,14 +46,13 @@ pub const AUTO_INERTIA_RATIO: f64 = 1e-3;
 pub(super) fn choose_variant(
     scene: &Scene,
     model: &PoreIso,
-    noise: &Noise,
+    noise: &PlanNoise,
     grid: &Grid,
 ) -> Result<Choice> {
     let o = &scene.output;
     let vars = &o.variables;
     let energy = vars.iter().any(|v| v.is_energy());
-    let noise_free = NoiseGain::new(noise, scene.physics.t0, model.eta).is_none()
-        && FieldNoise::new(noise).is_none();
+    let noise_free = noise.is_none();
     let (p_min, p_max) = grid.load_range();
     let mut reasons = Vec::new();
     let mut warnings = Vec::new();
