@@ -81,3 +81,19 @@ fn noise_is_resolved_once_into_the_plan() {
     assert!(p.noise.is_none() && p.noise_free());
     assert_eq!(p.describe_noise(), "none (one deterministic path)");
 }
+
+#[test]
+fn the_plan_says_which_orders_the_noise_structure_admits() {
+    let (_, p) = Scene::load_planned("iso-bench").unwrap();
+    let s = p.structure();
+    assert!(s.additive && s.second_order);
+    let last = p.reasons.last().unwrap();
+    assert!(
+        last.contains("strong order") && last.contains("additive noise"),
+        "{last}"
+    );
+    let (_, p) = Scene::load_planned("hmx-hotspot").unwrap();
+    assert!(!p.structure().second_order);
+    let last = p.reasons.last().unwrap();
+    assert!(last.contains("platen15 does not apply"), "{last}");
+}

@@ -22,8 +22,11 @@ pub(super) fn auto_method(
     adaptive: bool,
 ) -> (Method, String) {
     let limit = 2.0 / model.viscous_rate(model.a0);
-    let (m, why) = if adaptive && c.variant != Variant::QuasiStatic {
-        if c.path_model.is_none() && !c.noise_free {
+    // The variant's noise structure: additive except quasi-static, the
+    // second-order form (platen15) only in SIMD lanes.
+    let s = super::structure::structure(model, c.path_model.as_ref());
+    let (m, why) = if adaptive && s.additive {
+        if s.second_order && !c.noise_free {
             (
                 Method::Platen15,
                 "adaptive steps with additive noise: platen15 with its embedded Euler step"
@@ -35,7 +38,7 @@ pub(super) fn auto_method(
                 "adaptive steps: heun with its embedded Euler predictor".to_string(),
             )
         }
-    } else if c.variant == Variant::QuasiStatic {
+    } else if !s.additive {
         if c.noise_free {
             (
                 Method::Heun,
@@ -52,7 +55,7 @@ pub(super) fn auto_method(
             Method::Implicit,
             format!("stiff: dt = {dt:e} s exceeds the explicit viscous limit {limit:.3e} s at a0"),
         )
-    } else if c.path_model.is_some() {
+    } else if !s.second_order {
         (
             Method::Heun,
             "per-path variant within the explicit limit: heun".to_string(),

@@ -12,6 +12,7 @@ mod memory;
 mod orders;
 mod richardson;
 mod stability;
+mod structure;
 mod variant;
 
 use adaptive::adaptive_tolerance;
@@ -255,7 +256,11 @@ impl Plan {
                 "solver.dt = {dt:e} s is coarse against the inertial time {t_inertial:.3e} s: expect O(dt) bias"
             ));
         }
-        planned::platen_variant(&scene, choice.variant, choice.path_model.is_some())?;
+        let admitted = structure::admits(
+            &structure::structure(&model, choice.path_model.as_ref()),
+            scene.solver.method,
+        );
+        planned::platen_variant(choice.variant, admitted)?;
         warnings.extend(choice.warnings);
         let paths = if choice.noise_free {
             1
@@ -289,7 +294,7 @@ impl Plan {
                 vars.push(v);
             }
         }
-        Ok(Plan {
+        let mut plan = Plan {
             variant,
             material,
             model,
@@ -318,7 +323,10 @@ impl Plan {
             thermal_material: choice.thermal,
             noise: plan_noise,
             scene,
-        })
+        };
+        let why = plan.orders_reason();
+        plan.reasons.push(why);
+        Ok(plan)
     }
 
     /// Shells of a thermal plan (0 otherwise).

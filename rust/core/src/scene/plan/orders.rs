@@ -1,6 +1,6 @@
 //! The convergence orders of the plan's scheme.
 
-use super::{Plan, Variant};
+use super::Plan;
 use crate::scene::schema::Method;
 
 impl Plan {
@@ -9,8 +9,9 @@ impl Plan {
     /// the inertial variants; the quasi-static SDE is Ito.
     pub fn orders(&self) -> (f64, f64, &'static str) {
         use crate::solvers::{Euler, Heun, Implicit, Platen15, SchemeInfo};
-        if self.variant == Variant::QuasiStatic {
-            // Multiplicative noise in a: Euler-Maruyama is strong order 1/2.
+        if !self.structure().additive {
+            // Multiplicative noise in a (the quasi-static variant):
+            // Euler-Maruyama is strong order 1/2.
             return match self.method {
                 Method::Heun => (2.0, 2.0, "deterministic"),
                 _ => (0.5, 1.0, "ito"),
@@ -35,8 +36,7 @@ impl Plan {
         // crossing takes a first-order Moreau step (measured: weak order 1 on
         // a noisy pulse, tests/test_hard_cases.py). Strong order 1/2 is what
         // a set-valued drift at a Brownian zero set allows in general.
-        let friction = self.material.y > 0.0 || self.thermal_material.is_some_and(|t| t.y1 > 0.0);
-        let (strong, weak, calculus) = if friction && !self.noise_free() {
+        let (strong, weak, calculus) = if self.friction() {
             (declared.0.min(0.5), declared.1.min(1.0), declared.2)
         } else {
             declared

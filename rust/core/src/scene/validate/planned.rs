@@ -4,7 +4,7 @@
 
 use crate::error::{Error, Result};
 use crate::scene::plan::Variant;
-use crate::scene::schema::{BrownianKind, Method, Scene};
+use crate::scene::schema::{BrownianKind, Scene};
 
 /// A tree Brownian path stores a bridge per grid segment, so it bounds them.
 pub fn tree_segments(scene: &Scene, segments: usize) -> Result<()> {
@@ -24,10 +24,11 @@ pub fn tree_segments(scene: &Scene, segments: usize) -> Result<()> {
     Ok(())
 }
 
-/// Platen's order-1.5 scheme needs the second-order (a, v) form; the
-/// per-path variants have no such form.
-pub fn platen_variant(scene: &Scene, variant: Variant, per_path: bool) -> Result<()> {
-    if scene.solver.method == Method::Platen15 && per_path {
+/// Platen's order-1.5 scheme needs the second-order (a, v) form, which the
+/// per-path variants do not have (`admitted`: the plan's model admits the
+/// scene's method).
+pub fn platen_variant(variant: Variant, admitted: bool) -> Result<()> {
+    if !admitted {
         return Err(Error::invalid(
             "solver.method",
             "platen15",
