@@ -97,3 +97,18 @@ fn the_plan_says_which_orders_the_noise_structure_admits() {
     let last = p.reasons.last().unwrap();
     assert!(last.contains("platen15 does not apply"), "{last}");
 }
+
+#[test]
+fn the_flow_plan_says_why_from_the_noise_structure() {
+    let AnyScene::Flow(scene) = AnyScene::load("j2-creep").unwrap() else {
+        panic!("j2-creep is a flow scene")
+    };
+    let p = scene.check_plan().unwrap();
+    let info = p.info(1);
+    assert_eq!(info.strong_order, p.method.strong_order(p.additive_noise()));
+    assert!(
+        info.reasons[0].contains("strong order"),
+        "{:?}",
+        info.reasons
+    );
+}

@@ -148,6 +148,8 @@ pub struct FlowPlanInfo {
     pub work_windows: Vec<f64>,
     pub memory_bytes: u64,
     pub warnings: Vec<String>,
+    /// Why the scheme has its orders (the model's noise structure).
+    pub reasons: Vec<String>,
 }
 
 const NO_NOISE: &str = "the scene has no noise: ";
@@ -374,16 +376,37 @@ impl FlowPlan {
     }
 
     /// Whether the noise increment is independent of the state (or there is
-    /// no noise): constant strength, always on, a fixed covariance.
+    /// no noise): the model's noise structure decides.
     pub fn additive_noise(&self) -> bool {
-        match self.model.noise {
-            None => true,
-            Some(n) => {
-                n.gating == super::noise::Gating::Always
-                    && matches!(n.strength, super::noise::Strength::Constant { .. })
-                    && n.structure != super::noise::Structure::NormalPlane
-            }
-        }
+        self.structure().additive
+    }
+
+    /// The noise structure of the plan's model.
+    pub fn structure(&self) -> crate::models::Structure {
+        crate::models::Model::<f64>::structure(&self.model)
+    }
+
+    /// Why the plan's scheme has the orders `info` reports.
+    pub fn reasons(&self) -> Vec<String> {
+        let s = self.structure();
+        let why = if self.model.noise.is_none() {
+            "no noise"
+        } else if s.additive {
+            "additive noise (constant strength, always on, a fixed covariance): strong order 1"
+        } else {
+            "state-dependent noise (a stress-dependent strength, gating or the normal-plane \
+             structure): strong order 1/2"
+        };
+        vec![format!(
+            "{}: strong order {}, weak order {}, {} Wiener components: {why}",
+            serde_json::to_value(self.method)
+                .ok()
+                .and_then(|v| v.as_str().map(String::from))
+                .unwrap_or_default(),
+            self.method.strong_order(s.additive),
+            self.method.weak_order(),
+            s.wiener
+        )]
     }
 
     pub fn info(&self, threads: usize) -> FlowPlanInfo {
@@ -425,6 +448,7 @@ impl FlowPlan {
             work_windows: self.windows.clone(),
             memory_bytes: cells * per_cell * (threads as u64 * 4 + 1),
             warnings: self.warnings.clone(),
+            reasons: self.reasons(),
         }
     }
 }
