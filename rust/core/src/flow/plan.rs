@@ -161,15 +161,7 @@ fn no_noise(paths_requested: u64) -> String {
 /// Run-time overrides, checked here where they are applied (the scene's own
 /// values passed validation).
 fn apply(scene: &mut FlowScene, ov: &Overrides) -> Result<()> {
-    if let Some(p) = ov.paths {
-        scene.ensemble.paths = p;
-    }
-    if let Some(s) = ov.seed {
-        scene.ensemble.seed = s;
-    }
-    if let Some(c) = ov.chunk {
-        scene.ensemble.chunk = c;
-    }
+    ov.apply(&mut scene.ensemble);
     if scene.ensemble.paths == 0 {
         return Err(Error::invalid("paths", 0, "must be >= 1"));
     }

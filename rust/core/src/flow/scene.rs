@@ -321,14 +321,11 @@ impl FlowScene {
         D: serde::Deserializer<'de>,
         D::Error: std::fmt::Display,
     {
-        serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            let inner = e.into_inner().to_string();
-            let inner = inner.trim_end();
+        crate::sections::de::with_key_path(de, |path, inner| {
             if path == "." || path.is_empty() {
-                crate::Error::Parse(format!("scene: {inner}"))
+                format!("scene: {inner}")
             } else {
-                crate::Error::Parse(format!("scene key `{path}`: {inner}"))
+                format!("scene key `{path}`: {inner}")
             }
         })
     }

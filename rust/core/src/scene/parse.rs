@@ -26,11 +26,7 @@ where
     D: serde::Deserializer<'de>,
     D::Error: std::fmt::Display,
 {
-    serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner().to_string();
-        Error::Parse(describe(&path, inner.trim_end(), None, None))
-    })
+    crate::sections::de::with_key_path(de, |path, inner| describe(path, inner, None, None))
 }
 
 pub fn to_toml(scene: &Scene) -> String {

@@ -3,6 +3,25 @@
 
 use serde::Deserializer;
 
+/// Deserialize a scene from any serde source; a failure becomes
+/// `Error::Parse(describe(key path, message))`, so each model words its own
+/// parse errors around the same key path.
+pub fn with_key_path<'de, D, T>(
+    de: D,
+    describe: impl FnOnce(&str, &str) -> String,
+) -> crate::error::Result<T>
+where
+    D: Deserializer<'de>,
+    D::Error: std::fmt::Display,
+    T: serde::Deserialize<'de>,
+{
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner().to_string();
+        crate::error::Error::Parse(describe(&path, inner.trim_end()))
+    })
+}
+
 /// Marker that a custom error of the scene visitors starts with a value:
 /// `@ -3: a count ...` becomes `output.times = -3: a count ...`.
 pub(crate) const VALUE_MARK: &str = "@ ";

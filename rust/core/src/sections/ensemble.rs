@@ -88,3 +88,19 @@ pub struct Overrides {
     pub seed: Option<u64>,
     pub chunk: Option<u64>,
 }
+
+impl Overrides {
+    /// Set the ensemble's paths, seed and chunk where given (checked by the
+    /// caller, in each model's wording).
+    pub fn apply<V>(&self, e: &mut Ensemble<V>) {
+        if let Some(p) = self.paths {
+            e.paths = p;
+        }
+        if let Some(s) = self.seed {
+            e.seed = s;
+        }
+        if let Some(c) = self.chunk {
+            e.chunk = c;
+        }
+    }
+}

@@ -91,24 +91,12 @@ pub struct Plan {
 
 pub use crate::ensemble::target::{SemBound, Target};
 
-fn apply(scene: &mut Scene, o: &Overrides) {
-    if let Some(p) = o.paths {
-        scene.ensemble.paths = p;
-    }
-    if let Some(s) = o.seed {
-        scene.ensemble.seed = s;
-    }
-    if let Some(c) = o.chunk {
-        scene.ensemble.chunk = c;
-    }
-}
-
 impl Plan {
     /// Validate and plan `scene` with the run-time overrides applied first
     /// (so an override can mend the scene's own paths or chunk).
     pub fn new(scene: &Scene, o: &Overrides) -> Result<Plan> {
         let mut scene = scene.clone();
-        apply(&mut scene, o);
+        o.apply(&mut scene.ensemble);
         Plan::compile(scene)
     }
 
@@ -119,7 +107,7 @@ impl Plan {
         if o.paths.is_none() && o.seed.is_none() && o.chunk.is_none() {
             return Ok(self);
         }
-        apply(&mut self.scene, o);
+        o.apply(&mut self.scene.ensemble);
         super::validate::ensemble(&self.scene)?;
         let paths = if self.noise_free() {
             1
