@@ -3,7 +3,7 @@
 //! material, and lays the step grid so that every output time and every
 //! loading breakpoint is a step boundary.
 
-mod adaptive;
+pub(crate) mod adaptive;
 mod auto;
 mod grid;
 mod info;

@@ -3,8 +3,8 @@
 //! `Scene::check` reports them with the other value checks.
 
 use crate::error::{Error, Result};
-use crate::scene::plan::Variant;
-use crate::scene::schema::{BrownianKind, Scene};
+use crate::scene::plan::{Grid, Variant};
+use crate::scene::schema::{BrownianKind, Method, Scene};
 
 /// A tree Brownian path stores a bridge per grid segment, so it bounds them.
 pub fn tree_segments(scene: &Scene, segments: usize) -> Result<()> {
@@ -39,6 +39,74 @@ pub fn platen_variant(variant: Variant, admitted: bool) -> Result<()> {
                     .ok()
                     .and_then(|v| v.as_str().map(String::from))
                     .unwrap_or_default()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// An adaptive (or Richardson) scene against the variant, the method and
+/// the Brownian path's limits on the grid.
+pub fn adaptive(scene: &Scene, variant: Variant, grid: &Grid) -> Result<()> {
+    let s = &scene.solver;
+    if s.richardson && scene.ensemble.target_sem.is_some() {
+        return Err(Error::invalid(
+            "solver.richardson",
+            "true",
+            "makes two runs (dt and dt/2); ensemble.target_sem stops one: drop one of them",
+        ));
+    }
+    if !s.adaptive {
+        return Ok(());
+    }
+    if variant == Variant::QuasiStatic {
+        return Err(Error::invalid(
+            "solver.adaptive",
+            "true",
+            "the quasi-static variant takes fixed Euler-Maruyama steps (its Ito drift has no \
+             embedded pair here); set inertia = true or adaptive = false",
+        ));
+    }
+    if !matches!(s.method, Method::Heun | Method::Platen15) {
+        return Err(Error::invalid(
+            "solver.method",
+            format!("{:?}", s.method).to_lowercase(),
+            "adaptive steps need an embedded error estimate: method = \"heun\" or \"platen15\" \
+             (or \"auto\")",
+        ));
+    }
+    if s.brownian == BrownianKind::Stream {
+        if let Some(g) = grid
+            .segments
+            .iter()
+            .find(|g| g.steps >= crate::brownian::tree::MAX_REFINED_STEPS)
+        {
+            return Err(Error::invalid(
+                "solver.dt_max",
+                crate::scene::validate::num(s.base_dt()),
+                format!(
+                    "gives {} base steps between two output times; adaptive steps on the stream \
+                     path allow {}",
+                    g.steps,
+                    crate::brownian::tree::MAX_REFINED_STEPS
+                ),
+            ));
+        }
+    }
+    let max_level = crate::scene::plan::adaptive::max_level(s);
+    // A tree's refined nodes must stay inside their segment's block of words.
+    let deepest = grid.segments.iter().map(|g| g.steps.trailing_zeros()).max();
+    if s.brownian == BrownianKind::Tree
+        && deepest.is_some_and(|d| d + max_level > crate::brownian::tree::MAX_DEPTH)
+    {
+        return Err(Error::invalid(
+            "solver.dt_min",
+            crate::scene::validate::num(s.smallest_dt()),
+            format!(
+                "refines a tree of 2^{} steps per segment {max_level} more times; a tree path \
+                 holds 2^{} levels: raise dt_min or dt_max",
+                deepest.unwrap_or(0),
+                crate::brownian::tree::MAX_DEPTH
             ),
         ));
     }
