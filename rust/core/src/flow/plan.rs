@@ -148,27 +148,34 @@ pub struct FlowPlanInfo {
     pub work_windows: Vec<f64>,
     pub memory_bytes: u64,
     pub warnings: Vec<String>,
+    /// Why the scheme has its orders (the model's noise structure).
+    pub reasons: Vec<String>,
+}
+
+const NO_NOISE: &str = "the scene has no noise: ";
+
+fn no_noise(paths_requested: u64) -> String {
+    format!("{NO_NOISE}one deterministic path stands for the {paths_requested} requested")
+}
+
+/// Run-time overrides, checked here where they are applied (the scene's own
+/// values passed validation).
+fn apply(scene: &mut FlowScene, ov: &Overrides) -> Result<()> {
+    ov.apply(&mut scene.ensemble);
+    if scene.ensemble.paths == 0 {
+        return Err(Error::invalid("paths", 0, "must be >= 1"));
+    }
+    if scene.ensemble.chunk == 0 {
+        return Err(Error::invalid("chunk", 0, "must be >= 1"));
+    }
+    Ok(())
 }
 
 impl FlowPlan {
     pub fn new(scene: &FlowScene, ov: &Overrides) -> Result<FlowPlan> {
         let model = resolve(scene)?;
         let mut scene = scene.clone();
-        if let Some(p) = ov.paths {
-            scene.ensemble.paths = p;
-        }
-        if let Some(s) = ov.seed {
-            scene.ensemble.seed = s;
-        }
-        if let Some(c) = ov.chunk {
-            scene.ensemble.chunk = c;
-        }
-        if scene.ensemble.paths == 0 {
-            return Err(Error::invalid("paths", 0, "must be >= 1"));
-        }
-        if scene.ensemble.chunk == 0 {
-            return Err(Error::invalid("chunk", 0, "must be >= 1"));
-        }
+        apply(&mut scene, ov)?;
         let times = scene.output.times.resolve(scene.output.t_end);
         let last = times[times.len() - 1];
         let tol = 1e-12 * last.max(f64::MIN_POSITIVE);
@@ -299,11 +306,9 @@ impl FlowPlan {
             warnings.push(format!("solver.dt = {dt:e} {r}; `run` refuses this scene"));
         }
         if !stochastic && paths_requested > 1 {
-            warnings.push(format!(
-                "the scene has no noise: one deterministic path stands for the {paths_requested} requested"
-            ));
+            warnings.push(no_noise(paths_requested));
         }
-        let plan = FlowPlan {
+        Ok(FlowPlan {
             record_initial: times[0] == 0.0,
             scene,
             model,
@@ -325,10 +330,25 @@ impl FlowPlan {
             warnings,
             refusal,
         }
-        .with_seed();
-        // Resolved here so that `check` reports bad target times too.
-        plan.target()?;
-        Ok(plan)
+        .with_seed())
+    }
+
+    /// The plan under other run-time overrides, without planning again:
+    /// they change only the ensemble's paths, seed and chunk.
+    pub fn overridden(mut self, ov: &Overrides) -> Result<FlowPlan> {
+        apply(&mut self.scene, ov)?;
+        self.paths_requested = self.scene.ensemble.paths;
+        self.paths = if self.model.noise.is_some() {
+            self.paths_requested
+        } else {
+            1
+        };
+        self.chunk = self.scene.ensemble.chunk.div_ceil(LEAF) * LEAF;
+        self.warnings.retain(|w| !w.starts_with(NO_NOISE));
+        if self.model.noise.is_none() && self.paths_requested > 1 {
+            self.warnings.push(no_noise(self.paths_requested));
+        }
+        Ok(self.with_seed())
     }
 
     fn with_seed(mut self) -> Self {
@@ -348,16 +368,37 @@ impl FlowPlan {
     }
 
     /// Whether the noise increment is independent of the state (or there is
-    /// no noise): constant strength, always on, a fixed covariance.
+    /// no noise): the model's noise structure decides.
     pub fn additive_noise(&self) -> bool {
-        match self.model.noise {
-            None => true,
-            Some(n) => {
-                n.gating == super::noise::Gating::Always
-                    && matches!(n.strength, super::noise::Strength::Constant { .. })
-                    && n.structure != super::noise::Structure::NormalPlane
-            }
-        }
+        self.structure().additive
+    }
+
+    /// The noise structure of the plan's model.
+    pub fn structure(&self) -> crate::models::Structure {
+        crate::models::Model::<f64>::structure(&self.model)
+    }
+
+    /// Why the plan's scheme has the orders `info` reports.
+    pub fn reasons(&self) -> Vec<String> {
+        let s = self.structure();
+        let why = if self.model.noise.is_none() {
+            "no noise"
+        } else if s.additive {
+            "additive noise (constant strength, always on, a fixed covariance): strong order 1"
+        } else {
+            "state-dependent noise (a stress-dependent strength, gating or the normal-plane \
+             structure): strong order 1/2"
+        };
+        vec![format!(
+            "{}: strong order {}, weak order {}, {} Wiener components: {why}",
+            serde_json::to_value(self.method)
+                .ok()
+                .and_then(|v| v.as_str().map(String::from))
+                .unwrap_or_default(),
+            self.method.strong_order(s.additive),
+            self.method.weak_order(),
+            s.wiener
+        )]
     }
 
     pub fn info(&self, threads: usize) -> FlowPlanInfo {
@@ -399,6 +440,7 @@ impl FlowPlan {
             work_windows: self.windows.clone(),
             memory_bytes: cells * per_cell * (threads as u64 * 4 + 1),
             warnings: self.warnings.clone(),
+            reasons: self.reasons(),
         }
     }
 }

@@ -309,20 +309,23 @@ impl FlowScene {
         Ok(s)
     }
 
+    /// Validate and plan the scene: a run takes this plan (with
+    /// `FlowPlan::overridden` for run-time overrides) instead of planning again.
+    pub fn check_plan(&self) -> crate::Result<super::plan::FlowPlan> {
+        super::plan::FlowPlan::new(self, &crate::sections::Overrides::default())
+    }
+
     /// Deserialize (not validate) from any serde source, naming the key path.
     pub fn from_deserializer<'de, D>(de: D) -> crate::Result<FlowScene>
     where
         D: serde::Deserializer<'de>,
         D::Error: std::fmt::Display,
     {
-        serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            let inner = e.into_inner().to_string();
-            let inner = inner.trim_end();
+        crate::sections::de::with_key_path(de, |path, inner| {
             if path == "." || path.is_empty() {
-                crate::Error::Parse(format!("scene: {inner}"))
+                format!("scene: {inner}")
             } else {
-                crate::Error::Parse(format!("scene key `{path}`: {inner}"))
+                format!("scene key `{path}`: {inner}")
             }
         })
     }

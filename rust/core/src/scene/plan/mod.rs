@@ -3,7 +3,7 @@
 //! material, and lays the step grid so that every output time and every
 //! loading breakpoint is a step boundary.
 
-mod adaptive;
+pub(crate) mod adaptive;
 mod auto;
 mod grid;
 mod info;
@@ -12,6 +12,7 @@ mod memory;
 mod orders;
 mod richardson;
 mod stability;
+mod structure;
 mod variant;
 
 use adaptive::adaptive_tolerance;
@@ -29,16 +30,15 @@ use variant::choose_variant;
 pub use variant::{AUTO_INERTIA_RATIO, Variant};
 
 use super::material::IsothermalMaterial;
-use super::schema::{BrownianKind, Collapsed, Method, Scene, Var};
-use super::validate::validate;
+use super::schema::{Collapsed, Method, Scene, Var};
+use super::validate::{planned, validate};
 use crate::ensemble::LEAF;
 use crate::ensemble::pore_path::PathModel;
-use crate::error::Error;
 use crate::error::Result;
 use crate::models::loading::PressureHistory;
 use crate::models::pore_iso::PoreIso;
 use crate::models::pore_thermal::ThermalMaterial;
-use crate::noise::NoiseGain;
+use crate::noise::PlanNoise;
 use crate::solvers::adaptive::Tolerance;
 
 pub use crate::sections::Overrides;
@@ -78,6 +78,8 @@ pub struct Plan {
     /// Hot-spot temperature of `hotspot_radius` (K).
     pub hotspot_t: f64,
     pub thermal_material: Option<ThermalMaterial>,
+    /// The scene's noise, resolved once (sigma0 and the other strengths).
+    pub noise: PlanNoise,
     /// The step control of adaptive runs.
     pub adaptive: Option<Tolerance>,
     /// Weak Richardson extrapolation: the runner runs `richardson_pair`.
@@ -90,17 +92,38 @@ pub struct Plan {
 pub use crate::ensemble::target::{SemBound, Target};
 
 impl Plan {
+    /// Validate and plan `scene` with the run-time overrides applied first
+    /// (so an override can mend the scene's own paths or chunk).
     pub fn new(scene: &Scene, o: &Overrides) -> Result<Plan> {
         let mut scene = scene.clone();
-        if let Some(p) = o.paths {
-            scene.ensemble.paths = p;
+        o.apply(&mut scene.ensemble);
+        Plan::compile(scene)
+    }
+
+    /// The plan of a validated plan's scene under other run-time overrides,
+    /// without planning again: overrides change only the ensemble's paths,
+    /// seed and chunk, so only their checks run.
+    pub fn overridden(mut self, o: &Overrides) -> Result<Plan> {
+        if o.paths.is_none() && o.seed.is_none() && o.chunk.is_none() {
+            return Ok(self);
         }
-        if let Some(s) = o.seed {
-            scene.ensemble.seed = s;
-        }
-        if let Some(c) = o.chunk {
-            scene.ensemble.chunk = c;
-        }
+        o.apply(&mut self.scene.ensemble);
+        super::validate::ensemble(&self.scene)?;
+        let paths = if self.noise_free() {
+            1
+        } else {
+            self.scene.ensemble.paths
+        };
+        self.paths = paths;
+        self.seed = self.scene.ensemble.seed;
+        self.chunk = self.scene.ensemble.chunk.div_ceil(LEAF) * LEAF;
+        self.sample_paths = self.scene.output.sample_paths.min(paths);
+        Ok(self)
+    }
+
+    /// Validate and plan a scene as given: every invalid-scene error comes
+    /// from `validate` and its plan-stage checks (`validate::planned`).
+    pub fn compile(mut scene: Scene) -> Result<Plan> {
         validate(&scene)?;
         let t0 = scene.physics.t0;
         let material = super::material::at_t0(&scene.material, t0, scene.physics.thermal)?;
@@ -110,8 +133,13 @@ impl Plan {
             (None, Some(al)) => g.a0.powi(3) / (al - 1.0),
             (None, None) => unreachable!("validate requires b0 or alpha0"),
         };
-        let noise_spec = super::resolve::noise(&scene.noise)?;
-        let noise = NoiseGain::new(&noise_spec, scene.physics.t0, material.eta);
+        // sigma0 and the other strengths are resolved here, once.
+        let plan_noise = PlanNoise::new(
+            super::resolve::noise(&scene.noise)?,
+            scene.physics.t0,
+            material.eta,
+        );
+        let noise = plan_noise.gain();
         let model = PoreIso::new(
             material.rho,
             material.y,
@@ -123,38 +151,25 @@ impl Plan {
         );
         let history = PressureHistory::new(&super::resolve::loading(&scene.loading)?);
         let dt_rule = if scene.solver.dt_is_auto() {
-            let rule = auto_dt(&mut scene, &model, &noise_spec, &history)?;
+            let rule = auto_dt(&mut scene, &model, &plan_noise, &history)?;
             super::validate::steps(&scene)?;
             Some(rule)
         } else {
             None
         };
         let grid = grid(&scene, &history);
-        if scene.solver.brownian == BrownianKind::Tree
-            && grid.segments.len() as u64 > crate::brownian::tree::MAX_SEGMENTS
-        {
-            return Err(Error::invalid(
-                "solver.brownian",
-                "tree",
-                format!(
-                    "the grid has {} segments (output times and loading breakpoints); a tree \
-                     path supports {}",
-                    grid.segments.len(),
-                    crate::brownian::tree::MAX_SEGMENTS
-                ),
-            ));
-        }
+        planned::tree_segments(&scene, grid.segments.len())?;
         let auto_reason = if scene.solver.method == Method::Auto {
             let mut probe = scene.clone();
             probe.solver.method = Method::Euler;
-            let c = choose_variant(&probe, &model, &noise_spec, &grid)?;
+            let c = choose_variant(&probe, &model, &plan_noise, &grid)?;
             let (m, why) = auto_method(&c, &model, scene.solver.dt, scene.solver.adaptive);
             scene.solver.method = m;
             Some(why)
         } else {
             None
         };
-        let mut choice = choose_variant(&scene, &model, &noise_spec, &grid)?;
+        let mut choice = choose_variant(&scene, &model, &plan_noise, &grid)?;
         choice.reasons.extend(auto_reason);
         let variant = choice.variant;
         let rate_a0 = model.viscous_rate(g.a0);
@@ -229,20 +244,11 @@ impl Plan {
                 "solver.dt = {dt:e} s is coarse against the inertial time {t_inertial:.3e} s: expect O(dt) bias"
             ));
         }
-        if scene.solver.method == Method::Platen15 && choice.path_model.is_some() {
-            return Err(Error::invalid(
-                "solver.method",
-                "platen15",
-                format!(
-                    "runs the isothermal (a, v) variants; the {} variant takes euler, heun or \
-                     implicit",
-                    serde_json::to_value(choice.variant)
-                        .ok()
-                        .and_then(|v| v.as_str().map(String::from))
-                        .unwrap_or_default()
-                ),
-            ));
-        }
+        let admitted = structure::admits(
+            &structure::structure(&model, choice.path_model.as_ref()),
+            scene.solver.method,
+        );
+        planned::platen_variant(choice.variant, admitted)?;
         warnings.extend(choice.warnings);
         let paths = if choice.noise_free {
             1
@@ -255,16 +261,6 @@ impl Plan {
             .or(choice.thermal.map(|t| t.tm))
             .unwrap_or(f64::INFINITY);
         let chunk = scene.ensemble.chunk.div_ceil(LEAF) * LEAF;
-        // Resolved here so that `check` reports bad target times too.
-        if let Some(t) = &scene.ensemble.target_sem {
-            crate::sections::target::resolve(
-                t,
-                scene.output.t_end,
-                &grid.times,
-                &scene.output.variables,
-                scene.output.variables.len(),
-            )?;
-        }
         let o = &scene.output;
         let mut vars = o.variables.clone();
         // Thermal runs always carry the energy balance, so drift is visible;
@@ -286,7 +282,7 @@ impl Plan {
                 vars.push(v);
             }
         }
-        Ok(Plan {
+        let mut plan = Plan {
             variant,
             material,
             model,
@@ -313,8 +309,12 @@ impl Plan {
             reasons: choice.reasons,
             hotspot_t,
             thermal_material: choice.thermal,
+            noise: plan_noise,
             scene,
-        })
+        };
+        let why = plan.orders_reason();
+        plan.reasons.push(why);
+        Ok(plan)
     }
 
     /// Shells of a thermal plan (0 otherwise).
@@ -323,6 +323,12 @@ impl Plan {
             Some(PathModel::Shells(t) | PathModel::ClosedForm(t)) => t.cells.len(),
             _ => 0,
         }
+    }
+
+    /// The noise model in words, as `check` prints it (from the resolved
+    /// noise, not the plan's JSON).
+    pub fn describe_noise(&self) -> String {
+        self.noise.describe(self.cells() > 0)
     }
 
     /// No noise: one path stands for the ensemble.
