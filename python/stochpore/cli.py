@@ -267,13 +267,14 @@ def _dispatch(a: argparse.Namespace) -> int:
     elif a.command == "materials":
         print(_native.materials_table(), end="")
     elif a.kind == "work-precision":
-        from . import work_precision
+        # The package exports a function of the module's name: import the module.
+        from .work_precision import main as work_precision_main
 
-        return work_precision.main(a.args)
+        return work_precision_main(a.args)
     else:
-        from . import bench
+        from .bench import main as bench_main
 
-        return bench.main(a.args)
+        return bench_main(a.args)
     return EXIT_OK
 
 

@@ -4,7 +4,6 @@
 //! wheel's console script).
 
 use crate::args::{Ensemble, parse_count};
-use crate::run::Job;
 use clap::Args;
 use std::time::Instant;
 use stochpore_core::ensemble::Control;
@@ -38,7 +37,9 @@ pub fn bench(a: BenchArgs) -> Result<()> {
              stochpore.work_precision`, or `stochpore bench work-precision` of the wheel",
         ));
     }
-    let job = Job::new(&AnyScene::load(&a.ens.scene)?, &a.ens.overrides())?;
+    let job = AnyScene::load_planned(&a.ens.scene)?
+        .1
+        .overridden(&a.ens.overrides())?;
     job.check_runnable()?;
     // --threads times that count alone; else one thread and all cores.
     let all = a.ens.threads();

@@ -1,7 +1,7 @@
 //! `stochpore check`: validate a scene and print its plan (or its JSON).
 
 use crate::args::Ensemble;
-use crate::run::{Job, describe};
+use crate::run::describe;
 use clap::Args;
 use stochpore_core::error::Result;
 use stochpore_core::scene::AnyScene;
@@ -16,7 +16,9 @@ pub struct CheckArgs {
 }
 
 pub fn check(a: CheckArgs) -> Result<()> {
-    let job = Job::new(&AnyScene::load(&a.ens.scene)?, &a.ens.overrides())?;
+    let job = AnyScene::load_planned(&a.ens.scene)?
+        .1
+        .overridden(&a.ens.overrides())?;
     let threads = a.ens.threads();
     if a.json {
         let text = serde_json::to_string_pretty(&job.info_json(threads)).unwrap_or_default();

@@ -81,8 +81,10 @@ pub fn run(a: RunArgs, interrupted: &mut dyn FnMut() -> bool) -> Result<()> {
     if let Some(p) = &a.out {
         write::format_of(p)?;
     }
-    let scene = AnyScene::load(&a.ens.scene)?;
-    let job = Job::new(&scene, &a.ens.overrides())?;
+    // The check's plan, with the run's overrides: the scene plans once.
+    let job = AnyScene::load_planned(&a.ens.scene)?
+        .1
+        .overridden(&a.ens.overrides())?;
     job.check_runnable()?;
     let threads = a.ens.threads();
     let info = job.info_json(threads);

@@ -32,6 +32,8 @@ use errors::{Res, SceneError};
 #[pyclass(name = "NativeScene", frozen, module = "stochpore._native")]
 struct NativeScene {
     inner: AnyScene,
+    /// The plan its check built: runs apply their overrides to it.
+    plan: Job,
 }
 
 /// The plan's summary dict.
@@ -54,7 +56,10 @@ fn threads_arg(threads: Option<usize>) -> Res<usize> {
 
 impl NativeScene {
     fn job(&self, paths: Option<u64>, seed: Option<u64>, chunk: Option<u64>) -> Res<Job> {
-        Ok(Job::new(&self.inner, &Overrides { paths, seed, chunk })?)
+        Ok(self
+            .plan
+            .clone()
+            .overridden(&Overrides { paths, seed, chunk })?)
     }
 
     /// The runnable plan: checkpoints and the ranges of paths of
@@ -71,16 +76,15 @@ impl NativeScene {
     #[staticmethod]
     #[pyo3(signature = (text, origin = "<string>"))]
     fn from_toml(text: &str, origin: &str) -> Res<Self> {
-        Ok(NativeScene {
-            inner: AnyScene::from_toml(text, origin)?,
-        })
+        let (inner, plan) = AnyScene::from_toml_planned(text, origin)?;
+        Ok(NativeScene { inner, plan })
     }
 
     /// A scene file path, or a built-in scene name (the core's rule).
     #[staticmethod]
     fn load(spec: &str) -> Res<Self> {
-        match AnyScene::load(spec) {
-            Ok(inner) => Ok(NativeScene { inner }),
+        match AnyScene::load_planned(spec) {
+            Ok((inner, plan)) => Ok(NativeScene { inner, plan }),
             Err(Error::Io { source, path }) if source.kind() == std::io::ErrorKind::NotFound => {
                 let msg = format!("{}: no such scene file", path.display());
                 Err(PyFileNotFoundError::new_err(msg).into())
@@ -97,16 +101,17 @@ impl NativeScene {
                 .ok()
                 .and_then(|m| m.extract::<String>().ok())
                 .is_some_and(|m| m == "flow");
-        let inner = if flow {
+        let (inner, plan) = if flow {
             let scene: FlowScene = depythonize_scene(d)?;
             stochpore_core::flow::validate::resolve(&scene)?;
-            AnyScene::Flow(scene)
+            let plan = Job::Flow(scene.check_plan()?);
+            (AnyScene::Flow(scene), plan)
         } else {
             let scene: Scene = depythonize_scene(d)?;
-            scene.check()?;
-            AnyScene::Pore(scene)
+            let plan = Job::Pore(scene.check_plan()?);
+            (AnyScene::Pore(scene), plan)
         };
-        Ok(NativeScene { inner })
+        Ok(NativeScene { inner, plan })
     }
 
     /// "pore" or "flow".

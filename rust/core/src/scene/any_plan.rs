@@ -24,6 +24,22 @@ impl AnyPlan {
         })
     }
 
+    /// The plan a scene's check builds (no run-time overrides).
+    pub fn checked(scene: &AnyScene) -> Result<AnyPlan> {
+        Ok(match scene {
+            AnyScene::Pore(s) => AnyPlan::Pore(s.check_plan()?),
+            AnyScene::Flow(f) => AnyPlan::Flow(f.check_plan()?),
+        })
+    }
+
+    /// The plan with the run's paths, seed and chunk: no planning again.
+    pub fn overridden(self, o: &Overrides) -> Result<AnyPlan> {
+        Ok(match self {
+            AnyPlan::Pore(p) => AnyPlan::Pore(p.overridden(o)?),
+            AnyPlan::Flow(p) => AnyPlan::Flow(p.overridden(o)?),
+        })
+    }
+
     pub fn warnings(&self) -> &[String] {
         match self {
             AnyPlan::Pore(p) => &p.warnings,

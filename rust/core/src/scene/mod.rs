@@ -109,6 +109,27 @@ impl AnyScene {
         }
     }
 
+    /// As `load`, with the plan its check built (a pore scene plans once).
+    pub fn load_planned(spec: &str) -> Result<(AnyScene, any_plan::AnyPlan)> {
+        let text = match file_text(spec)? {
+            Some(text) => std::borrow::Cow::Owned(text),
+            None => std::borrow::Cow::Borrowed(builtin::builtin_toml(spec)?),
+        };
+        AnyScene::from_toml_planned(&text, spec)
+    }
+
+    /// As `from_toml`, with the plan its check built.
+    pub fn from_toml_planned(text: &str, origin: &str) -> Result<(AnyScene, any_plan::AnyPlan)> {
+        if crate::flow::scene::declares_flow(text) {
+            let f = crate::flow::scene::FlowScene::from_toml(text, origin)?;
+            let p = f.check_plan()?;
+            Ok((AnyScene::Flow(f), any_plan::AnyPlan::Flow(p)))
+        } else {
+            let (s, p) = Scene::from_toml_planned(text, origin)?;
+            Ok((AnyScene::Pore(s), any_plan::AnyPlan::Pore(p)))
+        }
+    }
+
     /// As `Scene::load`, for either model.
     pub fn load(spec: &str) -> Result<AnyScene> {
         match file_text(spec)? {
