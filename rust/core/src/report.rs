@@ -17,13 +17,16 @@ macro_rules! size_lines {
         let i = $info;
         $line(
             "steps",
-            format!("{} per path over {} output times", i.steps, i.output_times),
+            format!(
+                "{} per path over {} output times",
+                i.run.steps, i.run.output_times
+            ),
         );
         $line(
             "paths",
             format!(
                 "{} simulated ({} requested), seed {}, chunk {}",
-                i.paths, i.paths_requested, i.seed, i.chunk
+                i.run.paths, i.run.paths_requested, i.run.seed, i.run.chunk
             ),
         );
     }};
@@ -238,7 +241,7 @@ pub fn describe(plan: &Plan, info: &PlanInfo) -> String {
     }
     line(
         "path-steps",
-        format!("{:.3e}", info.paths as f64 * info.steps as f64),
+        format!("{:.3e}", info.run.paths as f64 * info.run.steps as f64),
     );
     line(
         "memory",

@@ -9,6 +9,7 @@ use super::validate::resolve;
 use crate::ensemble::LEAF;
 use crate::error::{Error, Result};
 use crate::sections::Overrides;
+use crate::sections::RunSize;
 use crate::sections::check::num;
 use serde::Serialize;
 
@@ -131,12 +132,9 @@ pub struct FlowPlanInfo {
     pub strong_order: f64,
     pub weak_order: f64,
     pub dt_max: f64,
-    pub steps: u64,
-    pub output_times: usize,
-    pub paths: u64,
-    pub paths_requested: u64,
-    pub seed: u64,
-    pub chunk: u64,
+    /// Steps, outputs, paths, seed and chunk.
+    #[serde(flatten)]
+    pub run: RunSize,
     pub yield_surface: super::yield_surface::YieldSurface,
     pub potential: super::potential::Potential,
     pub perzyna: super::perzyna::Perzyna,
@@ -419,12 +417,14 @@ impl FlowPlan {
             strong_order: self.method.strong_order(self.additive_noise()),
             weak_order: self.method.weak_order(),
             dt_max: self.scene.solver.dt,
-            steps: self.total_steps,
-            output_times: self.times.len(),
-            paths: self.paths,
-            paths_requested: self.paths_requested,
-            seed: self.seed,
-            chunk: self.chunk,
+            run: RunSize {
+                steps: self.total_steps,
+                output_times: self.times.len(),
+                paths: self.paths,
+                paths_requested: self.paths_requested,
+                seed: self.seed,
+                chunk: self.chunk,
+            },
             yield_surface: self.model.yield_surface,
             potential: self.model.potential,
             perzyna: self.model.perzyna,

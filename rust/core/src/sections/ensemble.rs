@@ -81,6 +81,18 @@ impl<V> Ensemble<V> {
     }
 }
 
+/// The size of a planned run, as both models' plan summaries report it.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct RunSize {
+    /// Base steps per path (adaptive runs refine them).
+    pub steps: u64,
+    pub output_times: usize,
+    pub paths: u64,
+    pub paths_requested: u64,
+    pub seed: u64,
+    pub chunk: u64,
+}
+
 /// Run-time choices that override the scene's `[ensemble]`.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Overrides {

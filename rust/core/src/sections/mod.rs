@@ -9,5 +9,5 @@ pub mod target;
 pub mod times;
 
 pub use de::whole;
-pub use ensemble::{Ensemble, Overrides, TargetSem};
+pub use ensemble::{Ensemble, Overrides, RunSize, TargetSem};
 pub use times::Times;

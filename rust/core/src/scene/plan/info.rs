@@ -5,6 +5,7 @@ use crate::ensemble::pore_path::PathModel;
 use crate::models::pore_thermal::ThermalMaterial;
 use crate::scene::material::IsothermalMaterial;
 use crate::scene::schema::{BrownianKind, Method};
+use crate::sections::RunSize;
 use serde::Serialize;
 
 /// What `check` prints and Python's `Result.plan` holds.
@@ -25,13 +26,9 @@ pub struct PlanInfo {
     pub adaptive: Option<AdaptiveInfo>,
     /// Weak Richardson extrapolation from runs at dt and dt/2.
     pub richardson: bool,
-    /// Base steps per path (adaptive runs refine them).
-    pub steps: u64,
-    pub output_times: usize,
-    pub paths: u64,
-    pub paths_requested: u64,
-    pub seed: u64,
-    pub chunk: u64,
+    /// Steps, outputs, paths, seed and chunk.
+    #[serde(flatten)]
+    pub run: RunSize,
     pub material: IsothermalMaterial,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub thermal_material: Option<ThermalMaterial>,
@@ -88,12 +85,14 @@ impl Plan {
                 max_level: t.max_level,
             }),
             richardson: self.richardson,
-            steps: self.grid.total_steps,
-            output_times: self.grid.times.len(),
-            paths: self.paths,
-            paths_requested: self.scene.ensemble.paths,
-            seed: self.seed,
-            chunk: self.chunk,
+            run: RunSize {
+                steps: self.grid.total_steps,
+                output_times: self.grid.times.len(),
+                paths: self.paths,
+                paths_requested: self.scene.ensemble.paths,
+                seed: self.seed,
+                chunk: self.chunk,
+            },
             material: self.material,
             thermal_material: self.thermal_material,
             shells: (self.cells() > 0).then(|| self.cells()),
