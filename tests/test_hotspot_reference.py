@@ -18,7 +18,7 @@ import polars as pl
 import pytest
 import scipy.integrate
 import scipy.sparse
-from stochpore import Scene, run
+from stochpore import Scene, SceneError, run
 
 
 @dataclass(frozen=True)
@@ -206,3 +206,38 @@ def test_collapse_temperature_matches_the_reference():
     res = run(sc, progress=False)
     got = res.moments.filter(pl.col("variable") == "T_surface")["mean"][-1]
     assert abs(got - t_c) <= 1e-3 * t_c, (got, t_c)
+
+
+@pytest.mark.parametrize("spatial_rtol", [1e-3, 1e-4])
+def test_auto_shells_meet_the_spatial_tolerance(case, spatial_rtol):
+    # physics.shells = "auto" (the default): the plan's pilots pick the count;
+    # against the converged reference the error in a and T_surface must stay
+    # below spatial_rtol, with no more points than the fixed rule's 64 at 1e-3.
+    c, ref = case
+    t, a_ref, ts_ref, _ = ref
+    sc = scene(c, t, 64, 1e-10).replace(physics={"shells": "auto",
+                                                  "spatial_rtol": spatial_rtol})
+    res = run(sc, progress=False)
+    chosen = res.plan["shells_rule"]
+    assert chosen["error"] <= spatial_rtol
+    if spatial_rtol == 1e-3:
+        assert chosen["shells"] <= 64, chosen
+
+    def col(var: str) -> np.ndarray:
+        return res.moments.filter(pl.col("variable") == var).sort("t")["mean"].to_numpy()
+
+    ea = float(np.max(np.abs(col("a") - a_ref) / a_ref))
+    et = float(np.max(np.abs(col("T_surface") - ts_ref) / ts_ref))
+    assert ea <= spatial_rtol and et <= spatial_rtol, (chosen, ea, et)
+
+
+def test_auto_shells_are_the_default_and_named_in_check():
+    sc = Scene.builtin("hmx-hotspot").replace(physics={"shells": "auto"})
+    info = sc.plan()
+    assert info["shells"] == info["shells_rule"]["shells"] + 1  # plus the surface point
+    assert "auto" not in str(info["shells"])
+    with pytest.raises(SceneError, match=r"^physics\.spatial_rtol"):
+        Scene.builtin("hmx-hotspot").replace(physics={"shells": "auto",
+                                                      "spatial_rtol": -1.0}).plan()
+    with pytest.raises(SceneError, match=r"^physics\.shells"):
+        Scene.builtin("hmx-hotspot").replace(physics={"shells": "many"}).plan()

@@ -213,6 +213,9 @@ pub fn describe(plan: &Plan, info: &PlanInfo) -> String {
     if let Some(r) = &info.dt_rule {
         line("dt chosen", r.clone());
     }
+    if let Some(r) = &info.shells_rule {
+        line("shells chosen", r.rule.clone());
+    }
     if let Some(a) = &info.adaptive {
         line(
             "adaptive",

@@ -126,7 +126,7 @@ fn thermal_strong_orders_match_the_declared_ones() {
     s.material.y1 = Some(0.0);
     s.solver.brownian = BrownianKind::Tree;
     s.solver.adaptive = false;
-    s.physics.shells = 12;
+    s.physics.shells = 12.into();
     s.output.t_end = 6e-9;
     s.output.times = Times::Count(2);
     s.output.profiles = false;

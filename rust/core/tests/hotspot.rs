@@ -115,7 +115,7 @@ fn noise_work_closes_the_energy_balance() {
     let mut s = builtin("hmx-hotspot");
     s.solver.adaptive = false;
     s.solver.brownian = stochpore_core::scene::BrownianKind::Tree;
-    s.physics.shells = 16;
+    s.physics.shells = 16.into();
     // Before any path collapses (the mean collapse is at ~12.9 ns).
     s.output.t_end = 5e-9;
     s.output.times = Times::Count(2);
@@ -175,7 +175,7 @@ fn nodal_closed_form_gap(shells: u32) -> (f64, f64, usize) {
         b: None,
         ..Default::default()
     };
-    s.physics.shells = shells;
+    s.physics.shells = shells.into();
     s.physics.discretization = Discretization::Nodes;
     s.output.t_end = 6e-9;
     s.output.times = Times::Count(4);

@@ -265,7 +265,7 @@ fn thermal(method: Method, t_end: f64, sigma0: f64) -> Scene {
     s.solver.method = method;
     s.solver.brownian = BrownianKind::Tree;
     s.solver.adaptive = false;
-    s.physics.shells = 12;
+    s.physics.shells = 12.into();
     s.output.t_end = t_end;
     s.output.times = Times::Count(2);
     s.output.profiles = false;

@@ -15,7 +15,7 @@ fn hot(shells: u32, dt: f64, t_end: f64) -> Scene {
     s.noise.kind = NoiseKind::None;
     s.noise.sigma0 = None;
     s.noise.spatial = None;
-    s.physics.shells = shells;
+    s.physics.shells = shells.into();
     s.physics.discretization = Discretization::Cells;
     s.solver.adaptive = false;
     s.solver.dt = dt;

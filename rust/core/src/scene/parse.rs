@@ -89,7 +89,7 @@ const SECTIONS: &[(&str, &str, &str)] = &[
     ),
     (
         "physics",
-        "thermal, shells, discretization, inertia, T0",
+        "thermal, shells, spatial_rtol, discretization, inertia, T0",
         "",
     ),
     ("noise", "kind, sigma0, spatial, c_fd, sigma_m, theta", ""),
@@ -163,7 +163,8 @@ pub fn allowed(path: &str) -> Option<String> {
         "loading.values" => s("a list of pressures (Pa)"),
         "loading.values[]" => s("a number (Pa)"),
         "physics.thermal" => s("true or false"),
-        "physics.shells" => s("a whole number of shells (2 to 4096)"),
+        "physics.shells" => s("a whole number of shells (2 to 4096) or \"auto\""),
+        "physics.spatial_rtol" => s("a number (the relative spatial error of shells = \"auto\")"),
         "physics.inertia" => s("true, false or \"auto\""),
         "physics.discretization" => s("\"nodes\" or \"cells\""),
         "physics.T0" => s("a number (K, the initial temperature)"),

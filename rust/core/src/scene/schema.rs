@@ -150,9 +150,14 @@ pub struct Physics {
     #[serde(default, deserialize_with = "strict_bool")]
     pub thermal: bool,
     /// Lagrangian shells of the thermal variant: cells, or nodal points
-    /// (rounded up to whole 4-point panels, plus the surface node).
-    #[serde(default = "default_shells", deserialize_with = "count_u32")]
-    pub shells: u32,
+    /// (rounded up to whole 4-point panels, plus the surface node), or
+    /// "auto": as few as keep the spatial error below `spatial_rtol`.
+    #[serde(default)]
+    pub shells: Shells,
+    /// Relative spatial error in a and T_surface that `shells = "auto"`
+    /// aims at (default 1e-3).
+    #[serde(default = "default_spatial_rtol")]
+    pub spatial_rtol: f64,
     /// The temperature field: Gauss-Legendre "nodes" (high order) or "cells".
     #[serde(default)]
     pub discretization: Discretization,
@@ -167,7 +172,8 @@ impl Default for Physics {
     fn default() -> Self {
         Physics {
             thermal: false,
-            shells: default_shells(),
+            shells: Shells::default(),
+            spatial_rtol: default_spatial_rtol(),
             discretization: Discretization::default(),
             inertia: Inertia::Yes,
             t0: room_temperature(),
@@ -220,8 +226,63 @@ impl<'de> Deserialize<'de> for Inertia {
     }
 }
 
-fn default_shells() -> u32 {
-    64
+/// `physics.shells = N | "auto"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Shells {
+    /// The plan picks the count from pilot runs (`plan::shells`).
+    #[default]
+    Auto,
+    Count(u32),
+}
+
+impl From<u32> for Shells {
+    fn from(n: u32) -> Self {
+        Shells::Count(n)
+    }
+}
+
+impl Serialize for Shells {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Shells::Auto => s.serialize_str("auto"),
+            Shells::Count(n) => s.serialize_u32(*n),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Shells {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = Shells;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a whole number of shells or \"auto\"")
+            }
+            fn visit_u64<E: serde::de::Error>(self, n: u64) -> Result<Shells, E> {
+                count_u32(serde::de::value::U64Deserializer::<E>::new(n)).map(Shells::Count)
+            }
+            fn visit_i64<E: serde::de::Error>(self, n: i64) -> Result<Shells, E> {
+                count_u32(serde::de::value::I64Deserializer::<E>::new(n)).map(Shells::Count)
+            }
+            fn visit_f64<E: serde::de::Error>(self, x: f64) -> Result<Shells, E> {
+                count_u32(serde::de::value::F64Deserializer::<E>::new(x)).map(Shells::Count)
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Shells, E> {
+                match v {
+                    "auto" => Ok(Shells::Auto),
+                    _ => Err(E::custom(format!(
+                        "{}\"{v}\": must be a whole number of shells or \"auto\"",
+                        super::parse::VALUE_MARK
+                    ))),
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+fn default_spatial_rtol() -> f64 {
+    1e-3
 }
 
 fn room_temperature() -> f64 {

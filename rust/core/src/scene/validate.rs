@@ -2,7 +2,7 @@
 
 pub mod planned;
 
-use super::schema::{Loading, Material, Noise, Scene};
+use super::schema::{Loading, Material, Noise, Scene, Shells};
 use crate::error::{Error, Result};
 pub use crate::sections::check::{MAX_HISTOGRAM_BINS, MAX_OUTPUT_TIMES, MAX_PATHS, num};
 pub(crate) use crate::sections::check::{finite, non_negative, positive};
@@ -184,11 +184,21 @@ pub fn validate(s: &Scene) -> Result<()> {
     loading(&super::resolve::loading(&s.loading)?)?;
     positive("physics.T0", s.physics.t0, "K")?;
     let ph = &s.physics;
-    if !(2..=MAX_SHELLS).contains(&ph.shells) {
+    if let Shells::Count(n) = ph.shells {
+        if !(2..=MAX_SHELLS).contains(&n) {
+            return Err(Error::invalid(
+                "physics.shells",
+                n,
+                format!("must be between 2 and {MAX_SHELLS}, or \"auto\""),
+            ));
+        }
+    }
+    // Below ~1e-9 the pilot's own time error (rtol / 100) would dominate.
+    if !(ph.spatial_rtol.is_finite() && (1e-9..0.5).contains(&ph.spatial_rtol)) {
         return Err(Error::invalid(
-            "physics.shells",
-            ph.shells,
-            format!("must be between 2 and {MAX_SHELLS}"),
+            "physics.spatial_rtol",
+            num(ph.spatial_rtol),
+            "must be a number in [1e-9, 0.5)",
         ));
     }
     let o = &s.output;

@@ -43,6 +43,9 @@ pub struct PlanInfo {
     /// How the plan chose dt, when the scene gave none.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dt_rule: Option<String>,
+    /// How the plan chose the shells, under `physics.shells = "auto"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shells_rule: Option<super::ShellChoice>,
 }
 
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -108,6 +111,7 @@ impl Plan {
             memory_bytes: self.memory_bytes(threads),
             warnings: self.warnings.clone(),
             dt_rule: self.dt_rule.clone(),
+            shells_rule: self.shells_rule.clone(),
         }
     }
 }

@@ -11,6 +11,8 @@ mod job;
 mod memory;
 mod orders;
 mod richardson;
+mod shells;
+pub use shells::{ShellChoice, distance as pilot_distance, pilot as shell_pilot};
 mod stability;
 mod structure;
 mod variant;
@@ -30,7 +32,7 @@ use variant::choose_variant;
 pub use variant::{AUTO_INERTIA_RATIO, Variant};
 
 use super::material::IsothermalMaterial;
-use super::schema::{Collapsed, Method, Scene, Var};
+use super::schema::{Collapsed, Method, Scene, Shells, Var};
 use super::validate::{planned, validate};
 use crate::ensemble::LEAF;
 use crate::ensemble::pore_path::PathModel;
@@ -71,6 +73,8 @@ pub struct Plan {
     pub refusal: Option<String>,
     /// How the plan chose dt, when the scene gave none (`auto_dt`).
     pub dt_rule: Option<String>,
+    /// How the plan chose the shells under `physics.shells = "auto"`.
+    pub shells_rule: Option<ShellChoice>,
     /// The per-path model of the variants beyond (a, v) in SIMD lanes.
     pub path_model: Option<PathModel>,
     /// Why the variant was chosen.
@@ -125,6 +129,13 @@ impl Plan {
     /// from `validate` and its plan-stage checks (`validate::planned`).
     pub fn compile(mut scene: Scene) -> Result<Plan> {
         validate(&scene)?;
+        let shells_rule = if scene.physics.thermal && scene.physics.shells == Shells::Auto {
+            let c = shells::choose(&scene)?;
+            scene.physics.shells = Shells::Count(c.shells);
+            Some(c)
+        } else {
+            None
+        };
         let t0 = scene.physics.t0;
         let material = super::material::at_t0(&scene.material, t0, scene.physics.thermal)?;
         let g = scene.geometry.clone();
@@ -302,6 +313,7 @@ impl Plan {
             warnings,
             refusal,
             dt_rule,
+            shells_rule,
             path_model: choice.path_model,
             adaptive,
             richardson: scene.solver.richardson,

@@ -8,7 +8,7 @@ use crate::models::pore_iso::PoreIso;
 use crate::models::pore_quasi::PoreQuasi;
 use crate::models::pore_thermal::{FieldNoise, PoreThermal, ThermalMaterial};
 use crate::noise::PlanNoise;
-use crate::scene::schema::{Discretization, Inertia, Method, Scene};
+use crate::scene::schema::{Discretization, Inertia, Method, Scene, Shells};
 use serde::Serialize;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -155,7 +155,15 @@ pub(super) fn choose_variant(
     }
     if scene.physics.thermal {
         let mat = crate::scene::material::thermal(&scene.material)?;
-        let shells = scene.physics.shells as usize;
+        // Plan::compile resolves "auto" before the variant is chosen.
+        let Shells::Count(shells) = scene.physics.shells else {
+            return Err(crate::error::Error::invalid(
+                "physics.shells",
+                "\"auto\"",
+                "unresolved at the variant choice",
+            ));
+        };
+        let shells = shells as usize;
         let field = FieldNoise::new(noise);
         let th = PoreThermal::new(
             mat,
