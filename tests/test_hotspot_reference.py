@@ -241,3 +241,28 @@ def test_auto_shells_are_the_default_and_named_in_check():
                                                       "spatial_rtol": -1.0}).plan()
     with pytest.raises(SceneError, match=r"^physics\.shells"):
         Scene.builtin("hmx-hotspot").replace(physics={"shells": "many"}).plan()
+
+
+def test_noisy_collapse_statistics_match_a_long_reference():
+    # Noisy hmx-hotspot at its default settings against a long reference (twice the
+    # points, rtol 1e-6) on the same Brownian paths (brownian = "tree": refinement
+    # keeps each path): mean T_surface at every output time, collapse included,
+    # agrees to 1e-3 relative. Paired, this is far tighter than 4 combined SE of
+    # independent runs (the spread of T_surface across paths is ~10%).
+    paths = 48
+    base = Scene.builtin("hmx-hotspot").replace(
+        solver={"brownian": "tree"}, ensemble={"paths": paths, "seed": 5},
+        output={"variables": ["T_surface"], "profiles": False, "sample_paths": paths})
+    ref = base.replace(physics={"shells": 96}, solver={"rtol": 1e-6})
+
+    def per_path(sc: Scene) -> np.ndarray:
+        p = run(sc, progress=False).paths.filter(pl.col("variable") == "T_surface")
+        return (p.sort(["path", "t"])["value"].to_numpy().reshape(paths, -1))
+
+    got, want = per_path(base), per_path(ref)
+    d = got - want
+    mean_d = d.mean(axis=0)
+    se_d = d.std(axis=0, ddof=1) / np.sqrt(paths)  # shown on failure
+    rel = np.abs(mean_d) / want.mean(axis=0)
+    assert rel.max() <= 1e-3, (rel, se_d)
+    assert (want[:, -1] > 900.0).mean() > 0.5  # most paths collapsed hot by 20 ns
