@@ -9,6 +9,7 @@ count, the energy balance at fine dt and the eta = 0 closed-form temperature.
 from __future__ import annotations
 
 import math
+import re
 from typing import Any
 
 import numpy as np
@@ -399,3 +400,18 @@ def test_bad_variant_settings(sections: dict[str, Any], match: str):
         d[k] = {kk: vv for kk, vv in d[k].items() if vv is not None}
     with pytest.raises(SceneError, match=match):
         Scene.from_dict(d).plan()
+
+
+def test_check_reports_the_expected_steps_of_adaptive_thermal_runs():
+    # The estimate is the noise-free path's accepted steps; a noisy run's mean step
+    # count must be of that size (noise adds refinements, collapse ends paths early).
+    sc = Scene.builtin("hmx-hotspot").replace(ensemble={"paths": 32},
+                                              output={"profiles": False})
+    text = sc.describe()
+    m = re.search(r"expected steps\s+about (\d+) per path", text)
+    assert m, text
+    expected = float(m.group(1))
+    res = run(sc, progress=False)
+    steps = res.moments.filter(pl.col("variable") == "steps").sort("t")["mean"][-1]
+    assert 0.5 * expected <= steps <= 2.0 * expected, (steps, expected)
+    assert "expected steps" not in Scene.builtin("iso-bench").describe()

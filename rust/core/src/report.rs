@@ -226,6 +226,12 @@ pub fn describe(plan: &Plan, info: &PlanInfo) -> String {
             ),
         );
     }
+    if let Some(n) = plan.expected_steps() {
+        line(
+            "expected steps",
+            format!("about {n:.0} per path (the noise-free path; noise adds refinements)"),
+        );
+    }
     size_lines!(line, info);
     if let Some(t) = &plan.scene.ensemble.target_sem {
         let bound = match (t.relative, t.absolute) {

@@ -5,6 +5,7 @@
 
 pub(crate) mod adaptive;
 mod auto;
+mod expected;
 mod grid;
 mod info;
 mod job;
