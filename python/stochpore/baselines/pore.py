@@ -64,17 +64,22 @@ class BaselineResult:
 # --- scene -> constants ---------------------------------------------------------------
 
 
+def builtin_entry(m: dict[str, Any]) -> dict[str, Any]:
+    """The built-in material that ``[material] name`` names ({} without a name)."""
+    if m.get("name") is None:
+        return {}
+    import stochpore  # only for the table of built-in materials
+
+    found = [e for e in stochpore.materials() if e["name"].lower() == m["name"].lower()]
+    if not found:
+        raise ValueError(f"unknown material {m['name']!r}")
+    return found[0]
+
+
 def _material(m: dict[str, Any], t0: float) -> tuple[float, float, float]:
     """rho (kg/m^3), Y (Pa), eta (Pa s) at T0 (K): the scene's own keys over the
     built-in entry, Y = Y1 (1 - T0/Tm) and eta = eta_m exp[B (1/T0 - 1/Tm)] if absent."""
-    base: dict[str, Any] = {}
-    if m.get("name") is not None:
-        import stochpore  # only for the table of built-in materials
-
-        found = [e for e in stochpore.materials() if e["name"].lower() == m["name"].lower()]
-        if not found:
-            raise ValueError(f"unknown material {m['name']!r}")
-        base = found[0]
+    base = builtin_entry(m)
 
     def get(key: str) -> float | None:
         val = m.get(key)

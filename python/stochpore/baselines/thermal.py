@@ -33,6 +33,8 @@ from typing import Any
 
 import numpy as np
 
+from .pore import builtin_entry
+
 __all__ = ["ThermalBaselineResult", "simulate_thermal_numpy"]
 
 _GL4 = np.polynomial.legendre.leggauss(4)
@@ -55,14 +57,7 @@ class ThermalBaselineResult:
 
 def _thermal_material(m: dict[str, Any]) -> dict[str, float]:
     """rho, cv, Y1, Tm, eta_m, B: the scene's own keys over the built-in entry."""
-    base: dict[str, Any] = {}
-    if m.get("name") is not None:
-        import stochpore  # only for the table of built-in materials
-
-        found = [e for e in stochpore.materials() if e["name"].lower() == m["name"].lower()]
-        if not found:
-            raise ValueError(f"unknown material {m['name']!r}")
-        base = found[0]
+    base = builtin_entry(m)
     out = {}
     for key in ("rho", "cv", "Y1", "Tm", "eta_m", "B"):
         val = m.get(key, base.get(key))
