@@ -32,8 +32,9 @@ def run(
         ``Result.target`` tell where and whether it was met.
     threads : worker threads (default: all cores). Results do not depend on it.
     progress : show a progress bar on stderr for runs longer than about 1 s.
-    chunk : paths per parallel work item (rounded up to a multiple of 64);
-        results do not depend on it.
+    chunk : most paths per parallel work item (rounded up to a multiple of 64;
+        runs too small for several items per thread are split finer); results do
+        not depend on it.
     checkpoint : a file to save the run's accumulators to, atomically (temporary
         file + rename), at least ``checkpoint_every`` seconds (s) apart and when the
         run ends. Ctrl-C leaves the last complete save in place.

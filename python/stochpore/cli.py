@@ -113,8 +113,8 @@ def _ensemble(p: argparse.ArgumentParser) -> None:
     p.add_argument("--threads", metavar="<N>", type=_flag("a number of threads", 1),
                    help="Worker threads (a whole number >= 1) [default: all cores].")
     p.add_argument("--chunk", metavar="<N>", type=_flag("a number of paths per work item", 0, 1),
-                   help="Paths per parallel work item (>= 1) [default: the scene's "
-                   "ensemble.chunk, 256].")
+                   help="Most paths per parallel work item (>= 1; smaller runs split finer "
+                   "so every thread has work) [default: the scene's ensemble.chunk, 256].")
 
 
 def parser() -> argparse.ArgumentParser:

@@ -7,7 +7,7 @@ use super::accum::{CellSetup, ChunkAcc, RunAcc};
 use super::job::Job;
 use super::monitor::Control;
 use super::richardson::single_run;
-use super::runner::{Outcome, cell_setup, pool, simulate_chunk};
+use super::runner::{Outcome, cell_setup, pool, simulate_chunk, work_chunk};
 use super::sampler::Layout;
 use super::summary::tables;
 use super::target::stop_report;
@@ -56,7 +56,7 @@ pub fn run_range<J: Job>(
     pool(threads)?.install(|| {
         job.with_sampler(|s| {
             check_setup(s.layout(), setup)?;
-            let chunk = s.layout().chunk;
+            let chunk = work_chunk(s.layout().chunk, count, rayon::current_num_threads(), None);
             let firsts: Vec<u64> = (first..first + count).step_by(chunk as usize).collect();
             let parts: Vec<Result<ChunkAcc>> = firsts
                 .into_par_iter()

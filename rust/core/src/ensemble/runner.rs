@@ -15,6 +15,7 @@ use crate::error::{Error, Result};
 use crate::stats::CellSpec;
 use rayon::prelude::*;
 use std::sync::atomic::Ordering;
+use std::time::Instant;
 
 /// Run `job` on `threads` threads (0: all cores). Blocks; `control` can
 /// cancel it from another thread and reports progress in paths.
@@ -189,9 +190,12 @@ fn drive_sampler<S: Sampler + ?Sized>(
     target: Option<&Target>,
 ) -> Result<RunAcc> {
     let layout = s.layout();
-    let wave = wave_chunks(rayon::current_num_threads()) as u64;
+    let threads = rayon::current_num_threads();
+    let wave = wave_chunks(threads) as u64;
     // The quantile references and atoms and the pilot histogram ranges come
     // from the first leaf of paths, which depends on nothing but the plan.
+    // Its time gives the cost of a path (thread-seconds), for the chunk size.
+    let mut path_seconds = None;
     let mut acc = match drive.resume.take() {
         Some(mut acc) => {
             // A partial last leaf is simulated anew as part of a full one.
@@ -200,7 +204,13 @@ fn drive_sampler<S: Sampler + ?Sized>(
             }
             acc
         }
-        None => RunAcc::new(layout, cell_setup(s, control)?),
+        None => {
+            let clock = Instant::now();
+            let setup = cell_setup(s, control)?;
+            let pieces = pilot_pieces(setup.pilot, threads).len() as f64;
+            path_seconds = Some(clock.elapsed().as_secs_f64() * pieces / setup.pilot as f64);
+            RunAcc::new(layout, setup)
+        }
     };
     control.done.store(acc.paths, Ordering::Relaxed);
     let cap = layout.paths;
@@ -219,7 +229,8 @@ fn drive_sampler<S: Sampler + ?Sized>(
         let end = target.map_or(cap, |t| ((acc.paths / t.batch + 1) * t.batch).min(cap));
         while acc.paths < end {
             let start = acc.paths;
-            let ranges = wave_ranges(start, end, layout.chunk, wave);
+            let chunk = work_chunk(layout.chunk, end - start, threads, path_seconds);
+            let ranges = wave_ranges(start, end, chunk, wave);
             let results: Vec<Result<ChunkAcc>> = ranges
                 .into_par_iter()
                 .map(|(f, n)| simulate_chunk(s, f, n, control, &acc.setup))
@@ -233,6 +244,29 @@ fn drive_sampler<S: Sampler + ?Sized>(
         }
     }
     Ok(acc)
+}
+
+/// Work items per thread when the paths left allow it: several, so that a
+/// thread that drew cheap paths (early collapses) takes another item instead
+/// of idling while the last one runs.
+const ITEMS_PER_THREAD: u64 = 4;
+
+/// The least work per item (thread-seconds): below it the item's
+/// accumulators and merge cost more than the finer balance gains.
+const MIN_ITEM_SECONDS: f64 = 2e-3;
+
+/// Paths per work item for `paths` paths left on `threads` threads, each
+/// path costing `path_seconds` (unknown on a resumed run): enough items for
+/// every thread to have several, no item cheaper than `MIN_ITEM_SECONDS`,
+/// none over `cap` (the scene's chunk: it bounds the memory in flight). A
+/// whole number of leaves. Tables do not depend on it: it changes only who
+/// computes a leaf.
+pub(super) fn work_chunk(cap: u64, paths: u64, threads: usize, path_seconds: Option<f64>) -> u64 {
+    let balance = paths.div_ceil(ITEMS_PER_THREAD * threads.max(1) as u64);
+    // A NaN or zero cost saturates the cast to 0 or u64::MAX, both clamped.
+    let least = path_seconds.map_or(0, |s| (MIN_ITEM_SECONDS / s).ceil() as u64);
+    let chunk = balance.max(least).min(cap).div_ceil(LEAF) * LEAF;
+    chunk.clamp(LEAF, cap.max(LEAF))
 }
 
 /// Up to `wave` chunks of `chunk` paths from `start`, not past `end`. A
@@ -275,12 +309,20 @@ pub(super) fn cell_setup<S: Sampler + ?Sized>(s: &S, control: &Control) -> Resul
             ..layout.clone()
         },
     );
-    let first = simulate_chunk(&pilot, 0, n, control, &blank)?;
+    // The pilot leaf in one piece per thread, so that no core idles on it;
+    // its values are sorted (references, atoms) or bounded (ranges), so
+    // their order does not matter.
+    let parts: Vec<Result<ChunkAcc>> = pilot_pieces(n, rayon::current_num_threads())
+        .into_par_iter()
+        .map(|(f, c)| simulate_chunk(&pilot, f, c, control, &blank))
+        .collect();
     control.done.store(0, Ordering::Relaxed);
     let mut values: Vec<Vec<f64>> = vec![Vec::new(); cells];
     let nv = layout.vars.len();
-    for &(_, k, vi, x) in &first.samples {
-        values[k as usize * nv + vi as usize].push(x);
+    for part in parts {
+        for &(_, k, vi, x) in &part?.samples {
+            values[k as usize * nv + vi as usize].push(x);
+        }
     }
     let specs = (0..cells)
         .map(|cell| CellSpec::from_sample(&values[cell], &s.atoms(cell / nv, cell % nv)))
@@ -296,6 +338,16 @@ pub(super) fn cell_setup<S: Sampler + ?Sized>(s: &S, control: &Control) -> Resul
         ranges,
         pilot: n,
     })
+}
+
+/// The pilot's `n` paths as up to `threads` ranges of whole lane groups (8
+/// paths, the SIMD samplers' group).
+fn pilot_pieces(n: u64, threads: usize) -> Vec<(u64, u64)> {
+    let size = n.div_ceil(threads.max(1) as u64).div_ceil(8) * 8;
+    (0..n)
+        .step_by(size.max(1) as usize)
+        .map(|f| (f, size.min(n - f)))
+        .collect()
 }
 
 /// A sampler seen through a layout that keeps every pilot path.
@@ -328,4 +380,49 @@ fn pilot_range(values: &[f64]) -> (f64, f64) {
         1.0
     };
     (lo - pad, hi + pad)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small_runs_give_every_thread_several_items() {
+        // hmx-hotspot at 256 paths on 2 threads: 4 items of one leaf, not 1.
+        assert_eq!(work_chunk(256, 256, 2, Some(0.01)), 64);
+        // 1000 paths on 2 threads: 8 items of 128 (rounded to leaves).
+        assert_eq!(work_chunk(256, 1000, 2, None), 128);
+        // Large runs stay at the scene's cap.
+        assert_eq!(work_chunk(256, 1_000_000, 2, Some(1e-3)), 256);
+        assert_eq!(work_chunk(1024, 1_000_000, 64, None), 1024);
+        // Cheap paths: no item under ~2 ms of work.
+        assert_eq!(work_chunk(256, 1000, 2, Some(1e-5)), 256);
+        assert_eq!(work_chunk(256, 10, 2, Some(0.0)), 256);
+        // Never under one leaf, always whole leaves.
+        assert_eq!(work_chunk(64, 5, 8, Some(1.0)), 64);
+        for paths in [1, 63, 65, 700, 5000] {
+            for threads in [1, 2, 3, 16] {
+                let c = work_chunk(320, paths, threads, Some(1e-4));
+                assert!(
+                    c % LEAF == 0 && (LEAF..=320).contains(&c),
+                    "{paths} {threads}: {c}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn pilot_pieces_cover_the_leaf_in_lane_groups() {
+        for (n, threads) in [(64, 2), (64, 3), (64, 1), (5, 2), (64, 64), (17, 4)] {
+            let p = pilot_pieces(n, threads);
+            assert!(p.len() <= threads);
+            assert_eq!(p[0].0, 0);
+            for w in p.windows(2) {
+                assert_eq!(w[0].0 + w[0].1, w[1].0);
+                assert_eq!(w[0].1 % 8, 0);
+            }
+            let last = p.last().unwrap();
+            assert_eq!(last.0 + last.1, n);
+        }
+    }
 }

@@ -13,7 +13,9 @@ pub struct Ensemble<V = Var> {
     pub paths: u64,
     #[serde(default = "default_seed", deserialize_with = "count_u64")]
     pub seed: u64,
-    /// Paths per parallel work item (rounded up to a whole number of leaves).
+    /// Most paths per parallel work item (rounded up to a whole number of
+    /// leaves): it bounds the memory in flight. The runner splits a run too
+    /// small for several items per thread finer (`ensemble::runner`).
     #[serde(default = "default_chunk", deserialize_with = "count_u64")]
     pub chunk: u64,
     /// Stop adding paths once the standard error is this small; `paths` is
