@@ -177,7 +177,9 @@ fn a_path_depends_only_on_seed_and_index() {
     let a_min = big_plan.model.a_min;
     let open: Vec<u64> = (0..200).filter(|&i| final_a(i) > a_min).take(3).collect();
     assert!(!open.is_empty(), "no open path among the first 200");
-    let mut checked = vec![0, 63, 64, 137, 199];
+    // Every path of the first leaf: its lane groups pack collapsed paths out
+    // of the lanes, moving the open ones to other slots mid-run.
+    let mut checked: Vec<u64> = (0..65).chain([137, 199]).collect();
     checked.extend(&open);
     assert!(checked.iter().any(|&i| final_a(i) == a_min));
     for index in checked {

@@ -1,5 +1,10 @@
 //! The isothermal pore's hot loop: a leaf of paths simulated in groups of
-//! `LANES` paths in lock step, `WIDTH` at a time in SIMD lanes.
+//! `LANES` paths in lock step, `WIDTH` at a time in SIMD lanes. Collapsed
+//! paths leave the lanes: after a step where one collapses, the open paths
+//! are packed into the first slots (in path order), so a vector of closed
+//! paths is never stepped. Every lane's arithmetic is its own, so a path's
+//! bits do not depend on the slot it sits in, and events and values are
+//! recorded in the same order as without packing.
 
 use super::pore_run::PoreRun;
 use super::sampler::{Layout, Recorder, Sampler};
@@ -13,17 +18,21 @@ use crate::solvers::adaptive::{self, Counts};
 use crate::solvers::{Scheme, Stages, State, Step};
 use std::marker::PhantomData;
 
-const LANES: usize = 8;
+const LANES: usize = 16;
 
 const VECTORS: usize = LANES / WIDTH;
 
 /// Up to `LANES` consecutive paths stepped together, `WIDTH` per SIMD vector.
-/// Lanes past `lanes` (a short last group) start closed.
+/// Per-path arrays are indexed by the path's place in the group; the state
+/// vectors by slot: slot s holds path `path[s]` for s < `open`, and slots
+/// past `open` hold a copy of an open path's state, masked off.
 struct Group {
     first: u64,
     lanes: usize,
     a: [Lanes; VECTORS],
     v: [Lanes; VECTORS],
+    path: [usize; LANES],
+    open: usize,
     alive: [bool; LANES],
     /// Adaptive runs: per lane, steps beyond one per base step (refined base
     /// steps take several), rejections and steps forced at dt_min.
@@ -39,18 +48,39 @@ impl Group {
         self.base_steps.min(self.stopped_at[l]) + self.counts[l].accepted
     }
 
-    fn state(&self, l: usize) -> (f64, f64) {
-        let (q, i) = (l / WIDTH, l % WIDTH);
-        (self.a[q].to_array()[i], self.v[q].to_array()[i])
+    /// All-ones in the lanes of vector q that hold an open path.
+    fn mask(&self, q: usize) -> Lanes {
+        let on = f64::from_bits(u64::MAX);
+        Lanes::new(std::array::from_fn(|i| {
+            if q * WIDTH + i < self.open { on } else { 0.0 }
+        }))
     }
-}
 
-/// All-ones in the lanes of vector q whose path is open, zeros elsewhere.
-fn lane_mask(alive: &[bool; LANES], q: usize) -> Lanes {
-    let on = f64::from_bits(u64::MAX);
-    Lanes::new(std::array::from_fn(|i| {
-        if alive[q * WIDTH + i] { on } else { 0.0 }
-    }))
+    /// Pack the open paths into the first slots, keeping their order; the
+    /// slots after them copy the first open state (finite, so the masked
+    /// lanes cost what a live one does).
+    fn compact(&mut self) {
+        let a: Vec<f64> = self.a.iter().flat_map(|x| x.to_array()).collect();
+        let v: Vec<f64> = self.v.iter().flat_map(|x| x.to_array()).collect();
+        let (mut na, mut nv) = ([0.0; LANES], [0.0; LANES]);
+        let mut n = 0;
+        for s in 0..self.open {
+            let l = self.path[s];
+            if self.alive[l] {
+                (na[n], nv[n], self.path[n]) = (a[s], v[s], l);
+                n += 1;
+            }
+        }
+        for s in n..LANES {
+            (na[s], nv[s]) = (na[0], nv[0]);
+        }
+        self.open = n;
+        for q in 0..VECTORS {
+            let lanes = q * WIDTH..(q + 1) * WIDTH;
+            self.a[q] = Lanes::new(na[lanes.clone()].try_into().expect("WIDTH lanes"));
+            self.v[q] = Lanes::new(nv[lanes].try_into().expect("WIDTH lanes"));
+        }
+    }
 }
 
 /// The SIMD sampler of an isothermal plan with scheme `S`.
@@ -128,14 +158,14 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
         lanes,
         a: [Lanes::splat(a0); VECTORS],
         v: [Lanes::splat(0.0); VECTORS],
+        path: std::array::from_fn(|s| s),
+        open: lanes,
         alive: std::array::from_fn(|l| l < lanes),
         counts: [Counts::default(); LANES],
         base_steps: 0,
         stopped_at: [u64::MAX; LANES],
     };
     let tol = plan.adaptive.filter(|t| t.max_level > 0);
-    // All-ones lanes where the path is open, per vector.
-    let mut open: [Lanes; VECTORS] = std::array::from_fn(|q| lane_mask(&g.alive, q));
     let amin = Lanes::splat(a_min);
     let thin = Lanes::splat(model.thin_cube());
     if plan.grid.record_initial {
@@ -144,21 +174,28 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
     for (si, seg) in plan.grid.segments.iter().enumerate() {
         rec.check_cancel()?;
         if stochastic {
-            for n in noise.iter_mut() {
-                n.start_segment(si, seg.h * seg.steps as f64, seg.steps);
+            for (l, n) in noise.iter_mut().enumerate() {
+                if g.alive[l] {
+                    n.start_segment(si, seg.h * seg.steps as f64, seg.steps);
+                }
             }
         }
         for j in 0..seg.steps {
+            if g.open == 0 {
+                // Every path closed: the rest of the segment costs nothing.
+                g.base_steps += seg.steps - j;
+                break;
+            }
             let t = seg.t0 + j as f64 * seg.h;
-            for (q, open_q) in open.iter_mut().enumerate() {
-                if open_q.none() {
-                    continue;
-                }
+            let mut closed = false;
+            for q in 0..g.open.div_ceil(WIDTH) {
+                let open_q = g.mask(q);
                 let (mut z, mut area) = ([0.0; WIDTH], [0.0; WIDTH]);
                 if stochastic {
                     for (i, zi) in z.iter_mut().enumerate() {
-                        let l = q * WIDTH + i;
-                        if g.alive[l] {
+                        let slot = q * WIDTH + i;
+                        if slot < g.open {
+                            let l = g.path[slot];
                             if S::NEEDS_AREA {
                                 (*zi, area[i]) = noise[l].increment_area(seg.h, seg.sqrt_h);
                             } else {
@@ -204,7 +241,7 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
                     | !new.v.is_finite()
                     | (new.a * new.a * new.a).simd_ge(thin)
                     | too_coarse;
-                if (exceptional & *open_q).none() {
+                if (exceptional & open_q).none() {
                     g.a[q] = open_q.select(new.a, g.a[q]);
                     g.v[q] = open_q.select(new.v, g.v[q]);
                     continue;
@@ -215,10 +252,10 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
                 let coarse = too_coarse.to_array();
                 let (mut a, mut v) = (g.a[q].to_array(), g.v[q].to_array());
                 for i in 0..WIDTH {
-                    let l = q * WIDTH + i;
-                    if !g.alive[l] {
+                    if q * WIDTH + i >= g.open {
                         continue;
                     }
+                    let l = g.path[q * WIDTH + i];
                     if let Some(tol) = &tol {
                         let outside = !(na[i] > a_min && nv[i].is_finite());
                         if outside || coarse[i].to_bits() != 0 {
@@ -241,6 +278,7 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
                             c.accepted -= 1;
                             debug_assert!(c.accepted >= before);
                             if let Some(tc) = out.collapse {
+                                closed = true;
                                 g.alive[l] = false;
                                 g.stopped_at[l] = g.base_steps + 1;
                                 rec.event(first + l as u64, COLLAPSE, tc);
@@ -251,6 +289,7 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
                         }
                     }
                     if na[i] <= a_min {
+                        closed = true;
                         g.stopped_at[l] = g.base_steps + 1;
                         g.alive[l] = false;
                         // The crossing time, linear in a over the step.
@@ -272,7 +311,9 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
                     }
                 }
                 (g.a[q], g.v[q]) = (Lanes::new(a), Lanes::new(v));
-                *open_q = lane_mask(&g.alive, q);
+            }
+            if closed {
+                g.compact();
             }
             g.base_steps += 1;
         }
@@ -293,12 +334,25 @@ fn record<M: SecondOrder>(
     rec: &mut Recorder<'_>,
 ) -> Result<()> {
     let p = plan.grid.pressure[k];
+    let (sa, sv) = (
+        g.a.map(|x| x.to_array()).concat(),
+        g.v.map(|x| x.to_array()).concat(),
+    );
+    let mut slot = [usize::MAX; LANES];
+    for s in 0..g.open {
+        slot[g.path[s]] = s;
+    }
     for l in 0..g.lanes {
         let path = g.first + l as u64;
         if !g.alive[l] && plan.collapsed == Collapsed::Drop {
             continue;
         }
-        let (a, v) = g.state(l);
+        // A collapsed pore is frozen at (a_min, 0).
+        let (a, v) = if g.alive[l] {
+            (sa[slot[l]], sv[slot[l]])
+        } else {
+            (model.collapse_radius(), 0.0)
+        };
         for (vi, &var) in plan.vars.iter().enumerate() {
             let x = match var {
                 Var::Steps => g.steps(l) as f64,
