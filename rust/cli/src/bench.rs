@@ -5,7 +5,10 @@
 
 use crate::args::{Ensemble, parse_count};
 use clap::Args;
+use rayon::prelude::*;
+use std::hint::black_box;
 use std::time::Instant;
+use stochpore_core::brownian::PathNoise;
 use stochpore_core::ensemble::Control;
 use stochpore_core::ensemble::Job as _;
 use stochpore_core::error::{Error, Result};
@@ -63,7 +66,7 @@ pub fn bench(a: BenchArgs) -> Result<()> {
         "ns per path-step",
         "path-steps/s"
     );
-    for threads in counts {
+    for &threads in &counts {
         let mut best = f64::INFINITY;
         for _ in 0..a.repeat {
             let started = Instant::now();
@@ -77,5 +80,41 @@ pub fn bench(a: BenchArgs) -> Result<()> {
             path_steps / best
         );
     }
+    // One normal per path-step, as an Euler run draws them, and nothing else.
+    let (paths, steps, seed) = (job.paths(), job.steps() as u64, job.layout()?.seed);
+    outln!("generator only (the stream's normals, one per path-step)");
+    outln!(
+        "{:>8} {:>12} {:>18}",
+        "threads",
+        "wall (s)",
+        "ns per normal"
+    );
+    for &threads in &counts {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| Error::invalid("threads", threads, e.to_string()))?;
+        let mut best = f64::INFINITY;
+        for _ in 0..a.repeat {
+            let started = Instant::now();
+            black_box(pool.install(|| draw(seed, paths, steps)));
+            best = best.min(started.elapsed().as_secs_f64());
+        }
+        outln!(
+            "{threads:>8} {best:>12.4} {:>18.2}",
+            best * 1e9 / path_steps.max(1.0)
+        );
+    }
     Ok(())
+}
+
+/// The sum of `steps` normals of each of `paths` streams, in parallel.
+fn draw(seed: u64, paths: u64, steps: u64) -> f64 {
+    (0..paths)
+        .into_par_iter()
+        .map(|p| {
+            let mut n = PathNoise::new(seed, p);
+            (0..steps).map(|_| n.normal()).sum::<f64>()
+        })
+        .sum()
 }

@@ -8,10 +8,8 @@
 //! Rewritten since: j2-creep and dp-triaxial, when the flow rule moved onto
 //! the engine's one Brownian source (its six Wiener components from
 //! `PathBrownian`, component c keyed by `component_seed(seed, c)`, instead of
-//! six normals per step from one stream): the same law, other draws.
-//! Rewritten again, all five, when the stream's normals changed from rand's
-//! scalar ziggurat to Box-Muller on the same ChaCha8 words computed in SIMD
-//! batches (`brownian::normal`, issue 14): the same law, other draws.
+//! six normals per step from one stream): the same law, other draws. The
+//! pore scenes' files are unchanged.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;

@@ -1,13 +1,9 @@
-//! The stream's normal generator (ChaCha8 words, SIMD Box-Muller in batches):
-//! normal n of path p is a function of (seed, p, n) alone, and the draws have
-//! the standard normal law: raw moments to the fourth, the
-//! Kolmogorov-Smirnov distance, and the tail frequency beyond 4 sigma, each
-//! within 5 standard errors (fixed seeds). The tail out to 8.6 sigma rests on
-//! the radius map, checked to double precision in `brownian::normal`.
+//! The stream's normals (rand_distr's ziggurat on ChaCha8, one stream per
+//! (seed, path)) have the standard normal law: raw moments to the fourth, the
+//! Kolmogorov-Smirnov distance, the tail frequency beyond 4 sigma and the
+//! lag-1 correlation, each within 5 standard errors (fixed seeds).
 
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use stochpore_core::brownian::{PathNoise, normal};
+use stochpore_core::brownian::PathNoise;
 
 /// `n` normals: `paths` streams of seed `seed`, `n / paths` each.
 fn draws(seed: u64, paths: u64, n: usize) -> Vec<f64> {
@@ -18,29 +14,6 @@ fn draws(seed: u64, paths: u64, n: usize) -> Vec<f64> {
             (0..per).map(move |_| s.normal())
         })
         .collect()
-}
-
-#[test]
-fn normal_n_is_box_muller_on_words_n_and_n_plus_1() {
-    for (seed, path) in [(1, 0), (7, 12345), (u64::MAX, 3)] {
-        let mut s = PathNoise::new(seed, path);
-        let stream: Vec<f64> = (0..300).map(|_| s.normal()).collect();
-        // Any pair, read directly at its word position (2 u32 words per u64).
-        for pair in [0u64, 1, 31, 32, 33, 77, 149] {
-            let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            rng.set_stream(path);
-            rng.set_word_pos(4 * pair as u128);
-            let w1 = rng.next_u64();
-            let (x, y) = normal::pair(w1, rng.next_u64());
-            let n = 2 * pair as usize;
-            assert_eq!(
-                x.to_bits(),
-                stream[n].to_bits(),
-                "seed {seed} path {path} n {n}"
-            );
-            assert_eq!(y.to_bits(), stream[n + 1].to_bits());
-        }
-    }
 }
 
 #[test]
@@ -113,9 +86,8 @@ fn tail_frequency_beyond_four_sigma() {
 }
 
 #[test]
-fn pairs_are_uncorrelated_within_and_across_batches() {
-    // Lag-1 correlation (the two normals of a pair, and pair to pair across
-    // the batch boundary): E z_n z_(n+1) = 0 with sd 1 / sqrt(n).
+fn successive_normals_are_uncorrelated() {
+    // Lag-1 correlation: E z_n z_(n+1) = 0 with sd 1 / sqrt(n).
     let n = 1usize << 21;
     let z = draws(9, 8, n);
     let c: f64 = z.windows(2).map(|w| w[0] * w[1]).sum::<f64>() / (n - 1) as f64;

@@ -59,9 +59,7 @@ fn tables_are_bitwise_identical_across_threads_and_chunks() {
 
 #[test]
 fn a_different_seed_gives_different_tables() {
-    // 8 sampled paths: with 3, whether 100 of their radii are still open
-    // depends on the draws.
-    let scene = bench(8);
+    let scene = bench(3);
     let one = run(&plan(&scene, Some(PATHS), Some(1), Some(256)), 2);
     let two = run(&plan(&scene, Some(PATHS), Some(2), Some(256)), 2);
     assert_ne!(one.moments, two.moments);

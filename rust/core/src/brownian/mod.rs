@@ -1,17 +1,16 @@
 //! Brownian increments of one path. The stream of path `i` under seed `s` is
-//! ChaCha8 keyed by `s` on stream `i`: normal n of the stream is Box-Muller
-//! on its 64-bit words n and n + 1 (n even; `normal`), so the increments are
-//! a function of (seed, path index, step) alone, whatever thread, chunk or
-//! batch computes them.
+//! ChaCha8 keyed by `s` on stream `i`, read in step order: the increments are a
+//! function of (seed, path index, step time) alone, whatever thread or chunk
+//! simulates the path.
 
 mod kind;
-pub mod normal;
 pub mod tree;
 
 pub use kind::BrownianKind;
 
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
 
 /// The seed of Wiener component c of a model with several: component 0 is
 /// the run's seed itself, the others keys far from it (ChaCha8 hashes the
@@ -25,15 +24,8 @@ pub fn component_seed(seed: u64, c: usize) -> u64 {
     }
 }
 
-/// Normals per refill of a stream: 32 pairs, 8 SIMD steps of 4.
-const BATCH: usize = 64;
-
-/// One path's sequential stream of standard normals, computed `BATCH` at a
-/// time (a path that stops early wastes at most one batch).
 pub struct PathNoise {
     rng: ChaCha8Rng,
-    batch: [f64; BATCH],
-    next: usize,
 }
 
 /// The Wiener increments of one path on the plan's grid, from the scene's
@@ -200,29 +192,13 @@ impl PathNoise {
     pub fn new(seed: u64, path: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(path);
-        PathNoise {
-            rng,
-            batch: [0.0; BATCH],
-            next: BATCH,
-        }
+        PathNoise { rng }
     }
 
-    /// The next standard normal variate (the increment over a step of 1 s).
+    /// A standard normal variate (the increment over a step of 1 s).
     #[inline(always)]
     pub fn normal(&mut self) -> f64 {
-        if self.next == BATCH {
-            self.refill();
-        }
-        let z = self.batch[self.next];
-        self.next += 1;
-        z
-    }
-
-    #[inline(never)]
-    fn refill(&mut self) {
-        let words: [u64; BATCH] = std::array::from_fn(|_| self.rng.next_u64());
-        normal::fill(&words, &mut self.batch);
-        self.next = 0;
+        StandardNormal.sample(&mut self.rng)
     }
 
     /// An increment W(t + h) - W(t) given sqrt(h) (s^0.5).

@@ -19,6 +19,7 @@
 //! Normals are Box-Muller on the crate's log and wide's sin/cos: the same bits
 //! on every machine.
 
+use crate::lanes::{Lanes, Real};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -61,10 +62,14 @@ fn word_pos(segment: u64, node: u64) -> u128 {
     ((segment as u128 + 1) << 50) + 4 * node as u128
 }
 
-/// Two standard normals from the next two 64-bit words (Box-Muller).
+/// Two standard normals from two 64-bit words (Box-Muller).
 fn normals(rng: &mut ChaCha8Rng) -> (f64, f64) {
-    let w1 = rng.next_u64();
-    super::normal::pair(w1, rng.next_u64())
+    const SCALE: f64 = 1.0 / (1u64 << 53) as f64;
+    let u1 = ((rng.next_u64() >> 11) as f64 + 0.5) * SCALE;
+    let u2 = ((rng.next_u64() >> 11) as f64 + 0.5) * SCALE;
+    let r = (-2.0 * Real::ln(u1)).sqrt();
+    let (s, c) = Lanes::splat(std::f64::consts::TAU * u2).sin_cos();
+    (r * c.to_array()[0], r * s.to_array()[0])
 }
 
 /// The halves of a node of length h (s) with increment and area `n`.
