@@ -192,16 +192,18 @@ def test_bench_main_prints_a_row_per_implementation(capsys, tmp_path):
     out = capsys.readouterr().out
     assert "numpy" in out and "cpu_count" in out
     rows = [line.split() for line in out.splitlines()
-            if line.startswith(("stochpore ", "numpy "))]
+            if line.startswith(("stochpore ", "numba ", "numpy "))]
+    # The numba rows (one per thread count) appear only where numba is installed.
+    numba = [("numba", "1"), ("numba", "2")] if importlib.util.find_spec("numba") else []
     assert [(r[0], r[1]) for r in rows] == [("stochpore", "1"), ("stochpore", "2"),
-                                            ("numpy", "1")]
+                                            *numba, ("numpy", "1")]
     steps = 100  # 50 output intervals of 2 ps, dt = 1 ps
     for r in rows:
         assert int(r[2]) == 256 and math.isclose(float(r[3]), 256 * steps)
         assert float(r[4]) > 0 and float(r[5]) > 0
     assert rows[-1][6] == "1.00x"
     fig = json.loads(out_json.read_text())
-    assert [r["implementation"] for r in fig["rows"]] == ["stochpore", "stochpore", "numpy"]
+    assert [r["implementation"] for r in fig["rows"]] == [r[0] for r in rows]
     assert all(r["path_steps"] == 256 * steps for r in fig["rows"])
     assert fig["ratio_vs_numpy"]["threads"] == 2
 

@@ -1,15 +1,17 @@
-"""Benchmark: stochpore against the numpy baseline on the same scene.
+"""Benchmark: stochpore against the numpy and numba baselines on the same scene.
 
 Run it as ``python -m stochpore.bench`` or as a script path::
 
     python -m stochpore.bench --paths 100000 --threads 1 2 --repeat 3
 
-Both implementations integrate the same model with the same scheme on the same step
-grid (see :mod:`stochpore.baselines.pore`), in one process, one after the other. Each is
-timed ``--repeat`` times and the best time is reported. Cost is counted in path-steps
-(paths x steps); ``speed-up`` is the numpy time per path-step over the implementation's.
-stochpore also computes skewness, kurtosis, min/max and quantile sketches of the
-scene's variables, which the baseline does not: the comparison favours numpy slightly.
+All implementations integrate the same model with the same scheme on the same step
+grid (see :mod:`stochpore.baselines.pore` and :mod:`stochpore.baselines.pore_numba`,
+the latter with numba's ``prange`` at each ``--threads`` count; it needs
+``pip install stochpore[bench]`` and is left out without numba), in one process, one
+after the other. Each is timed ``--repeat`` times and the best time is reported. Cost is
+counted in path-steps (paths x steps); ``speed-up`` is the numpy time per path-step over
+the implementation's. stochpore also computes skewness, kurtosis, min/max and quantile
+sketches of the scene's variables, which the baselines do not: this favours them slightly.
 """
 
 from __future__ import annotations
@@ -82,6 +84,33 @@ def _best(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
         out = fn()
         best = min(best, time.perf_counter() - t)
     return best, out
+
+
+def _numba_rows(scene_dict: dict[str, Any], paths: int, args: Any) -> list[dict[str, Any]]:
+    """The numba baseline at each thread count (none without numba, or for a scene it
+    does not cover)."""
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return []
+    from stochpore.baselines import pore_numba
+
+    try:
+        # Compile (not timed).
+        pore_numba.simulate_numba(scene_dict, paths=64, seed=args.seed)
+    except ValueError as e:
+        print(f"numba: {e}; no numba rows", file=sys.stderr)
+        return []
+    rows = []
+    for k in args.threads:
+        pore_numba.set_threads(k)
+        sec, res = _best(
+            lambda: pore_numba.simulate_numba(scene_dict, paths=paths, seed=args.seed),
+            args.repeat,
+        )
+        rows.append({"implementation": "numba", "threads": k, "paths": int(res.paths),
+                     "steps": int(res.steps), "seconds": sec})
+    return rows
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -168,6 +197,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"bench: step grids differ (stochpore {steps}, numpy {bres.steps})",
               file=sys.stderr)
         return 1
+    numba_rows = _numba_rows(scene_dict, np_paths, args)
+    rows += numba_rows
     rows.append({"implementation": "numpy", "threads": 1, "paths": int(bres.paths),
                  "steps": int(bres.steps), "seconds": sec})
 
@@ -194,12 +225,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     print()
     print(f"ratio, stochpore on {pick['threads']} thread(s) to numpy: {ratio:.2f}x "
           f"({'faster' if ratio >= 1 else 'slower'} per path-step)")
+    vs_numba = None
+    same = [r for r in rows if r["implementation"] == "numba" and r["threads"] == pick["threads"]]
+    if same:
+        vs_numba = same[0]["ns_per_path_step"] / pick["ns_per_path_step"]
+        print(f"ratio, stochpore to numba, both on {pick['threads']} thread(s): {vs_numba:.2f}x")
+    elif not numba_rows:
+        print("numba: not installed, no numba rows (pip install stochpore[bench])")
 
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump({"machine": info, "scene": args.scene, "scene_dict": scene_dict,
                        "repeat": args.repeat, "rows": rows,
-                       "ratio_vs_numpy": {"threads": pick["threads"], "speedup": ratio}},
+                       "ratio_vs_numpy": {"threads": pick["threads"], "speedup": ratio},
+                       "ratio_vs_numba": vs_numba},
                       f, indent=2)
         print(f"wrote {args.json}")
     return 0
