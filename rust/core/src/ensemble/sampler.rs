@@ -28,7 +28,8 @@ pub struct Layout {
     /// Per variable: a fixed histogram range, or None for the pilot's.
     pub histogram_range: Vec<Option<(f64, f64)>>,
     pub paths: u64,
-    /// Paths per parallel work item, a multiple of `LEAF`.
+    /// The most paths per parallel work item, a multiple of `LEAF` (the
+    /// runner splits small runs finer: `runner::work_chunk`).
     pub chunk: u64,
     pub seed: u64,
 }
