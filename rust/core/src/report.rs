@@ -275,6 +275,9 @@ pub fn describe(plan: &Plan, info: &PlanInfo) -> String {
     for w in &info.warnings {
         s.push_str(&format!("warning: {w}\n"));
     }
+    if let Some(m) = &info.mlmc {
+        s.push_str(&m.describe());
+    }
     s
 }
 
@@ -538,6 +541,9 @@ pub fn describe_flow(info: &FlowPlanInfo) -> String {
     line("variables", info.variables.join(", "));
     for w in &info.warnings {
         s.push_str(&format!("warning: {w}\n"));
+    }
+    if let Some(m) = &info.mlmc {
+        s.push_str(&m.describe());
     }
     s
 }

@@ -3,6 +3,7 @@
 //! tables are finished. The pore `Plan` and the flow `FlowPlan` implement it
 //! where they are made (the scene layer); the runner knows neither.
 
+use super::mlmc::Spec;
 use super::sampler::{Layout, Sampler};
 use super::table::Tables;
 use super::target::Target;
@@ -29,6 +30,24 @@ pub trait Job: Sync {
     /// The (fine at dt/2, coarse at dt) runs of a weak Richardson
     /// extrapolation, when the plan asks for one.
     fn richardson_pair(&self) -> Option<(Self, Self)>
+    where
+        Self: Sized,
+    {
+        None
+    }
+
+    /// The multilevel Monte Carlo estimator the scene asks for, resolved
+    /// against the layout; None for plain Monte Carlo.
+    fn mlmc(&self) -> Result<Option<Spec>> {
+        Ok(None)
+    }
+
+    /// One side of MLMC level pair: this plan with every step cut in
+    /// 2^`halvings`, each path's streams under `seed`, and with `coarse` each
+    /// step's increments the sums of its two halves' (so it follows the same
+    /// Brownian path as the plan one halving finer). With it, the plan's
+    /// steps per path. None: the model has no MLMC levels.
+    fn level(&self, _halvings: u32, _seed: u64, _coarse: bool) -> Option<(Self, u64)>
     where
         Self: Sized,
     {

@@ -11,6 +11,7 @@ pub mod checkpoint;
 pub mod grid;
 pub mod iso_lanes;
 pub mod job;
+pub mod mlmc;
 pub mod monitor;
 mod pieces;
 pub mod pore_path;

@@ -20,6 +20,9 @@ pub fn pilot_setup<J: Job>(job: &J, control: &Control) -> Result<CellSetup> {
     if job.richardson_pair().is_some() {
         return Err(single_run("distributed runs"));
     }
+    if job.mlmc()?.is_some() {
+        return Err(super::mlmc::single_machine("distributed runs"));
+    }
     job.with_sampler(|s| cell_setup(s, control))
 }
 
@@ -34,6 +37,9 @@ pub fn run_range<J: Job>(
     control: &Control,
 ) -> Result<ChunkAcc> {
     job.check_runnable()?;
+    if job.mlmc()?.is_some() {
+        return Err(super::mlmc::single_machine("distributed runs"));
+    }
     if first % LEAF != 0 {
         return Err(Error::invalid(
             "first",

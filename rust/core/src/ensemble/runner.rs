@@ -70,6 +70,12 @@ pub fn run_plan<J: Job>(
     drive: Drive,
 ) -> Result<Outcome> {
     job.check_runnable()?;
+    if let Some(spec) = job.mlmc()? {
+        if drive.resume.is_some() || drive.on_wave.is_some() {
+            return Err(super::mlmc::single_machine("checkpoints and resumes"));
+        }
+        return super::mlmc::run(job, &spec, threads, control);
+    }
     if let Some((fine, coarse)) = job.richardson_pair() {
         if drive.resume.is_some() || drive.on_wave.is_some() {
             return Err(single_run("checkpoints and resumes"));

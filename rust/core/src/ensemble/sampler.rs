@@ -68,10 +68,41 @@ pub trait Sampler: Sync {
 /// Where a sampler writes one leaf of paths.
 pub struct Recorder<'a> {
     layout: &'a Layout,
-    setup: &'a CellSetup,
     control: &'a Control,
     pub(super) moments: Vec<Moments>,
-    acc: &'a mut ChunkAcc,
+    sink: Sink<'a>,
+}
+
+/// A leaf's values go into the run's accumulators, or are kept path by path
+/// (MLMC pairs each path's values across two step sizes).
+enum Sink<'a> {
+    Acc {
+        setup: &'a CellSetup,
+        acc: &'a mut ChunkAcc,
+    },
+    Capture(&'a mut Capture),
+}
+
+/// Every value and first hitting time of the paths of one leaf.
+#[derive(Debug, Clone)]
+pub struct Capture {
+    first: u64,
+    /// Path i's value cell c at `i * value_cells + c`; NaN where none came.
+    pub values: Vec<f64>,
+    /// Path i's first time (s) at event e at `i * events + e`; NaN: never.
+    pub hits: Vec<f64>,
+}
+
+impl Capture {
+    /// Room for paths [first, first + count) of `layout`.
+    pub fn new(layout: &Layout, first: u64, count: u64) -> Self {
+        let n = count as usize;
+        Capture {
+            first,
+            values: vec![f64::NAN; n * layout.value_cells()],
+            hits: vec![f64::NAN; n * layout.events.len()],
+        }
+    }
 }
 
 impl<'a> Recorder<'a> {
@@ -83,10 +114,20 @@ impl<'a> Recorder<'a> {
     ) -> Self {
         Recorder {
             layout,
-            setup,
             control,
             moments: vec![Moments::default(); layout.cells()],
-            acc,
+            sink: Sink::Acc { setup, acc },
+        }
+    }
+
+    /// A recorder that keeps each path's values in `capture` (and nothing
+    /// else: no moments, sketches or samples).
+    pub fn capture(layout: &'a Layout, control: &'a Control, capture: &'a mut Capture) -> Self {
+        Recorder {
+            layout,
+            control,
+            moments: Vec::new(),
+            sink: Sink::Capture(capture),
         }
     }
 
@@ -112,25 +153,41 @@ impl<'a> Recorder<'a> {
     #[inline]
     pub fn value(&mut self, path: u64, k: usize, var: usize, x: f64) {
         let cell = k * self.layout.vars.len() + var;
+        let (setup, acc) = match &mut self.sink {
+            Sink::Capture(c) => {
+                let i = (path - c.first) as usize * self.layout.value_cells() + cell;
+                c.values[i] = x;
+                return;
+            }
+            Sink::Acc { setup, acc } => (setup, acc),
+        };
         self.moments[cell].push(x);
-        self.acc.sketches[cell].push(x, &self.setup.specs[cell]);
-        if let Some(h) = self.acc.hists.get_mut(cell) {
+        acc.sketches[cell].push(x, &setup.specs[cell]);
+        if let Some(h) = acc.hists.get_mut(cell) {
             h.push(x);
         }
         if path < self.layout.sample_paths {
             let s: Sample = (path, k as u32, var as u16, x);
-            self.acc.samples.push(s);
+            acc.samples.push(s);
         }
     }
 
     /// Path `path` first reached event `event` at time t (s). Call once per
     /// path and event, in path order; hits after the last output are ignored.
-    pub fn event(&mut self, _path: u64, event: usize, t: f64) {
+    pub fn event(&mut self, path: u64, event: usize, t: f64) {
         if let Some(k) = self.layout.interval(t) {
+            let acc = match &mut self.sink {
+                Sink::Capture(c) => {
+                    let i = (path - c.first) as usize * self.layout.events.len() + event;
+                    c.hits[i] = t;
+                    return;
+                }
+                Sink::Acc { acc, .. } => acc,
+            };
             let slot = event * self.layout.times.len() + k;
-            self.acc.hits[slot] += 1;
+            acc.hits[slot] += 1;
             self.moments[self.layout.value_cells() + slot].push(t);
-            self.acc.hit_sketches[slot].push(t, &crate::stats::CellSpec::ZERO);
+            acc.hit_sketches[slot].push(t, &crate::stats::CellSpec::ZERO);
         }
     }
 }

@@ -60,7 +60,7 @@ pub(super) fn tables(layout: &Layout, acc: &RunAcc) -> Tables {
         paths,
         histograms,
         profiles: Table::default(),
-        work: Table::default(),
+        ..Tables::default()
     }
 }
 

@@ -71,4 +71,10 @@ pub struct Tables {
     /// Flow runs with work windows: the plastic-work statistics per window
     /// and t (`flow::work::work_table`).
     pub work: Table,
+    /// MLMC runs: per level and target cell (and event) the samples, cost
+    /// and the mean and variance of P_l and Y_l = P_l - P_{l-1}.
+    pub levels: Table,
+    /// MLMC runs: per target quantity the estimate, its standard error,
+    /// bias estimate, eps and the fitted rates alpha, beta, gamma.
+    pub mlmc: Table,
 }

@@ -45,6 +45,37 @@ impl Job for FlowPlan {
         FlowPlan::target(self)
     }
 
+    fn mlmc(&self) -> Result<Option<crate::ensemble::mlmc::Spec>> {
+        crate::sections::mlmc::resolve(
+            &self.scene.ensemble,
+            self.scene.output.t_end,
+            &self.times,
+            &self.var_names,
+            self.var_names.len(),
+            self.scene
+                .ensemble
+                .level0_dt
+                .unwrap_or(self.scene.solver.dt),
+        )
+    }
+
+    /// The plan with every segment's steps 2^halvings times finer (exact:
+    /// h / 2^k), under `seed`, the coarse side summing half steps.
+    fn level(&self, halvings: u32, seed: u64, coarse: bool) -> Option<(FlowPlan, u64)> {
+        let mut p = self.clone();
+        let f = 1u64 << halvings;
+        for s in &mut p.segments {
+            s.steps *= f;
+            s.h /= f as f64;
+            s.sqrt_h = s.h.sqrt();
+        }
+        p.total_steps *= f;
+        p.seed = seed;
+        p.substeps = if coarse { 2 } else { 1 };
+        let steps = p.total_steps;
+        Some((p, steps))
+    }
+
     fn with_sampler<T>(&self, f: impl FnOnce(&dyn Sampler) -> Result<T>) -> Result<T> {
         f(&FlowSampler::new(self)?)
     }

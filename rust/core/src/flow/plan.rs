@@ -117,6 +117,9 @@ pub struct FlowPlan {
     pub stability: FlowStability,
     pub warnings: Vec<String>,
     pub refusal: Option<String>,
+    /// Stream normals per step: 2 makes each step's increments the sums of
+    /// the two half steps' of a run at dt/2 (the coarse side of an MLMC level).
+    pub substeps: u32,
 }
 
 /// The start of the path (time 0) as a knot marker.
@@ -148,6 +151,9 @@ pub struct FlowPlanInfo {
     pub warnings: Vec<String>,
     /// Why the scheme has its orders (the model's noise structure).
     pub reasons: Vec<String>,
+    /// estimator = "mlmc": the level plan the run starts from.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mlmc: Option<crate::ensemble::mlmc::LevelPlan>,
 }
 
 const NO_NOISE: &str = "the scene has no noise: ";
@@ -218,7 +224,12 @@ impl FlowPlan {
                 }
             }
         }
-        let dt = scene.solver.dt;
+        // MLMC's level 0 steps at level0_dt.
+        let dt = match scene.ensemble.estimator {
+            crate::sections::Estimator::Mlmc => scene.ensemble.level0_dt,
+            crate::sections::Estimator::Mc => None,
+        }
+        .unwrap_or(scene.solver.dt);
         let mut segments = Vec::with_capacity(knots.len());
         let mut t = 0.0;
         for (i, &tk) in knots.iter().enumerate() {
@@ -327,6 +338,7 @@ impl FlowPlan {
             stability,
             warnings,
             refusal,
+            substeps: 1,
         }
         .with_seed())
     }
@@ -441,6 +453,19 @@ impl FlowPlan {
             memory_bytes: cells * per_cell * (threads as u64 * 4 + 1),
             warnings: self.warnings.clone(),
             reasons: self.reasons(),
+            mlmc: crate::ensemble::Job::mlmc(self)
+                .ok()
+                .flatten()
+                .and_then(|spec| {
+                    let layout = crate::ensemble::Job::layout(self).ok()?;
+                    let omitted = crate::sections::mlmc::omitted();
+                    Some(crate::ensemble::mlmc::level_plan(
+                        &spec,
+                        &layout,
+                        self.total_steps,
+                        omitted,
+                    ))
+                }),
         }
     }
 }

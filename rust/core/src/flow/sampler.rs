@@ -93,6 +93,7 @@ fn simulate<S: Scheme<FlowModel>>(
     let mut noise: Option<[PathBrownian; 6]> = m.noise.map(|_| {
         std::array::from_fn(|c| {
             PathBrownian::new(BrownianKind::Stream, component_seed(plan.seed, c), path)
+                .with_substeps(plan.substeps)
         })
     });
     let mut wk = vec![

@@ -112,6 +112,24 @@ impl Job for AnyPlan {
         }
     }
 
+    fn mlmc(&self) -> Result<Option<crate::ensemble::mlmc::Spec>> {
+        match self {
+            AnyPlan::Pore(p) => Job::mlmc(p),
+            AnyPlan::Flow(p) => Job::mlmc(p),
+        }
+    }
+
+    fn level(&self, halvings: u32, seed: u64, coarse: bool) -> Option<(Self, u64)> {
+        match self {
+            AnyPlan::Pore(p) => {
+                Job::level(p, halvings, seed, coarse).map(|(p, n)| (AnyPlan::Pore(p), n))
+            }
+            AnyPlan::Flow(p) => {
+                Job::level(p, halvings, seed, coarse).map(|(p, n)| (AnyPlan::Flow(p), n))
+            }
+        }
+    }
+
     fn with_sampler<T>(&self, f: impl FnOnce(&dyn Sampler) -> Result<T>) -> Result<T> {
         match self {
             AnyPlan::Pore(p) => Job::with_sampler(p, f),

@@ -255,6 +255,7 @@ pub fn validate(s: &Scene) -> Result<()> {
     if let Some(t) = &s.ensemble.target_sem {
         crate::sections::target::check(t, &o.variables, |v| v.name())?;
     }
+    crate::sections::mlmc::check(&s.ensemble, &o.variables, |v| v.name())?;
     crate::sections::check::times(&o.times, o.t_end)?;
     if let Some(t) = &s.ensemble.target_sem {
         // Its times must be output times: resolved against them here, once.

@@ -20,6 +20,61 @@ pub struct Ensemble<V = Var> {
     /// then the cap.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub target_sem: Option<TargetSem<V>>,
+    /// "mc" (one step size, `paths` paths) or "mlmc" (multilevel Monte
+    /// Carlo to a target RMSE; `paths` is ignored).
+    #[serde(default, skip_serializing_if = "Estimator::is_mc")]
+    pub estimator: Estimator,
+    /// MLMC: target root-mean-square error relative to |quantity|.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rmse: Option<f64>,
+    /// MLMC: target root-mean-square error in the variable's unit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rmse_abs: Option<f64>,
+    /// MLMC: variables whose moments must meet the RMSE (default: the first
+    /// output variable).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub mlmc_target: Vec<V>,
+    /// MLMC: which moments of the target variables must meet it: "mean",
+    /// "std" (default ["mean"]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub mlmc_moments: Vec<MlmcMoment>,
+    /// MLMC: output times (s) of the target cells (default: all).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub mlmc_times: Vec<f64>,
+    /// MLMC: the finest level allowed (level l steps at level0_dt / 2^l).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub levels_max: Option<u32>,
+    /// MLMC: the step of level 0 (s; default solver.dt).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub level0_dt: Option<f64>,
+    /// MLMC: pilot samples per new level, a multiple of 64 (default 512).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mlmc_pilot: Option<u64>,
+}
+
+/// How the ensemble estimates its moments.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Estimator {
+    /// Plain Monte Carlo at one step size.
+    #[default]
+    Mc,
+    /// Multilevel Monte Carlo (Giles 2008, 2015) on coupled step sizes.
+    Mlmc,
+}
+
+impl Estimator {
+    pub fn is_mc(&self) -> bool {
+        *self == Estimator::Mc
+    }
+}
+
+/// A moment an MLMC target can bound.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MlmcMoment {
+    Mean,
+    Std,
 }
 
 impl<V> Default for Ensemble<V> {
@@ -29,6 +84,15 @@ impl<V> Default for Ensemble<V> {
             seed: default_seed(),
             chunk: default_chunk(),
             target_sem: None,
+            estimator: Estimator::Mc,
+            rmse: None,
+            rmse_abs: None,
+            mlmc_target: Vec::new(),
+            mlmc_moments: Vec::new(),
+            mlmc_times: Vec::new(),
+            levels_max: None,
+            level0_dt: None,
+            mlmc_pilot: None,
         }
     }
 }

@@ -5,9 +5,10 @@
 pub mod check;
 pub mod de;
 pub mod ensemble;
+pub mod mlmc;
 pub mod target;
 pub mod times;
 
 pub use de::whole;
-pub use ensemble::{Ensemble, Overrides, RunSize, TargetSem};
+pub use ensemble::{Ensemble, Estimator, MlmcMoment, Overrides, RunSize, TargetSem};
 pub use times::Times;

@@ -57,6 +57,7 @@ pub fn resolve(s: &FlowScene) -> Result<FlowModel> {
     positive("solver.dt", s.solver.dt, "s")?;
     crate::sections::check::ensemble(&s.ensemble)?;
     output(s)?;
+    crate::sections::mlmc::check(&s.ensemble, &s.output.variables, String::as_str)?;
     if let Some(t) = &s.ensemble.target_sem {
         crate::sections::target::check(t, &s.output.variables, String::as_str)?;
         let times = s.output.times.resolve(s.output.t_end);

@@ -43,6 +43,9 @@ pub struct PlanInfo {
     /// How the plan chose dt, when the scene gave none.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dt_rule: Option<String>,
+    /// estimator = "mlmc": the level plan the run starts from.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mlmc: Option<crate::ensemble::mlmc::LevelPlan>,
 }
 
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -108,6 +111,14 @@ impl Plan {
             memory_bytes: self.memory_bytes(threads),
             warnings: self.warnings.clone(),
             dt_rule: self.dt_rule.clone(),
+            mlmc: self.mlmc_spec().ok().flatten().map(|spec| {
+                crate::ensemble::mlmc::level_plan(
+                    &spec,
+                    &self.layout(),
+                    self.grid.total_steps,
+                    crate::sections::mlmc::omitted(),
+                )
+            }),
         }
     }
 }

@@ -65,6 +65,16 @@ impl Job for Plan {
         Plan::target(self)
     }
 
+    fn mlmc(&self) -> Result<Option<crate::ensemble::mlmc::Spec>> {
+        self.mlmc_spec()
+    }
+
+    fn level(&self, halvings: u32, seed: u64, coarse: bool) -> Option<(Plan, u64)> {
+        let p = self.mlmc_level(halvings, seed, coarse);
+        let steps = p.grid.total_steps;
+        Some((p, steps))
+    }
+
     fn richardson_pair(&self) -> Option<(Plan, Plan)> {
         self.richardson.then(|| Plan::richardson_pair(self))
     }

@@ -149,6 +149,14 @@ impl Plan {
             scene.output.collapse * g.a0,
             noise,
         );
+        if let (crate::sections::Estimator::Mlmc, Some(dt)) =
+            (scene.ensemble.estimator, scene.ensemble.level0_dt)
+        {
+            // Level 0 steps at level0_dt: the plan is laid out at it.
+            scene.solver.dt = dt;
+            scene.solver.dt_given = true;
+            super::validate::steps(&scene)?;
+        }
         let history = PressureHistory::new(&super::resolve::loading(&scene.loading)?);
         let dt_rule = if scene.solver.dt_is_auto() {
             let rule = auto_dt(&mut scene, &model, &plan_noise, &history)?;
@@ -191,6 +199,8 @@ impl Plan {
         // asked of the smallest step.
         let dt = scene.solver.smallest_dt();
         let adaptive = adaptive_tolerance(&scene, &choice, &grid, g.a0)?;
+        let seg_steps = grid.segments.iter().map(|s| s.steps).max().unwrap_or(1);
+        planned::mlmc(&scene, adaptive.is_some(), seg_steps)?;
         let mut warnings = Vec::new();
         // An explicit step beyond the viscous limit amplifies v every step: the
         // numbers would be noise or spurious collapses. `check` shows the plan
@@ -390,6 +400,37 @@ impl Plan {
             &self.vars,
             self.layout().vars.len(),
         )
+    }
+
+    /// The scene's MLMC estimator resolved against the layout, if it asks
+    /// for one.
+    pub fn mlmc_spec(&self) -> Result<Option<crate::ensemble::mlmc::Spec>> {
+        crate::sections::mlmc::resolve(
+            &self.scene.ensemble,
+            self.scene.output.t_end,
+            &self.grid.times,
+            &self.vars,
+            self.layout().vars.len(),
+            self.scene.solver.base_dt(),
+        )
+    }
+
+    /// One side of an MLMC level pair (`ensemble::Job::level`).
+    pub fn mlmc_level(&self, halvings: u32, seed: u64, coarse: bool) -> Plan {
+        let mut p = self.clone();
+        let f = 1u64 << halvings;
+        for s in &mut p.grid.segments {
+            s.steps *= f;
+            // Exact: a power of 2.
+            s.h /= f as f64;
+            s.sqrt_h = s.h.sqrt();
+        }
+        p.grid.total_steps *= f;
+        p.seed = seed;
+        p.substeps = if coarse { 2 } else { 1 };
+        p.richardson = false;
+        p.sample_paths = 0;
+        p
     }
 
     /// The error a run of this plan must stop with, if any.

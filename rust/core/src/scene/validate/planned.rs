@@ -112,3 +112,54 @@ pub fn adaptive(scene: &Scene, variant: Variant, grid: &Grid) -> Result<()> {
     }
     Ok(())
 }
+
+/// MLMC levels refine fixed steps on one Brownian path: no adaptive steps,
+/// no Richardson pair, every path in every cell (collapsed paths frozen),
+/// and a tree deep enough for the finest level (`steps`: the most steps of
+/// a grid segment at level 0).
+pub fn mlmc(scene: &Scene, adaptive: bool, steps: u64) -> Result<()> {
+    use crate::sections::Estimator;
+    let e = &scene.ensemble;
+    if e.estimator != Estimator::Mlmc {
+        return Ok(());
+    }
+    if adaptive {
+        return Err(Error::invalid(
+            "solver.adaptive",
+            "true",
+            "estimator = \"mlmc\" couples fixed steps dt0 / 2^l on one Brownian path; set \
+             solver.adaptive = false (and give solver.dt or ensemble.level0_dt)",
+        ));
+    }
+    if scene.solver.richardson {
+        return Err(Error::invalid(
+            "solver.richardson",
+            "true",
+            "estimator = \"mlmc\" removes the bias level by level; set richardson = false",
+        ));
+    }
+    if scene.output.collapsed == crate::scene::schema::Collapsed::Drop {
+        return Err(Error::invalid(
+            "output.collapsed",
+            "drop",
+            "estimator = \"mlmc\" needs every path in every cell (a mean over surviving paths \
+             is a ratio of expectations, not a telescoping sum); use collapsed = \"freeze\"",
+        ));
+    }
+    let levels = e
+        .levels_max
+        .unwrap_or(crate::sections::mlmc::DEFAULT_LEVELS_MAX);
+    let depth = 64 - steps.max(1).leading_zeros() + levels;
+    if scene.solver.brownian == BrownianKind::Tree && depth > crate::brownian::tree::MAX_DEPTH {
+        return Err(Error::invalid(
+            "ensemble.levels_max",
+            levels,
+            format!(
+                "a tree path of a segment of {steps} steps refined {levels} times is {depth} \
+                 levels deep, past the tree's {}; lower levels_max or use brownian = \"stream\"",
+                crate::brownian::tree::MAX_DEPTH
+            ),
+        ));
+    }
+    Ok(())
+}

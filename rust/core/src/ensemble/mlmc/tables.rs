@@ -1,0 +1,218 @@
+//! The tables of an MLMC run: moments (mean, std and their MLMC standard
+//! errors per cell), event fractions, the level table (samples, cost, and
+//! the mean and variance of P_l and Y_l per target cell and event), and the
+//! estimator's diagnostics (per target quantity: estimate, SE, bias, eps and
+//! the fitted rates alpha, beta, gamma).
+
+use super::super::Outcome;
+use super::super::accum::{CellSetup, RunAcc};
+use super::super::sampler::Layout;
+use super::super::table::{ColumnData, Table, Tables};
+use super::super::target::Stop;
+use super::Spec;
+use super::driver::{Status, cell_name};
+use super::estimate::{Levels, Quantity};
+use super::fit::decay;
+
+fn f64s(v: Vec<f64>) -> ColumnData {
+    ColumnData::F64(v)
+}
+
+fn strs(v: Vec<String>) -> ColumnData {
+    ColumnData::Str(v)
+}
+
+fn moments(layout: &Layout, lv: &Levels) -> Table {
+    let nv = layout.vars.len();
+    let cells = 0..layout.value_cells();
+    let n0 = lv.sums[0].n;
+    let mut t = Table::default();
+    t.push(
+        "t",
+        f64s(cells.clone().map(|c| layout.times[c / nv]).collect()),
+    );
+    t.push(
+        "variable",
+        strs(cells.clone().map(|c| layout.vars[c % nv].clone()).collect()),
+    );
+    t.push("n", ColumnData::U64(vec![n0; layout.value_cells()]));
+    t.push("mean", f64s(cells.clone().map(|c| lv.mean(c)).collect()));
+    t.push("std", f64s(cells.clone().map(|c| lv.std(c)).collect()));
+    t.push("sem", f64s(cells.clone().map(|c| lv.sem(c)).collect()));
+    t.push(
+        "std_sem",
+        f64s(cells.map(|c| lv.se(Quantity::Std(c))).collect()),
+    );
+    t
+}
+
+/// Event e's indicator by output k is cell value_cells + e * times + k.
+fn event_cells(layout: &Layout) -> Vec<(usize, usize, usize)> {
+    let nt = layout.times.len();
+    (0..layout.events.len())
+        .flat_map(|e| (0..nt).map(move |k| (e, k, layout.value_cells() + e * nt + k)))
+        .collect()
+}
+
+fn events(layout: &Layout, lv: &Levels) -> Table {
+    let cells = event_cells(layout);
+    let mut t = Table::default();
+    t.push("t", f64s(cells.iter().map(|c| layout.times[c.1]).collect()));
+    t.push(
+        "event",
+        strs(cells.iter().map(|c| layout.events[c.0].clone()).collect()),
+    );
+    t.push("n", ColumnData::U64(vec![lv.sums[0].n; cells.len()]));
+    t.push(
+        "fraction",
+        f64s(cells.iter().map(|c| lv.mean(c.2)).collect()),
+    );
+    t.push("sem", f64s(cells.iter().map(|c| lv.sem(c.2)).collect()));
+    t
+}
+
+/// The cells the level table shows: the target's, then every event's.
+fn shown(layout: &Layout, spec: &Spec) -> Vec<(f64, String, usize)> {
+    let nv = layout.vars.len();
+    let targets = spec
+        .cells
+        .iter()
+        .map(|&c| (layout.times[c / nv], layout.vars[c % nv].clone(), c));
+    let evs = event_cells(layout)
+        .into_iter()
+        .map(|(e, k, c)| (layout.times[k], layout.events[e].clone(), c));
+    targets.chain(evs).collect()
+}
+
+fn level_table(layout: &Layout, spec: &Spec, lv: &Levels) -> Table {
+    let cells = shown(layout, spec);
+    let rows: Vec<(usize, &(f64, String, usize))> = (0..lv.sums.len())
+        .flat_map(|l| cells.iter().map(move |c| (l, c)))
+        .collect();
+    let col =
+        |f: &dyn Fn(usize, usize) -> f64| f64s(rows.iter().map(|(l, c)| f(*l, c.2)).collect());
+    let mut t = Table::default();
+    t.push(
+        "level",
+        ColumnData::U64(rows.iter().map(|r| r.0 as u64).collect()),
+    );
+    t.push(
+        "dt",
+        f64s(
+            rows.iter()
+                .map(|r| spec.dt0 / 2f64.powi(r.0 as i32))
+                .collect(),
+        ),
+    );
+    t.push(
+        "n",
+        ColumnData::U64(rows.iter().map(|r| lv.sums[r.0].n).collect()),
+    );
+    t.push("cost", f64s(rows.iter().map(|r| lv.cost[r.0]).collect()));
+    t.push("t", f64s(rows.iter().map(|r| r.1.0).collect()));
+    t.push(
+        "variable",
+        strs(rows.iter().map(|r| r.1.1.clone()).collect()),
+    );
+    t.push("mean_p", col(&|l, c| lv.shift[c] + lv.sums[l].p(c).0));
+    t.push("var_p", col(&|l, c| lv.sums[l].p(c).1));
+    t.push(
+        "mean_y",
+        col(&|l, c| lv.sums[l].y(c).0 + if l == 0 { lv.shift[c] } else { 0.0 }),
+    );
+    t.push("var_y", col(&|l, c| lv.sums[l].y(c).1));
+    t
+}
+
+/// One row per target quantity, then per event its fraction at the last
+/// output: estimate, se, bias, eps, rmse, the fitted rates and whether met.
+fn diagnostics(layout: &Layout, lv: &Levels, status: &[Status]) -> Table {
+    let gamma = decay(&lv.cost).map_or(f64::NAN, |g| -g);
+    let nan = f64::NAN;
+    let mut rows: Vec<(String, &str, f64, f64, f64, f64, f64, f64, u64)> = status
+        .iter()
+        .map(|s| {
+            let met = (s.se * s.se + s.bias * s.bias).sqrt() <= s.eps;
+            (
+                cell_name(layout, s.q.cell()),
+                s.q.name(),
+                s.estimate,
+                s.se,
+                s.bias,
+                s.eps,
+                s.alpha.unwrap_or(nan),
+                s.beta.unwrap_or(nan),
+                u64::from(met),
+            )
+        })
+        .collect();
+    let nt = layout.times.len();
+    for (e, name) in layout.events.iter().enumerate() {
+        let c = layout.value_cells() + e * nt + nt - 1;
+        let corr = lv.corrections(Quantity::Mean(c));
+        let a = decay(&corr.iter().map(|x| x.0.abs()).collect::<Vec<_>>());
+        let b = decay(&corr.iter().map(|x| x.1).collect::<Vec<_>>());
+        rows.push((
+            format!("{name} at t = {:e} s", layout.times[nt - 1]),
+            "fraction",
+            lv.mean(c),
+            lv.sem(c),
+            nan,
+            nan,
+            a.unwrap_or(nan),
+            b.unwrap_or(nan),
+            0,
+        ));
+    }
+    let mut t = Table::default();
+    t.push("quantity", strs(rows.iter().map(|r| r.0.clone()).collect()));
+    t.push(
+        "moment",
+        strs(rows.iter().map(|r| r.1.to_string()).collect()),
+    );
+    t.push("estimate", f64s(rows.iter().map(|r| r.2).collect()));
+    t.push("se", f64s(rows.iter().map(|r| r.3).collect()));
+    t.push("bias", f64s(rows.iter().map(|r| r.4).collect()));
+    t.push("eps", f64s(rows.iter().map(|r| r.5).collect()));
+    t.push(
+        "rmse",
+        f64s(
+            rows.iter()
+                .map(|r| (r.3 * r.3 + r.4 * r.4).sqrt())
+                .collect(),
+        ),
+    );
+    t.push("alpha", f64s(rows.iter().map(|r| r.6).collect()));
+    t.push("beta", f64s(rows.iter().map(|r| r.7).collect()));
+    t.push("gamma", f64s(vec![gamma; rows.len()]));
+    t.push(
+        "levels",
+        ColumnData::U64(vec![lv.sums.len() as u64; rows.len()]),
+    );
+    t.push("met", ColumnData::U64(rows.iter().map(|r| r.8).collect()));
+    t
+}
+
+pub(super) fn outcome(layout: &Layout, spec: &Spec, lv: &Levels, status: Vec<Status>) -> Outcome {
+    let tables = Tables {
+        moments: moments(layout, lv),
+        events: events(layout, lv),
+        levels: level_table(layout, spec, lv),
+        mlmc: diagnostics(layout, lv, &status),
+        ..Tables::default()
+    };
+    let setup = CellSetup {
+        specs: Vec::new(),
+        ranges: Vec::new(),
+        pilot: 0,
+    };
+    Outcome {
+        tables,
+        stop: Stop {
+            paths: lv.counts().iter().sum(),
+            target_met: Some(true),
+            target: Table::default(),
+        },
+        acc: RunAcc::new(layout, setup),
+    }
+}
