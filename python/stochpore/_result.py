@@ -129,6 +129,23 @@ class Result:
     target : polars.DataFrame
         With a target: per checked (t, variable) ``n``, ``mean``, ``sem``, ``limit``
         (the bound on sem) and ``met`` (bool), at the stop. Empty otherwise.
+    levels : polars.DataFrame
+        ``[ensemble] estimator = "mlmc"``: per level and target cell (then per event
+        and output time) ``level``, ``dt`` (s), ``n`` (samples), ``cost`` (model steps
+        per sample, fine and coarse), ``t`` (s), ``variable``, and ``mean_p``,
+        ``var_p``, ``mean_y``, ``var_y``: mean and variance of P_l and of the
+        correction Y_l = P_l - P_{l-1} (Y_0 = P_0) in the variable's unit. Empty for
+        plain Monte Carlo. Under MLMC ``moments`` holds ``n`` (level-0 samples),
+        ``mean``, ``std`` and their MLMC standard errors ``sem`` and ``std_sem``;
+        ``events`` the fractions with their MLMC ``sem``. Quantiles, histograms and
+        sampled paths are not MLMC quantities and are omitted (the plan's ``mlmc``
+        entry says so).
+    mlmc : polars.DataFrame
+        MLMC runs: per target quantity (then per event's fraction at the last output)
+        ``quantity``, ``moment``, ``estimate``, ``se``, ``bias`` (estimated from the
+        finest levels), ``eps`` (the RMSE bound), ``rmse``, the fitted rates
+        ``alpha`` (|E Y_l| ~ 2^-alpha l), ``beta`` (Var Y_l ~ 2^-beta l), ``gamma``
+        (cost ~ 2^gamma l), ``levels`` and ``met``. Empty otherwise.
     """
 
     def __init__(self, raw: dict[str, Any], scene: str | None = None) -> None:
@@ -165,6 +182,14 @@ class Result:
         self.profile_table: pl.DataFrame = _nan_to_null(_frame(
             raw.get("profiles", {}), {"t": pl.Float64, "shell": pl.UInt64}
         ))
+        self.levels: pl.DataFrame = _frame(
+            raw.get("levels", {}),
+            {"level": pl.UInt64, "dt": pl.Float64, "n": pl.UInt64, "cost": pl.Float64,
+             "t": pl.Float64, "variable": pl.String, "mean_p": pl.Float64,
+             "var_p": pl.Float64, "mean_y": pl.Float64, "var_y": pl.Float64},
+        )
+        self.mlmc: pl.DataFrame = _nan_to_null(_frame(raw.get("mlmc", {}),
+                                                      {"quantity": pl.String}))
 
     def profiles(self, t: float) -> pl.DataFrame:
         """The temperature profile T(r) at output time ``t`` (s): one row per
@@ -207,7 +232,23 @@ class Result:
         else:
             out["energy_balance"] = None
         out["steps"] = self._steps()
+        out["mlmc"] = self._mlmc()
         return out
+
+    def _mlmc(self) -> dict[str, Any] | None:
+        """MLMC runs: levels used, total samples and model steps, the fitted rates
+        alpha, beta, gamma of the first target quantity, and every row of ``mlmc``."""
+        if self.mlmc.height == 0:
+            return None
+        first = self.mlmc.row(0, named=True)
+        per_level = self.levels.unique("level", keep="first", maintain_order=True)
+        return {
+            "levels": int(first["levels"]),
+            "samples": int(per_level["n"].sum()),
+            "path_steps": float((per_level["n"].cast(pl.Float64) * per_level["cost"]).sum()),
+            "alpha": first["alpha"], "beta": first["beta"], "gamma": first["gamma"],
+            "quantities": self.mlmc.to_dicts(),
+        }
 
     def _steps(self) -> dict[str, float] | None:
         """Adaptive runs: steps per path taken and rejected by the last output
@@ -325,6 +366,63 @@ class Result:
         ax.set_title(f"{name}: {variable}, {n} paths" if n else f"{name}: {variable}")
         ax.legend(loc="best", fontsize="small")
         return ax
+
+    def plot_levels(self, variable: str | None = None, t: float | None = None,
+                    axes: Any = None) -> Any:
+        """MLMC runs: three panels against the level l for one target cell (default:
+        the first; ``variable`` and ``t`` (s) pick another): log2 of Var P_l and
+        Var Y_l, log2 of |E P_l| and |E Y_l| (both in the variable's SI unit), and the
+        samples N_l (log scale). The fitted alpha, beta, gamma are in the titles.
+        Returns the three Axes."""
+        import matplotlib.pyplot as plt
+
+        if self.levels.height == 0:
+            raise ValueError("no level table: run a scene with [ensemble] estimator = \"mlmc\"")
+        lv = self.levels
+        if variable is not None:
+            lv = lv.filter(pl.col("variable") == variable)
+            if lv.height == 0:
+                raise ValueError(f"variable {variable!r} has no levels; have "
+                                 f"{self.levels['variable'].unique().to_list()}")
+        times = lv["t"].unique(maintain_order=True).to_numpy()
+        tk = times[0] if t is None else times[int(abs(times - t).argmin())]
+        if t is not None and abs(tk - t) > 1e-9 * max(abs(t), abs(tk)):
+            raise ValueError(f"t = {t!r} s is not a level-table time; have {times.tolist()}")
+        rows = lv.filter(pl.col("t") == tk)
+        rows = rows.filter(pl.col("variable") == rows["variable"][0]).sort("level")
+        name = str(rows["variable"][0])
+        if axes is None:
+            _, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+        lvl = rows["level"].to_numpy()
+        with np.errstate(divide="ignore"):
+            axes[0].plot(lvl, np.log2(rows["var_p"].to_numpy()), "o-", label="P_l")
+            axes[0].plot(lvl[1:], np.log2(rows["var_y"].to_numpy()[1:]), "s--",
+                         label="Y_l = P_l - P_(l-1)")
+            axes[1].plot(lvl, np.log2(np.abs(rows["mean_p"].to_numpy())), "o-", label="P_l")
+            axes[1].plot(lvl[1:], np.log2(np.abs(rows["mean_y"].to_numpy()[1:])), "s--",
+                         label="Y_l")
+        axes[2].semilogy(lvl, rows["n"].to_numpy(), "o-")
+        fit = self.mlmc.filter(pl.col("quantity").str.starts_with(f"{name} at"))
+        rate = fit.row(0, named=True) if fit.height else {"alpha": None, "beta": None,
+                                                           "gamma": None}
+
+        def fmt(x: Any) -> str:
+            return "-" if x is None else f"{x:.2f}"
+
+        unit = UNITS.get(name, "")
+        axes[0].set_title(f"variance (beta = {fmt(rate['beta'])})")
+        axes[0].set_ylabel(f"log2 variance ({unit}^2)")
+        axes[1].set_title(f"mean (alpha = {fmt(rate['alpha'])})")
+        axes[1].set_ylabel(f"log2 |mean| ({unit})")
+        axes[2].set_title(f"samples (gamma = {fmt(rate['gamma'])})")
+        axes[2].set_ylabel("N_l")
+        for ax in axes:
+            ax.set_xlabel("level l")
+        axes[0].legend(fontsize="small")
+        axes[1].legend(fontsize="small")
+        scene = self.scene or self.plan.get("variant", "run")
+        axes[0].figure.suptitle(f"{scene}: MLMC levels of {name} at t = {tk:.4g} s")
+        return axes
 
     def __repr__(self) -> str:
         p = self.plan

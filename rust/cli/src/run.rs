@@ -131,6 +131,8 @@ pub fn run(a: RunArgs, interrupted: &mut dyn FnMut() -> bool) -> Result<()> {
                         ("profiles", &t.profiles),
                         ("work", &t.work),
                         ("target", &done.target),
+                        ("levels", &t.levels),
+                        ("mlmc", &t.mlmc),
                     ],
                     always: 5,
                 },

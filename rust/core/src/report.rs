@@ -442,7 +442,9 @@ pub fn summary(name: &str, plan: &Plan, t: &Tables, threads: usize, secs: f64) -
                 std[r]
             ));
             for q in &qnames {
-                s.push_str(&format!(" {:>12.5e}", f64s(&t.moments, q)[r]));
+                // MLMC tables have no quantile columns.
+                let x = f64s(&t.moments, q).get(r).copied().unwrap_or(f64::NAN);
+                s.push_str(&format!(" {x:>12.5e}"));
             }
             s.push('\n');
         }
@@ -458,7 +460,7 @@ pub fn summary(name: &str, plan: &Plan, t: &Tables, threads: usize, secs: f64) -
             plan.grid.times[nt - 1],
             frac[r],
             sem[r],
-            hit[r]
+            hit.get(r).copied().unwrap_or(f64::NAN)
         ));
     }
     if let (Some(b), Some(w)) = (
@@ -477,6 +479,7 @@ pub fn summary(name: &str, plan: &Plan, t: &Tables, threads: usize, secs: f64) -
             mean[b] / mean[w]
         ));
     }
+    s.push_str(&crate::ensemble::mlmc::summary(t));
     s
 }
 
@@ -578,6 +581,7 @@ pub fn flow_summary(
             ));
         }
     }
+    s.push_str(&crate::ensemble::mlmc::summary(t));
     if work.rows() > 0 {
         s.push_str(&format!(
             "\n{:>10} {:>10} {:>9} {:>9} {:>12} {:>11}\n",

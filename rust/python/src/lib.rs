@@ -195,6 +195,8 @@ fn outcome_dict<'py>(
         ("histograms", t.histograms),
         ("profiles", t.profiles),
         ("work", t.work),
+        ("levels", t.levels),
+        ("mlmc", t.mlmc),
         ("target", o.stop.target),
     ] {
         out.set_item(name, table_dict(py, table)?)?;

@@ -21,6 +21,7 @@ mod tables;
 pub use driver::run;
 pub use estimate::{Levels, Quantity};
 pub use level::{BLOCK, LevelSums};
+pub use tables::summary;
 
 use super::target::SemBound;
 use crate::error::Error;

@@ -216,3 +216,79 @@ pub(super) fn outcome(layout: &Layout, spec: &Spec, lv: &Levels, status: Vec<Sta
         acc: RunAcc::new(layout, setup),
     }
 }
+
+/// The digest `run` prints of an MLMC run's tables (empty for plain MC):
+/// samples and cost per level, then per target quantity its estimate,
+/// standard error, bias estimate, eps and the fitted rates.
+pub fn summary(t: &Tables) -> String {
+    let d = &t.mlmc;
+    if d.rows() == 0 {
+        return String::new();
+    }
+    let f = |tb: &Table, n: &str| match tb.column(n) {
+        Some(ColumnData::F64(v)) => v.clone(),
+        _ => Vec::new(),
+    };
+    let u = |tb: &Table, n: &str| match tb.column(n) {
+        Some(ColumnData::U64(v)) => v.clone(),
+        _ => Vec::new(),
+    };
+    let s_ = |tb: &Table, n: &str| match tb.column(n) {
+        Some(ColumnData::Str(v)) => v.clone(),
+        _ => Vec::new(),
+    };
+    let mut s = String::from("\nMLMC levels\n");
+    let (level, dt, n, cost) = (
+        u(&t.levels, "level"),
+        f(&t.levels, "dt"),
+        u(&t.levels, "n"),
+        f(&t.levels, "cost"),
+    );
+    s.push_str(&format!(
+        "{:>5} {:>12} {:>12} {:>14}\n",
+        "level", "dt (s)", "samples", "steps/sample"
+    ));
+    let mut total = 0.0;
+    for i in 0..level.len() {
+        if i == 0 || level[i] != level[i - 1] {
+            total += n[i] as f64 * cost[i];
+            s.push_str(&format!(
+                "{:>5} {:>12.4e} {:>12} {:>14}\n",
+                level[i], dt[i], n[i], cost[i]
+            ));
+        }
+    }
+    s.push_str(&format!("total {total:.4e} path-steps\n"));
+    let (q, m, est, se, bias, eps) = (
+        s_(d, "quantity"),
+        s_(d, "moment"),
+        f(d, "estimate"),
+        f(d, "se"),
+        f(d, "bias"),
+        f(d, "eps"),
+    );
+    let (alpha, beta, gamma, met) = (f(d, "alpha"), f(d, "beta"), f(d, "gamma"), u(d, "met"));
+    for i in 0..q.len() {
+        s.push_str(&format!(
+            "{} of {}: {:.6e} (se {:.2e}, bias {:.2e}, eps {:.2e}{}); alpha {:.2}, beta {:.2}, \
+             gamma {:.2}\n",
+            m[i],
+            q[i],
+            est[i],
+            se[i],
+            bias[i],
+            eps[i],
+            if m[i] == "fraction" {
+                ""
+            } else if met[i] == 1 {
+                ", met"
+            } else {
+                ", rmse above eps"
+            },
+            alpha[i],
+            beta[i],
+            gamma[i]
+        ));
+    }
+    s
+}
