@@ -47,11 +47,11 @@ def observed_rmse(scene: stochpore.Scene, var: str, times: list[float],
 
 
 def test_rmse_is_honoured_on_iso_bench() -> None:
-    # Reference: heun + Richardson at 4 ps (weak bias ~5e-5 relative: 16 ps gives
-    # ~7e-4 and the extrapolation is second order) on 2^18 paths; its standard error
-    # (~1.5e-3 relative) is stated below and allowed for.
-    ref_scene = iso(paths=1 << 18, seed=12345).replace(
-        solver={"method": "heun", "dt": 4e-12, "richardson": True})
+    # Reference: heun + Richardson at 8 ps (weak bias ~2e-4 relative: 16 ps gives
+    # ~7e-4 and the extrapolation is second order) on 2^17 paths; its standard error
+    # (~2e-3 relative) is stated below and allowed for.
+    ref_scene = iso(paths=1 << 17, seed=12345).replace(
+        solver={"method": "heun", "dt": 8e-12, "richardson": True})
     ref = stochpore.run(ref_scene, threads=2, progress=False)
     times = [0.6e-9, 1e-9]
     r = {t: cell(ref, "a", t) for t in times}

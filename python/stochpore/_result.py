@@ -240,7 +240,10 @@ class Result:
         alpha, beta, gamma of the first target quantity, and every row of ``mlmc``."""
         if self.mlmc.height == 0:
             return None
-        first = self.mlmc.row(0, named=True)
+        # The first target quantity whose rates could be fitted (a deterministic
+        # cell such as t = 0 has none).
+        fitted = self.mlmc.filter(pl.col("beta").is_not_null() & (pl.col("moment") != "fraction"))
+        first = (fitted if fitted.height else self.mlmc).row(0, named=True)
         per_level = self.levels.unique("level", keep="first", maintain_order=True)
         return {
             "levels": int(first["levels"]),

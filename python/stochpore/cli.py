@@ -160,9 +160,10 @@ def parser() -> argparse.ArgumentParser:
     sub.add_parser("materials", help="List the built-in materials and their sources.")
     bench = sub.add_parser("bench", add_help=False, help="The package's benchmarks against "
                            "numpy: `bench throughput` (python -m stochpore.bench) or `bench "
-                           "work-precision SCENE` (error against wall time per solver); "
+                           "work-precision SCENE` (error against wall time per solver), `bench mlmc "
+                           "SCENE` (MLMC against single-level runs per target RMSE); "
                            "`--help` after the kind lists its options.")
-    bench.add_argument("kind", choices=["throughput", "work-precision"])
+    bench.add_argument("kind", choices=["throughput", "work-precision", "mlmc"])
     bench.add_argument("args", nargs=argparse.REMAINDER)
     return top
 
@@ -266,6 +267,10 @@ def _dispatch(a: argparse.Namespace) -> int:
             print(f"{name:<12} {summary}")
     elif a.command == "materials":
         print(_native.materials_table(), end="")
+    elif a.kind == "mlmc":
+        from .mlmc_bench import main as mlmc_main
+
+        return mlmc_main(a.args)
     elif a.kind == "work-precision":
         # The package exports a function of the module's name: import the module.
         from .work_precision import main as work_precision_main

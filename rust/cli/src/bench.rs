@@ -13,15 +13,24 @@ use stochpore_core::scene::AnyScene;
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// throughput (path-steps per second of the engine) or work-precision
-    /// (the Python package's report: it needs numpy).
-    #[arg(value_parser = ["throughput", "work-precision"])]
+    /// throughput (path-steps per second of the engine), work-precision
+    /// (the Python package's report: it needs numpy) or mlmc (MLMC against a
+    /// single level per target RMSE, `bench_mlmc`).
+    #[arg(value_parser = ["throughput", "work-precision", "mlmc"])]
     pub kind: String,
     #[command(flatten)]
     pub ens: Ensemble,
     /// Timed runs per thread count; the best is shown.
     #[arg(long, value_name = "N", default_value_t = 3, value_parser = repeat_arg)]
     pub repeat: u64,
+    /// mlmc: the target relative RMSEs, comma-separated.
+    #[arg(
+        long,
+        value_name = "LIST",
+        value_delimiter = ',',
+        default_value = "1e-2,3e-3,1e-3"
+    )]
+    pub eps: Vec<f64>,
 }
 
 fn repeat_arg(s: &str) -> std::result::Result<u64, String> {
@@ -36,6 +45,9 @@ pub fn bench(a: BenchArgs) -> Result<()> {
             "is the Python package's report (it needs numpy): run `python -m \
              stochpore.work_precision`, or `stochpore bench work-precision` of the wheel",
         ));
+    }
+    if a.kind == "mlmc" {
+        return crate::bench_mlmc::bench(&a.ens.scene, &a.eps, a.ens.threads());
     }
     let job = AnyScene::load_planned(&a.ens.scene)?
         .1

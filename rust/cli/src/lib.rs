@@ -22,6 +22,7 @@ macro_rules! outln {
 
 pub mod args;
 pub mod bench;
+pub mod bench_mlmc;
 pub mod check;
 pub mod run;
 pub mod scenes;
