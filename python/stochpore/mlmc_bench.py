@@ -194,20 +194,21 @@ def mlmc_bench(
         for r in rows:
             if r["eps"] == e:
                 r["speedup"] = r["wall_s"] / ml_wall
-    table = pl.DataFrame(rows)
+    table = pl.DataFrame(rows).with_columns(
+        (pl.col("paths").cast(pl.Float64) * pl.col("steps")).alias("path_steps"))
     return table.with_columns(
         pl.lit(euler[3]).alias("euler_order"),
         pl.lit(euler[1] / abs(m_ref)).alias("euler_bias_at_t_32"),
     )
 
 
-def slopes(table: pl.DataFrame) -> dict[str, float]:
-    """Per method, the least-squares slope of log(wall_s) against log(eps)."""
+def slopes(table: pl.DataFrame, column: str = "wall_s") -> dict[str, float]:
+    """Per method, the least-squares slope of log(column) against log(eps)."""
     out = {}
     for (method,), g in table.group_by("method", maintain_order=True):
         if g.height >= 2:
             out[str(method)] = float(np.polyfit(np.log(g["eps"].to_numpy()),
-                                                np.log(g["wall_s"].to_numpy()), 1)[0])
+                                                np.log(g[column].to_numpy()), 1)[0])
     return out
 
 
@@ -266,10 +267,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     table = mlmc_bench(a.scene, a.eps, a.t, a.variable, not a.mean_only, a.level0_dt,
                        a.mlmc_method, a.rh_dt, a.threads, a.budget, a.numpy_budget)
     with pl.Config(tbl_rows=100, tbl_cols=20, tbl_width_chars=160):
-        print(table.select("eps", "method", "dt", "paths", "steps", "wall_s",
+        print(table.select("eps", "method", "dt", "paths", "steps", "path_steps", "wall_s",
                            "extrapolated", "speedup"))
     print("fitted slopes of log wall against log eps:",
           ", ".join(f"{k} {v:.2f}" for k, v in slopes(table).items()))
+    print("fitted slopes of log path-steps against log eps:",
+          ", ".join(f"{k} {v:.2f}" for k, v in slopes(table, "path_steps").items()))
     row = table.row(0, named=True)
     print(f"euler bias at t/32: {row['euler_bias_at_t_32']:.2e} relative, fitted order "
           f"{row['euler_order']:.2f}; heun+richardson step: {a.rh_dt:g} s at 1e-3, "
