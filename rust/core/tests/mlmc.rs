@@ -15,12 +15,11 @@ use stochpore_core::{Overrides, Plan, Scene};
 
 /// iso-bench to 1 ns in 5 outputs (0.2 ns apart), level 0 at 25 ps.
 fn iso(extra: &str) -> String {
-    let base = include_str!("../scenes/iso-bench.toml")
+    include_str!("../scenes/iso-bench.toml")
         .replace("paths = 10000\n", "")
         .replace("t_end = 1.5e-9", "t_end = 1.0e-9")
         .replace("times = 51", "times = 6")
-        .replace("[ensemble]\n", &format!("[ensemble]\n{extra}\n"));
-    base
+        .replace("[ensemble]\n", &format!("[ensemble]\n{extra}\n"))
 }
 
 const MLMC: &str = "estimator = \"mlmc\"\nrmse = 2e-2\nmlmc_target = [\"a\"]\n\

@@ -164,7 +164,8 @@ fn optimal(reg: &[(Status, Vec<(f64, f64)>)], cost: &[f64], spec: &Spec) -> Resu
         let sum: f64 = v.iter().zip(cost).map(|(v, c)| (v * c).sqrt()).sum();
         for (l, w) in want.iter_mut().enumerate() {
             let n = (2.0 / (st.eps * st.eps) * (v[l] / cost[l]).sqrt() * sum).ceil();
-            if !(n <= MAX_SAMPLES as f64) {
+            // NaN (a NaN variance) is no sample count either.
+            if n.is_nan() || n > MAX_SAMPLES as f64 {
                 return Err(Error::invalid(
                     "ensemble.rmse",
                     rmse_text(spec),

@@ -124,12 +124,16 @@ fn level_table(layout: &Layout, spec: &Spec, lv: &Levels) -> Table {
     t
 }
 
+/// A diagnostics row: quantity, moment, estimate, se, bias, eps, alpha,
+/// beta, met.
+type Row<'a> = (String, &'a str, f64, f64, f64, f64, f64, f64, u64);
+
 /// One row per target quantity, then per event its fraction at the last
 /// output: estimate, se, bias, eps, rmse, the fitted rates and whether met.
 fn diagnostics(layout: &Layout, lv: &Levels, status: &[Status]) -> Table {
     let gamma = decay(&lv.cost).map_or(f64::NAN, |g| -g);
     let nan = f64::NAN;
-    let mut rows: Vec<(String, &str, f64, f64, f64, f64, f64, f64, u64)> = status
+    let mut rows: Vec<Row> = status
         .iter()
         .map(|s| {
             let met = (s.se * s.se + s.bias * s.bias).sqrt() <= s.eps;
