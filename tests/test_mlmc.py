@@ -138,8 +138,8 @@ def test_level_table_diagnostics_and_plot(tmp_path) -> None:
     assert levels == list(range(len(levels))) and len(levels) >= 3
     # Steps per sample: 40 at level 0, then 40 (2^l + 2^(l-1)).
     per = lv.unique("level", keep="first").sort("level")
-    assert per["cost"].to_list() == [40.0] + [40.0 * (2**l + 2 ** (l - 1))
-                                              for l in levels[1:]]
+    assert per["cost"].to_list() == [40.0] + [40.0 * (2**k + 2 ** (k - 1))
+                                              for k in levels[1:]]
     d = res.diagnostics["mlmc"]
     assert d["levels"] == len(levels) and d["gamma"] == pytest.approx(1.0)
     assert d["beta"] > 1.0, d

@@ -283,7 +283,8 @@ class Result:
         .json), as in ``stochpore run --out``. The moments go to ``path``; events and
         the other tables beside it as ``STEM.events.EXT``, ``STEM.paths.EXT``,
         ``STEM.histograms.EXT``, ``STEM.profiles.EXT``, ``STEM.target.EXT`` and
-        ``STEM.work.EXT`` (those that are not empty). A .json file holds the plan and
+        ``STEM.work.EXT``, and for MLMC runs ``STEM.levels.EXT`` and ``STEM.mlmc.EXT``
+        (those that are not empty). A .json file holds the plan and
         every table in one object (columns as arrays, empty cells as null). Returns
         the files written."""
         p = Path(path)
@@ -293,7 +294,8 @@ class Result:
                              f"or .json")
         tables = {"moments": self.moments, "events": self.events, "paths": self.paths,
                   "histograms": self.histograms, "profiles": self.profile_table,
-                  "target": self.target, "work": self.work}
+                  "target": self.target, "work": self.work, "levels": self.levels,
+                  "mlmc": self.mlmc}
         if ext == ".json":
             # The plan and the five tables always, as the Rust CLI writes them.
             doc: dict[str, Any] = {"plan": self.plan}

@@ -160,8 +160,8 @@ def parser() -> argparse.ArgumentParser:
     sub.add_parser("materials", help="List the built-in materials and their sources.")
     bench = sub.add_parser("bench", add_help=False, help="The package's benchmarks against "
                            "numpy: `bench throughput` (python -m stochpore.bench) or `bench "
-                           "work-precision SCENE` (error against wall time per solver), `bench mlmc "
-                           "SCENE` (MLMC against single-level runs per target RMSE); "
+                           "work-precision SCENE` (error against wall time per solver), "
+                           "`bench mlmc SCENE` (MLMC against single-level runs per RMSE); "
                            "`--help` after the kind lists its options.")
     bench.add_argument("kind", choices=["throughput", "work-precision", "mlmc"])
     bench.add_argument("args", nargs=argparse.REMAINDER)
