@@ -214,7 +214,9 @@ pub(super) fn outcome(layout: &Layout, spec: &Spec, lv: &Levels, status: Vec<Sta
         tables,
         stop: Stop {
             paths: lv.counts().iter().sum(),
-            target_met: Some(true),
+            // No standard-error target: the mlmc table says whether the RMSE
+            // target was met (a run that misses it ends in an error).
+            target_met: None,
             target: Table::default(),
         },
         acc: RunAcc::new(layout, setup),
