@@ -159,11 +159,12 @@ def parser() -> argparse.ArgumentParser:
     show.add_argument("name")
     sub.add_parser("materials", help="List the built-in materials and their sources.")
     bench = sub.add_parser("bench", add_help=False, help="The package's benchmarks against "
-                           "numpy: `bench throughput` (python -m stochpore.bench) or `bench "
-                           "work-precision SCENE` (error against wall time per solver) or "
+                           "numpy: `bench throughput` (python -m stochpore.bench), `bench "
+                           "work-precision SCENE` (error against wall time per solver), "
+                           "`bench mlmc SCENE` (MLMC against single-level runs per RMSE) or "
                            "`bench thermal SCENE` (a hot-spot ensemble at equal error); "
                            "`--help` after the kind lists its options.")
-    bench.add_argument("kind", choices=["throughput", "work-precision", "thermal"])
+    bench.add_argument("kind", choices=["throughput", "work-precision", "mlmc", "thermal"])
     bench.add_argument("args", nargs=argparse.REMAINDER)
     return top
 
@@ -271,6 +272,10 @@ def _dispatch(a: argparse.Namespace) -> int:
         from .thermal_bench import main as thermal_main
 
         return thermal_main(a.args)
+    elif a.kind == "mlmc":
+        from .mlmc_bench import main as mlmc_main
+
+        return mlmc_main(a.args)
     elif a.kind == "work-precision":
         # The package exports a function of the module's name: import the module.
         from .work_precision import main as work_precision_main

@@ -284,6 +284,9 @@ pub fn describe(plan: &Plan, info: &PlanInfo) -> String {
     for w in &info.warnings {
         s.push_str(&format!("warning: {w}\n"));
     }
+    if let Some(m) = &info.mlmc {
+        s.push_str(&m.describe());
+    }
     s
 }
 
@@ -448,7 +451,9 @@ pub fn summary(name: &str, plan: &Plan, t: &Tables, threads: usize, secs: f64) -
                 std[r]
             ));
             for q in &qnames {
-                s.push_str(&format!(" {:>12.5e}", f64s(&t.moments, q)[r]));
+                // MLMC tables have no quantile columns.
+                let x = f64s(&t.moments, q).get(r).copied().unwrap_or(f64::NAN);
+                s.push_str(&format!(" {x:>12.5e}"));
             }
             s.push('\n');
         }
@@ -464,7 +469,7 @@ pub fn summary(name: &str, plan: &Plan, t: &Tables, threads: usize, secs: f64) -
             plan.grid.times[nt - 1],
             frac[r],
             sem[r],
-            hit[r]
+            hit.get(r).copied().unwrap_or(f64::NAN)
         ));
     }
     if let (Some(b), Some(w)) = (
@@ -483,6 +488,7 @@ pub fn summary(name: &str, plan: &Plan, t: &Tables, threads: usize, secs: f64) -
             mean[b] / mean[w]
         ));
     }
+    s.push_str(&crate::ensemble::mlmc::summary(t));
     s
 }
 
@@ -548,6 +554,9 @@ pub fn describe_flow(info: &FlowPlanInfo) -> String {
     for w in &info.warnings {
         s.push_str(&format!("warning: {w}\n"));
     }
+    if let Some(m) = &info.mlmc {
+        s.push_str(&m.describe());
+    }
     s
 }
 
@@ -581,6 +590,7 @@ pub fn flow_summary(
             ));
         }
     }
+    s.push_str(&crate::ensemble::mlmc::summary(t));
     if work.rows() > 0 {
         s.push_str(&format!(
             "\n{:>10} {:>10} {:>9} {:>9} {:>12} {:>11}\n",

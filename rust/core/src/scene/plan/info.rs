@@ -46,6 +46,9 @@ pub struct PlanInfo {
     /// How the plan chose the shells, under `physics.shells = "auto"`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shells_rule: Option<super::ShellChoice>,
+    /// estimator = "mlmc": the level plan the run starts from.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mlmc: Option<crate::ensemble::mlmc::LevelPlan>,
 }
 
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -112,6 +115,14 @@ impl Plan {
             warnings: self.warnings.clone(),
             dt_rule: self.dt_rule.clone(),
             shells_rule: self.shells_rule.clone(),
+            mlmc: self.mlmc_spec().ok().flatten().map(|spec| {
+                crate::ensemble::mlmc::level_plan(
+                    &spec,
+                    &self.layout(),
+                    self.grid.total_steps,
+                    crate::sections::mlmc::omitted(),
+                )
+            }),
         }
     }
 }
