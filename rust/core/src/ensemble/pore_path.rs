@@ -74,7 +74,8 @@ struct PathStepper<'s, 'p, 'r, S> {
 }
 
 impl<'p, S: Scheme<PoreEnergy<'p>>> Stepper for PathStepper<'_, 'p, '_, S> {
-    fn attempt(&mut self, t: f64, h: f64, dw: f64, _dz: f64) -> f64 {
+    fn attempt(&mut self, t: f64, h: f64, n: crate::brownian::tree::Increment) -> f64 {
+        let dw = n.dw;
         let st = &mut *self.st;
         S::step_into(
             &self.pp.model,

@@ -1,5 +1,5 @@
 //! The flow plan as a runner `Job`, so that checkpoints, distributed pieces
-//! and `target_sem` work for flow scenes as for pore scenes.
+//! `target_sem` and Richardson pairs work for flow scenes as for pore scenes.
 
 use super::plan::FlowPlan;
 use super::sampler::{FlowSampler, finish};
@@ -43,6 +43,10 @@ impl Job for FlowPlan {
 
     fn target(&self) -> Result<Option<Target>> {
         FlowPlan::target(self)
+    }
+
+    fn richardson_pair(&self) -> Option<(FlowPlan, FlowPlan)> {
+        self.richardson.then(|| FlowPlan::richardson_pair(self))
     }
 
     fn with_sampler<T>(&self, f: impl FnOnce(&dyn Sampler) -> Result<T>) -> Result<T> {

@@ -3,6 +3,7 @@
 //! non-associated flow, tensor noise, stress / strain / triaxial loading,
 //! and plastic-work statistics, on the generic ensemble runner.
 
+pub mod adaptive;
 pub mod job;
 pub mod plan;
 pub mod sampler;

@@ -6,11 +6,13 @@ use super::scene::FlowScene;
 use super::solver::{FlowMethod, FlowModel};
 use super::tensor::COMPONENTS;
 use super::validate::resolve;
+use crate::brownian::BrownianKind;
 use crate::ensemble::LEAF;
 use crate::error::{Error, Result};
 use crate::sections::Overrides;
 use crate::sections::RunSize;
 use crate::sections::check::num;
+use crate::solvers::adaptive::Tolerance;
 use serde::Serialize;
 
 /// A recorded quantity of one path at an output time.
@@ -33,6 +35,10 @@ pub enum FlowVar {
     WorkOver(usize),
     /// 1 if the plastic work over window i is negative, else 0.
     NegWork(usize),
+    /// Steps the path has taken so far (accepted ones).
+    Steps,
+    /// Steps its adaptive control has rejected so far.
+    Rejected,
 }
 
 impl FlowVar {
@@ -59,6 +65,8 @@ impl FlowVar {
             "lambda" => FlowVar::Lambda,
             "W_p" => FlowVar::Wp,
             "angle" => FlowVar::Angle,
+            "steps" => FlowVar::Steps,
+            "rejected" => FlowVar::Rejected,
             _ => return None,
         })
     }
@@ -117,6 +125,15 @@ pub struct FlowPlan {
     pub stability: FlowStability,
     pub warnings: Vec<String>,
     pub refusal: Option<String>,
+    /// Where the Wiener increments come from.
+    pub brownian: BrownianKind,
+    /// Stream normals per step (2: each step's increment is the sum of its
+    /// halves', the coarse run of a Richardson pair).
+    pub substeps: u32,
+    /// The step control of adaptive runs.
+    pub adaptive: Option<Tolerance>,
+    /// Weak Richardson extrapolation: the runner runs `richardson_pair`.
+    pub richardson: bool,
 }
 
 /// The start of the path (time 0) as a knot marker.
@@ -145,12 +162,19 @@ pub struct FlowPlanInfo {
     pub variables: Vec<String>,
     pub work_windows: Vec<f64>,
     pub memory_bytes: u64,
+    pub brownian: BrownianKind,
+    pub adaptive: bool,
+    pub richardson: bool,
     pub warnings: Vec<String>,
     /// Why the scheme has its orders (the model's noise structure).
     pub reasons: Vec<String>,
 }
 
 const NO_NOISE: &str = "the scene has no noise: ";
+
+/// Adaptive tolerances on the plastic strain when the scene gives none.
+pub const DEFAULT_RTOL: f64 = 1e-3;
+pub const DEFAULT_ATOL: f64 = 1e-6;
 
 fn no_noise(paths_requested: u64) -> String {
     format!("{NO_NOISE}one deterministic path stands for the {paths_requested} requested")
@@ -218,13 +242,12 @@ impl FlowPlan {
                 }
             }
         }
-        let dt = scene.solver.dt;
+        let keys = scene.solver.step_keys();
         let mut segments = Vec::with_capacity(knots.len());
         let mut t = 0.0;
         for (i, &tk) in knots.iter().enumerate() {
             let span = tk - t;
-            // The relative slack keeps a dt that divides the span from adding a step.
-            let steps = ((span / dt) * (1.0 - 1e-12)).ceil().max(1.0) as u64;
+            let steps = keys.segment_steps(span);
             let h = span / steps as f64;
             segments.push(FlowSegment {
                 t0: t,
@@ -236,6 +259,18 @@ impl FlowPlan {
             t = tk;
         }
         let total_steps = segments.iter().map(|s| s.steps).sum();
+        keys.check_segments(segments.len())?;
+        keys.check_refinement(segments.iter().map(|s| s.steps))?;
+        let adaptive = keys.adaptive.then(|| {
+            let max_level = keys.max_level();
+            Tolerance {
+                rtol: keys.rtol.unwrap_or(DEFAULT_RTOL),
+                atol: keys.atol.unwrap_or(DEFAULT_ATOL),
+                tau: keys.base_dt(),
+                max_level,
+                locate_level: max_level,
+            }
+        });
         let window_start = windows
             .iter()
             .map(|&w| {
@@ -284,24 +319,29 @@ impl FlowPlan {
         };
         let method = scene.solver.method;
         let mut warnings = Vec::new();
-        let refusal = (method == FlowMethod::Euler && dt > stability.dt_limit).then(|| {
-            format!(
-                "exceeds the explicit stability limit {:.3e} s of the Perzyna relaxation \
+        // Adaptive steps may shrink below the limit but start at the base step.
+        let refusal =
+            (method == FlowMethod::Euler && keys.base_dt() > stability.dt_limit).then(|| {
+                format!(
+                    "exceeds the explicit stability limit {:.3e} s of the Perzyna relaxation \
                  (rate {:.3e} 1/s = d lambda/d f times the elastic and hardening stiffness{}); \
                  explicit Euler would oscillate and blow up. Use dt <= {:.3e} s, or \
                  method = \"implicit\" (drift-implicit, return-mapping-like, any dt)",
-                stability.dt_limit,
-                rate,
-                if model.perzyna.m != 1.0 {
-                    ", at f = f_ref"
-                } else {
-                    ""
-                },
-                stability.dt_limit
-            )
-        });
+                    stability.dt_limit,
+                    rate,
+                    if model.perzyna.m != 1.0 {
+                        ", at f = f_ref"
+                    } else {
+                        ""
+                    },
+                    stability.dt_limit
+                )
+            });
         if let Some(r) = &refusal {
-            warnings.push(format!("solver.dt = {dt:e} {r}; `run` refuses this scene"));
+            warnings.push(format!(
+                "solver.dt = {:e} {r}; `run` refuses this scene",
+                keys.base_dt()
+            ));
         }
         if !stochastic && paths_requested > 1 {
             warnings.push(no_noise(paths_requested));
@@ -327,6 +367,10 @@ impl FlowPlan {
             stability,
             warnings,
             refusal,
+            brownian: keys.brownian,
+            substeps: 1,
+            adaptive,
+            richardson: keys.richardson,
         }
         .with_seed())
     }
@@ -359,7 +403,7 @@ impl FlowPlan {
             None => Ok(()),
             Some(r) => Err(Error::invalid(
                 "solver.dt",
-                format!("{:e}", self.scene.solver.dt),
+                format!("{:e}", self.scene.solver.step_keys().base_dt()),
                 r.clone(),
             )),
         }
@@ -387,7 +431,7 @@ impl FlowPlan {
             "state-dependent noise (a stress-dependent strength, gating or the normal-plane \
              structure): strong order 1/2"
         };
-        vec![format!(
+        let mut out = vec![format!(
             "{}: strong order {}, weak order {}, {} Wiener components: {why}",
             serde_json::to_value(self.method)
                 .ok()
@@ -396,7 +440,42 @@ impl FlowPlan {
             self.method.strong_order(s.additive),
             self.method.weak_order(),
             s.wiener
-        )]
+        )];
+        if self.adaptive.is_some() {
+            out.push(
+                "adaptive: each base step is halved on the same Brownian path (tree levels or \
+                 the bridge below a stream step) where the gap between the step and its \
+                 trapezoid (start and end rates averaged) exceeds atol + rtol |eps_p|"
+                    .to_string(),
+            );
+        }
+        if self.richardson {
+            out.push(format!(
+                "richardson: 2 m(dt/2) - m(dt) on the same Brownian paths cancels the h term of \
+                 the weak error (weak order {} for smooth coefficients; gating and the \
+                 yield kink are not smooth)",
+                self.method.weak_order() + 1.0
+            ));
+        }
+        out
+    }
+
+    /// The two runs of a Richardson plan: (fine at dt/2, coarse at dt
+    /// drawing each step as its two halves, so both follow one Brownian
+    /// path; on the tree the coarse leaves are the fine leaves' parents).
+    pub fn richardson_pair(&self) -> (FlowPlan, FlowPlan) {
+        let mut fine = self.clone();
+        fine.richardson = false;
+        for s in &mut fine.segments {
+            s.steps *= 2;
+            s.h *= 0.5;
+            s.sqrt_h = s.h.sqrt();
+        }
+        fine.total_steps *= 2;
+        let mut coarse = self.clone();
+        coarse.richardson = false;
+        coarse.substeps = 2;
+        (fine, coarse)
     }
 
     pub fn info(&self, threads: usize) -> FlowPlanInfo {
@@ -415,8 +494,9 @@ impl FlowPlan {
             // Additive noise (constant strength, always on, fixed covariance)
             // keeps Euler-Maruyama at strong order 1; state-dependent noise 0.5.
             strong_order: self.method.strong_order(self.additive_noise()),
-            weak_order: self.method.weak_order(),
-            dt_max: self.scene.solver.dt,
+            // The extrapolation cancels the leading h term of the weak error.
+            weak_order: self.method.weak_order() + f64::from(u8::from(self.richardson)),
+            dt_max: self.scene.solver.step_keys().base_dt(),
             run: RunSize {
                 steps: self.total_steps,
                 output_times: self.times.len(),
@@ -439,6 +519,9 @@ impl FlowPlan {
             variables: self.var_names.clone(),
             work_windows: self.windows.clone(),
             memory_bytes: cells * per_cell * (threads as u64 * 4 + 1),
+            brownian: self.brownian,
+            adaptive: self.adaptive.is_some(),
+            richardson: self.richardson,
             warnings: self.warnings.clone(),
             reasons: self.reasons(),
         }

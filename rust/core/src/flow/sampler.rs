@@ -6,28 +6,33 @@
 //! depends on (seed, path, grid) only. The step is the plan's scheme,
 //! written once against `Model`.
 
+use super::adaptive;
 use super::plan::{FlowPlan, FlowVar, START};
 use super::solver::{FlowMethod, FlowModel, State};
 use super::tensor::{Sym, VOIGT, angle, equivalent_strain, mean, trace, von_mises};
-use crate::brownian::{BrownianKind, PathBrownian, component_seed};
+use crate::brownian::tree::Refiner;
+use crate::brownian::{PathBrownian, component_seed};
 use crate::ensemble::{
     ColumnData, Control, LEAF, Layout, Recorder, Sampler, Table, Tables, run_sampler,
 };
 use crate::error::{Error, Result};
 use crate::models::loading::Linear;
+use crate::solvers::adaptive::Counts;
 use crate::solvers::{Euler, Implicit, Scheme, Stages, Step};
 
 /// Event index of the first yield (f >= 0).
 pub const EVENT_YIELD: usize = 0;
 
-fn value(
-    plan: &FlowPlan,
-    var: FlowVar,
-    s: &State,
-    k: usize,
-    prev: &Sym,
-    wk: &[f64],
-) -> Option<f64> {
+/// What a path records besides its state: the plastic strain at the last
+/// output, W_p at the knots (for the work windows) and its step counts.
+struct Track {
+    prev: Sym,
+    wk: Vec<f64>,
+    counts: Counts,
+}
+
+fn value(plan: &FlowPlan, var: FlowVar, s: &State, k: usize, tr: &Track) -> Option<f64> {
+    let (prev, wk) = (&tr.prev, &tr.wk);
     let m = &plan.model;
     Some(match var {
         FlowVar::EpsP(c) => s.eps_p[VOIGT[c]],
@@ -43,6 +48,8 @@ fn value(
         FlowVar::Lambda => m.lambda(&s.tau, s.kappa),
         FlowVar::Wp => s.w_p,
         FlowVar::Angle => angle(&(s.eps_p - prev), &m.normal(&s.tau)),
+        FlowVar::Steps => tr.counts.accepted as f64,
+        FlowVar::Rejected => tr.counts.rejected as f64,
         FlowVar::WorkOver(i) | FlowVar::NegWork(i) => {
             let w0 = match plan.window_start[i][k]? {
                 START => 0.0,
@@ -92,32 +99,36 @@ fn simulate<S: Scheme<FlowModel>>(
     let s = m.initial();
     let mut noise: Option<[PathBrownian; 6]> = m.noise.map(|_| {
         std::array::from_fn(|c| {
-            PathBrownian::new(BrownianKind::Stream, component_seed(plan.seed, c), path)
+            PathBrownian::new(plan.brownian, component_seed(plan.seed, c), path)
+                .with_substeps(plan.substeps)
         })
     });
-    let mut wk = vec![
-        0.0;
-        if plan.windows.is_empty() {
-            0
-        } else {
-            plan.knots.len()
-        }
-    ];
-    let mut prev = Sym::zeros();
+    let mut tr = Track {
+        prev: Sym::zeros(),
+        wk: vec![
+            0.0;
+            if plan.windows.is_empty() {
+                0
+            } else {
+                plan.knots.len()
+            }
+        ],
+        counts: Counts::default(),
+    };
     let mut yielded = m.f(&s.tau, s.kappa) >= 0.0;
     if yielded {
         event(EVENT_YIELD, 0.0);
     }
-    let mut emit = |k: usize, s: &State, prev: &mut Sym, wk: &[f64]| {
+    let mut emit = |k: usize, s: &State, tr: &mut Track| {
         for (vi, &var) in plan.vars.iter().enumerate() {
-            if let Some(x) = value(plan, var, s, k, prev, wk) {
+            if let Some(x) = value(plan, var, s, k, tr) {
                 rec(k, vi, x);
             }
         }
-        *prev = s.eps_p;
+        tr.prev = s.eps_p;
     };
     if plan.record_initial {
-        emit(0, &s, &mut prev, &wk);
+        emit(0, &s, &mut tr);
     }
     // Two step buffers, in turn: a step goes from one's result into the
     // other, so the state is never copied back. Each keeps its drift cache,
@@ -139,6 +150,34 @@ fn simulate<S: Scheme<FlowModel>>(
                     *x = c.increment(seg.h, seg.sqrt_h);
                 }
             }
+            if let Some(tol) = &plan.adaptive {
+                // The base step's bridges: below the increments just drawn.
+                let mut bridges: [Refiner; 6] = match noise.as_ref() {
+                    Some(n) => std::array::from_fn(|c| n[c].refiner(seg.h)),
+                    None => std::array::from_fn(|_| Refiner::quiet(seg.h)),
+                };
+                let from = bufs[cur].hi;
+                let mut on_accept = |t1: f64, s: &State| {
+                    if !yielded && m.f(&s.tau, s.kappa) >= 0.0 {
+                        yielded = true;
+                        event(EVENT_YIELD, t1);
+                    }
+                };
+                let end = adaptive::advance::<S>(
+                    m,
+                    from,
+                    &mut bufs[cur],
+                    t,
+                    seg.h,
+                    tol,
+                    &mut bridges,
+                    &mut tr.counts,
+                    &mut on_accept,
+                );
+                bufs[cur].hi = end;
+                continue;
+            }
+            tr.counts.accepted += 1;
             let [a, b] = &mut bufs;
             let (from, to) = if cur == 0 { (a, b) } else { (b, a) };
             S::step_into(
@@ -161,8 +200,8 @@ fn simulate<S: Scheme<FlowModel>>(
             }
         }
         let s = &bufs[cur].hi;
-        if !wk.is_empty() {
-            wk[seg.knot] = s.w_p;
+        if !tr.wk.is_empty() {
+            tr.wk[seg.knot] = s.w_p;
         }
         if let Some(k) = plan.knot_output[seg.knot] {
             if !finite_state(s) {
@@ -173,7 +212,7 @@ fn simulate<S: Scheme<FlowModel>>(
                     limit: plan.stability.dt_limit,
                 });
             }
-            emit(k, s, &mut prev, &wk);
+            emit(k, s, &mut tr);
         }
     }
     Ok(())

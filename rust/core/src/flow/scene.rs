@@ -2,6 +2,8 @@
 //! `validate` checks the values and resolves the model). SI units: Pa, s;
 //! strains are dimensionless, angles in degrees.
 
+pub use crate::brownian::BrownianKind;
+use crate::sections::de::strict_bool;
 use crate::sections::{Ensemble, Times};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -244,12 +246,64 @@ pub struct FlowNoiseSpec {
 
 pub use super::solver::FlowMethod;
 
+/// `[solver]`: the scheme and its step, and the step-control keys the pore
+/// scene has too (checked by `sections::steps`). Absent keys stay out of
+/// the canonical text, so a scene's fingerprint does not change with them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FlowSolver {
     pub method: FlowMethod,
-    /// Largest step (s).
+    /// Largest step (s); the base step of adaptive runs unless dt_max is given.
     pub dt: f64,
+    /// Where the Wiener increments come from: "stream" or "tree" (halving
+    /// dt refines the same Brownian path).
+    #[serde(default, skip_serializing_if = "BrownianKind::is_stream")]
+    pub brownian: BrownianKind,
+    /// Per-path adaptive steps: a base step is halved on the same Brownian
+    /// path where its embedded error estimate exceeds the tolerance.
+    #[serde(
+        default,
+        skip_serializing_if = "std::ops::Not::not",
+        deserialize_with = "strict_bool"
+    )]
+    pub adaptive: bool,
+    /// Relative tolerance of adaptive steps on the plastic strain (default 1e-3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rtol: Option<f64>,
+    /// Absolute tolerance on the plastic strain (1; default 1e-6).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub atol: Option<f64>,
+    /// Smallest adaptive step (s; default dt_max / 2^16).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_min: Option<f64>,
+    /// Base step of adaptive runs (s; default dt).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_max: Option<f64>,
+    /// Weak Richardson extrapolation: runs at dt and dt/2 on the same
+    /// Brownian paths; the moments are 2 m(dt/2) - m(dt).
+    #[serde(
+        default,
+        skip_serializing_if = "std::ops::Not::not",
+        deserialize_with = "strict_bool"
+    )]
+    pub richardson: bool,
+}
+
+impl FlowSolver {
+    /// The step-control keys, for their shared checks.
+    pub fn step_keys(&self) -> crate::sections::StepKeys {
+        crate::sections::StepKeys {
+            dt: self.dt,
+            brownian: self.brownian,
+            adaptive: self.adaptive,
+            rtol: self.rtol,
+            atol: self.atol,
+            dt_min: self.dt_min,
+            dt_max: self.dt_max,
+            richardson: self.richardson,
+            atol_unit: "1, a plastic strain",
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -341,22 +341,29 @@ impl Solver {
         !self.dt_given && self.dt == 0.0
     }
 
+    /// The step-control keys, for their shared checks.
+    pub fn step_keys(&self) -> crate::sections::StepKeys {
+        crate::sections::StepKeys {
+            dt: self.dt,
+            brownian: self.brownian,
+            adaptive: self.adaptive,
+            rtol: self.rtol,
+            atol: self.atol,
+            dt_min: self.dt_min,
+            dt_max: self.dt_max,
+            richardson: self.richardson,
+            atol_unit: "m",
+        }
+    }
+
     /// The grid's step (s): dt, or dt_max for adaptive runs.
     pub fn base_dt(&self) -> f64 {
-        if self.adaptive {
-            self.dt_max.unwrap_or(self.dt)
-        } else {
-            self.dt
-        }
+        self.step_keys().base_dt()
     }
 
     /// The smallest step a run takes (s).
     pub fn smallest_dt(&self) -> f64 {
-        if self.adaptive {
-            self.dt_min.unwrap_or(self.base_dt() / 65536.0)
-        } else {
-            self.dt
-        }
+        self.step_keys().smallest_dt()
     }
 }
 

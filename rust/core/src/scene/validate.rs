@@ -386,7 +386,7 @@ pub fn steps(s: &Scene) -> Result<()> {
     let o = &s.output;
     positive("solver.dt", s.solver.dt, "s")?;
     positive("output.t_end", o.t_end, "s")?;
-    adaptive(&s.solver)?;
+    s.solver.step_keys().check()?;
     let steps = o.t_end / s.solver.base_dt();
     if steps > MAX_STEPS {
         return Err(Error::invalid(
@@ -399,74 +399,6 @@ pub fn steps(s: &Scene) -> Result<()> {
             format!(
                 "needs {steps:.3e} steps to reach output.t_end = {}; the limit is {MAX_STEPS:e}",
                 num(o.t_end)
-            ),
-        ));
-    }
-    Ok(())
-}
-
-/// `[ensemble.target_sem]`: one bound, positive and finite; variables that
-/// are recorded; a batch of whole leaves. Its times are matched against the
-/// output times by the plan.
-/// The adaptive-step keys: only with `adaptive = true`, and a finest step
-/// the refinement can reach.
-fn adaptive(solver: &super::schema::Solver) -> Result<()> {
-    let keys = [
-        ("solver.rtol", solver.rtol),
-        ("solver.atol", solver.atol),
-        ("solver.dt_min", solver.dt_min),
-        ("solver.dt_max", solver.dt_max),
-    ];
-    if solver.richardson && solver.adaptive {
-        return Err(Error::invalid(
-            "solver.richardson",
-            "true",
-            "extrapolates in a fixed dt: it cannot go with solver.adaptive = true",
-        ));
-    }
-    if !solver.adaptive {
-        if let Some((key, Some(x))) = keys.iter().find(|(_, x)| x.is_some()) {
-            return Err(Error::invalid(
-                *key,
-                num(*x),
-                "applies to adaptive steps only: set solver.adaptive = true",
-            ));
-        }
-        return Ok(());
-    }
-    if let Some(r) = solver.rtol {
-        positive("solver.rtol", r, "")?;
-        if r >= 1.0 {
-            return Err(Error::invalid("solver.rtol", num(r), "must be < 1"));
-        }
-    }
-    if let Some(a) = solver.atol {
-        positive("solver.atol", a, "m")?;
-    }
-    if let Some(d) = solver.dt_max {
-        positive("solver.dt_max", d, "s")?;
-    }
-    let base = solver.base_dt();
-    if let Some(d) = solver.dt_min {
-        positive("solver.dt_min", d, "s")?;
-        if d > base {
-            return Err(Error::invalid(
-                "solver.dt_min",
-                num(d),
-                format!("exceeds the largest step dt_max = {} s", num(base)),
-            ));
-        }
-    }
-    let levels = (base / solver.smallest_dt()).log2().ceil();
-    let max = crate::brownian::tree::MAX_REFINE;
-    if levels > max as f64 {
-        return Err(Error::invalid(
-            "solver.dt_min",
-            num(solver.smallest_dt()),
-            format!(
-                "is dt_max / 2^{levels}: adaptive steps halve at most {max} times \
-                 (dt_min >= {} s)",
-                num(base / (1u64 << max) as f64)
             ),
         ));
     }

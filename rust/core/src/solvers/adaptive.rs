@@ -13,10 +13,10 @@
 //! to `locate_level`, which may lie below `dt_min`: events are located on
 //! the same Brownian path, not stepped over.
 
-use super::{Scheme, State};
-use crate::brownian::tree::Refiner;
+use super::{Scheme, Stages, State, Step};
+use crate::brownian::tree::{Increment, Refiner};
 use crate::lanes::Real;
-use crate::models::{SecondOrder, loading::Linear};
+use crate::models::{Model, SecondOrder, loading::Linear};
 
 /// Error per step growth: the local error of the embedded pair scales at
 /// least like h^1.5 (noise-driven terms), so doubling multiplies it by 2^1.5.
@@ -73,28 +73,59 @@ impl Tolerance {
     }
 }
 
+/// The Brownian path below a base step at any dyadic part of it: one
+/// Wiener component's `Refiner`, or one per component of a model with
+/// several (each keyed by its own seed, so they stay independent).
+pub trait Bridge {
+    /// The increments of a part: `Increment` per component.
+    type Node: Copy;
+    /// Part `index` of the 2^level equal parts of the base step.
+    fn node(&mut self, level: u32, index: u64) -> Self::Node;
+}
+
+impl Bridge for Refiner {
+    type Node = Increment;
+    #[inline]
+    fn node(&mut self, level: u32, index: u64) -> Increment {
+        Refiner::node(self, level, index)
+    }
+}
+
+impl<const N: usize> Bridge for [Refiner; N] {
+    type Node = [Increment; N];
+    #[inline]
+    fn node(&mut self, level: u32, index: u64) -> [Increment; N] {
+        std::array::from_fn(|c| self[c].node(level, index))
+    }
+}
+
+/// Delta Z = int (W_r - W_t) dr (s^1.5) of a part of length h (s).
+#[inline(always)]
+pub fn space_time(n: Increment, h: f64) -> f64 {
+    h * (n.area + 0.5 * n.dw)
+}
+
 /// What a stepper does with adaptive steps: try a step from its current
-/// state (kept pending), then take or drop it.
-pub trait Stepper {
-    /// Try the step [t, t + h] with Brownian increment dw (s^0.5) and
-    /// Delta Z = dz (s^1.5); return its weighted error (infinite outside
-    /// the domain).
-    fn attempt(&mut self, t: f64, h: f64, dw: f64, dz: f64) -> f64;
+/// state (kept pending), then take or drop it. `N` is its bridge's node.
+pub trait Stepper<N = Increment> {
+    /// Try the step [t, t + h] with the Brownian increments and areas `n` of
+    /// [t, t + h]; return its weighted error (infinite outside the domain).
+    fn attempt(&mut self, t: f64, h: f64, n: N) -> f64;
     /// Take the pending step; false ends the path (collapse, or a state that
     /// is not finite).
     fn accept(&mut self, t: f64, h: f64) -> bool;
 }
 
 /// Integrate over the base step [t, t + base] (s), starting with steps of
-/// base / 2^level, on the Brownian path below the step held by `refiner`.
+/// base / 2^level, on the Brownian path below the step held by `bridge`.
 /// Returns false if the stepper ended the path.
 #[allow(clippy::too_many_arguments)]
-pub fn walk(
-    stepper: &mut impl Stepper,
+pub fn walk<B: Bridge>(
+    stepper: &mut impl Stepper<B::Node>,
     t: f64,
     base: f64,
     tol: &Tolerance,
-    refiner: &mut Refiner,
+    bridge: &mut B,
     level: u32,
     counts: &mut Counts,
 ) -> bool {
@@ -102,8 +133,7 @@ pub fn walk(
     loop {
         let h = base / (1u64 << l) as f64;
         let ts = t + i as f64 * h;
-        let n = refiner.node(l, i);
-        let e = stepper.attempt(ts, h, n.dw, h * (n.area + 0.5 * n.dw));
+        let e = stepper.attempt(ts, h, bridge.node(l, i));
         let deepest = if e.is_infinite() {
             tol.locate_level.max(tol.max_level)
         } else {
@@ -140,6 +170,30 @@ pub fn walk(
     }
 }
 
+/// The embedded solution of a step whose scheme has none (Euler, the
+/// drift-implicit step), into `ws.lo`: the same step from `s` with its
+/// start and end rates averaged. To leading order hi - lo is
+/// h/2 (a(X1) - a(X0)) + (b(X1) - b(X0)) dW / 2, the local error of an
+/// Euler-type step (the embedding Rackauckas and Nie 2017 use for
+/// Euler-Maruyama). A scheme with its own embedded pair keeps it. Needs
+/// `ws.rates[0]` at `s`, as every one-stage scheme leaves it.
+#[inline]
+pub fn embed<S: Scheme<M>, M: Model>(
+    model: &M,
+    s: &M::State,
+    ws: &mut Stages<M>,
+    k: Step<M::Dw, f64>,
+) {
+    if S::EMBEDDED {
+        return;
+    }
+    let [r0, r1, _] = &mut ws.rates;
+    let p1 = k.p1();
+    model.rates(&ws.hi, k.t + k.h, p1, r1);
+    let trapezoid = [(0.5, &*r0), (0.5, &*r1)];
+    model.combine(s, &trapezoid, k.t, k.h, k.dw, p1, &mut ws.lo);
+}
+
 /// Where a base step of a `SecondOrder` model ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Outcome {
@@ -160,8 +214,9 @@ struct Pair<'m, S, M> {
 }
 
 impl<S: Scheme<M>, M: SecondOrder> Stepper for Pair<'_, S, M> {
-    fn attempt(&mut self, t: f64, h: f64, dw: f64, dz: f64) -> f64 {
-        let (hi, lo) = S::step_pair(self.model, self.state, t, h, dw, dz, self.load);
+    fn attempt(&mut self, t: f64, h: f64, n: Increment) -> f64 {
+        let dz = space_time(n, h);
+        let (hi, lo) = S::step_pair(self.model, self.state, t, h, n.dw, dz, self.load);
         self.pending = hi;
         self.tol
             .error(self.state, hi, lo, self.model.collapse_radius())

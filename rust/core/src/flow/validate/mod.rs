@@ -55,6 +55,9 @@ pub fn resolve(s: &FlowScene) -> Result<FlowModel> {
     let control = control(s)?;
     let noise = noise(&s.noise)?;
     positive("solver.dt", s.solver.dt, "s")?;
+    let keys = s.solver.step_keys();
+    keys.check()?;
+    keys.check_target(s.ensemble.target_sem.is_some())?;
     crate::sections::check::ensemble(&s.ensemble)?;
     output(s)?;
     if let Some(t) = &s.ensemble.target_sem {
@@ -68,13 +71,18 @@ pub fn resolve(s: &FlowScene) -> Result<FlowModel> {
             s.output.variables.len(),
         )?;
     }
-    if s.output.t_end / s.solver.dt > MAX_STEPS_PER_PATH {
+    let base = keys.base_dt();
+    if s.output.t_end / base > MAX_STEPS_PER_PATH {
         return Err(Error::invalid(
-            "solver.dt",
-            num(s.solver.dt),
+            if s.solver.adaptive && s.solver.dt_max.is_some() {
+                "solver.dt_max"
+            } else {
+                "solver.dt"
+            },
+            num(base),
             format!(
                 "output.t_end / dt = {:.3e} steps per path exceeds {MAX_STEPS_PER_PATH:e}",
-                s.output.t_end / s.solver.dt
+                s.output.t_end / base
             ),
         ));
     }

@@ -29,6 +29,8 @@ pub fn known_variables() -> Vec<(String, &'static str)> {
         ("lambda", "1/s"),
         ("W_p", "Pa"),
         ("angle", "rad"),
+        ("steps", "-"),
+        ("rejected", "-"),
     ] {
         v.push((n.to_string(), u));
     }

@@ -4,15 +4,8 @@
 use super::Grid;
 use super::variant::Choice;
 use crate::error::Result;
-use crate::scene::schema::{Scene, Solver};
+use crate::scene::schema::Scene;
 use crate::solvers::adaptive::Tolerance;
-
-/// Halvings from the base step down to the smallest one, within what a
-/// tree path can refine.
-pub(crate) fn max_level(s: &Solver) -> u32 {
-    ((s.base_dt() / s.smallest_dt()).log2().ceil().max(0.0) as u32)
-        .min(crate::brownian::tree::MAX_REFINE)
-}
 
 /// The step control of an adaptive scene, after its checks.
 pub(super) fn adaptive_tolerance(
@@ -27,7 +20,7 @@ pub(super) fn adaptive_tolerance(
         return Ok(None);
     }
     let base = s.base_dt();
-    let max_level = max_level(s);
+    let max_level = s.step_keys().max_level();
     let rtol = s.rtol.unwrap_or(1e-3);
     Ok(Some(Tolerance {
         rtol,

@@ -2,7 +2,7 @@
 //! every output time and loading breakpoint.
 
 use crate::models::loading::PressureHistory;
-use crate::scene::schema::{BrownianKind, Scene};
+use crate::scene::schema::Scene;
 
 pub use crate::ensemble::grid::{Grid, Segment};
 
@@ -23,7 +23,7 @@ pub(super) fn grid(s: &Scene, history: &PressureHistory) -> Grid {
     }
     knots.sort_by(|x, y| x.0.total_cmp(&y.0));
     let record_initial = times[0] == 0.0;
-    let dt = s.solver.base_dt();
+    let keys = s.solver.step_keys();
     let mut segments = Vec::new();
     let mut t = 0.0;
     for (tk, rec) in knots {
@@ -31,12 +31,7 @@ pub(super) fn grid(s: &Scene, history: &PressureHistory) -> Grid {
             continue;
         }
         let span = tk - t;
-        // A relative slack keeps dt that divides the span exactly from adding a step.
-        let mut steps = ((span / dt) * (1.0 - 1e-12)).ceil().max(1.0) as u64;
-        if s.solver.brownian == BrownianKind::Tree {
-            // A segment's tree halves its steps level by level.
-            steps = steps.next_power_of_two();
-        }
+        let steps = keys.segment_steps(span);
         let h = span / steps as f64;
         segments.push(Segment {
             t0: t,

@@ -4,24 +4,11 @@
 
 use crate::error::{Error, Result};
 use crate::scene::plan::{Grid, Variant};
-use crate::scene::schema::{BrownianKind, Method, Scene};
+use crate::scene::schema::{Method, Scene};
 
 /// A tree Brownian path stores a bridge per grid segment, so it bounds them.
 pub fn tree_segments(scene: &Scene, segments: usize) -> Result<()> {
-    if scene.solver.brownian == BrownianKind::Tree
-        && segments as u64 > crate::brownian::tree::MAX_SEGMENTS
-    {
-        return Err(Error::invalid(
-            "solver.brownian",
-            "tree",
-            format!(
-                "the grid has {segments} segments (output times and loading breakpoints); a tree \
-                 path supports {}",
-                crate::brownian::tree::MAX_SEGMENTS
-            ),
-        ));
-    }
-    Ok(())
+    scene.solver.step_keys().check_segments(segments)
 }
 
 /// Platen's order-1.5 scheme needs the second-order (a, v) form, which the
@@ -49,13 +36,8 @@ pub fn platen_variant(variant: Variant, admitted: bool) -> Result<()> {
 /// the Brownian path's limits on the grid.
 pub fn adaptive(scene: &Scene, variant: Variant, grid: &Grid) -> Result<()> {
     let s = &scene.solver;
-    if s.richardson && scene.ensemble.target_sem.is_some() {
-        return Err(Error::invalid(
-            "solver.richardson",
-            "true",
-            "makes two runs (dt and dt/2); ensemble.target_sem stops one: drop one of them",
-        ));
-    }
+    s.step_keys()
+        .check_target(scene.ensemble.target_sem.is_some())?;
     if !s.adaptive {
         return Ok(());
     }
@@ -75,40 +57,6 @@ pub fn adaptive(scene: &Scene, variant: Variant, grid: &Grid) -> Result<()> {
              (or \"auto\")",
         ));
     }
-    if s.brownian == BrownianKind::Stream {
-        if let Some(g) = grid
-            .segments
-            .iter()
-            .find(|g| g.steps >= crate::brownian::tree::MAX_REFINED_STEPS)
-        {
-            return Err(Error::invalid(
-                "solver.dt_max",
-                crate::scene::validate::num(s.base_dt()),
-                format!(
-                    "gives {} base steps between two output times; adaptive steps on the stream \
-                     path allow {}",
-                    g.steps,
-                    crate::brownian::tree::MAX_REFINED_STEPS
-                ),
-            ));
-        }
-    }
-    let max_level = crate::scene::plan::adaptive::max_level(s);
-    // A tree's refined nodes must stay inside their segment's block of words.
-    let deepest = grid.segments.iter().map(|g| g.steps.trailing_zeros()).max();
-    if s.brownian == BrownianKind::Tree
-        && deepest.is_some_and(|d| d + max_level > crate::brownian::tree::MAX_DEPTH)
-    {
-        return Err(Error::invalid(
-            "solver.dt_min",
-            crate::scene::validate::num(s.smallest_dt()),
-            format!(
-                "refines a tree of 2^{} steps per segment {max_level} more times; a tree path \
-                 holds 2^{} levels: raise dt_min or dt_max",
-                deepest.unwrap_or(0),
-                crate::brownian::tree::MAX_DEPTH
-            ),
-        ));
-    }
-    Ok(())
+    s.step_keys()
+        .check_refinement(grid.segments.iter().map(|g| g.steps))
 }

@@ -1,0 +1,191 @@
+//! The step-control keys of `[solver]` both models share (`brownian`,
+//! `adaptive`, `rtol`, `atol`, `dt_min`, `dt_max`, `richardson`): their
+//! values, and their limits on a planned grid, checked here once.
+
+use super::check::{num, positive};
+use crate::brownian::BrownianKind;
+use crate::brownian::tree::{MAX_DEPTH, MAX_REFINE, MAX_REFINED_STEPS, MAX_SEGMENTS};
+use crate::error::{Error, Result};
+
+/// A scene's step-control keys as written, with its fixed step `dt` (s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepKeys {
+    pub dt: f64,
+    pub brownian: BrownianKind,
+    pub adaptive: bool,
+    pub rtol: Option<f64>,
+    pub atol: Option<f64>,
+    pub dt_min: Option<f64>,
+    pub dt_max: Option<f64>,
+    pub richardson: bool,
+    /// The unit of `atol` in messages ("m" for the pore radius, "1" for a
+    /// strain).
+    pub atol_unit: &'static str,
+}
+
+impl StepKeys {
+    /// The grid's step (s): dt, or dt_max for adaptive runs.
+    pub fn base_dt(&self) -> f64 {
+        if self.adaptive {
+            self.dt_max.unwrap_or(self.dt)
+        } else {
+            self.dt
+        }
+    }
+
+    /// The smallest step a run takes (s).
+    pub fn smallest_dt(&self) -> f64 {
+        if self.adaptive {
+            self.dt_min.unwrap_or(self.base_dt() / 65536.0)
+        } else {
+            self.dt
+        }
+    }
+
+    /// Halvings from the base step down to the smallest one, within what a
+    /// Brownian path can refine.
+    pub fn max_level(&self) -> u32 {
+        ((self.base_dt() / self.smallest_dt()).log2().ceil().max(0.0) as u32).min(MAX_REFINE)
+    }
+
+    /// Steps of a segment of `span` (s) at the base step: a power of 2 on
+    /// the tree, whose segments halve level by level.
+    pub fn segment_steps(&self, span: f64) -> u64 {
+        // A relative slack keeps dt that divides the span exactly from adding a step.
+        let steps = ((span / self.base_dt()) * (1.0 - 1e-12)).ceil().max(1.0) as u64;
+        if self.brownian == BrownianKind::Tree {
+            steps.next_power_of_two()
+        } else {
+            steps
+        }
+    }
+
+    /// The keys' own values: the adaptive keys only with `adaptive = true`,
+    /// no Richardson with adaptive steps, and a finest step the refinement
+    /// can reach.
+    pub fn check(&self) -> Result<()> {
+        let keys = [
+            ("solver.rtol", self.rtol),
+            ("solver.atol", self.atol),
+            ("solver.dt_min", self.dt_min),
+            ("solver.dt_max", self.dt_max),
+        ];
+        if self.richardson && self.adaptive {
+            return Err(Error::invalid(
+                "solver.richardson",
+                "true",
+                "extrapolates in a fixed dt: it cannot go with solver.adaptive = true",
+            ));
+        }
+        if !self.adaptive {
+            if let Some((key, Some(x))) = keys.iter().find(|(_, x)| x.is_some()) {
+                return Err(Error::invalid(
+                    *key,
+                    num(*x),
+                    "applies to adaptive steps only: set solver.adaptive = true",
+                ));
+            }
+            return Ok(());
+        }
+        if let Some(r) = self.rtol {
+            positive("solver.rtol", r, "")?;
+            if r >= 1.0 {
+                return Err(Error::invalid("solver.rtol", num(r), "must be < 1"));
+            }
+        }
+        if let Some(a) = self.atol {
+            positive("solver.atol", a, self.atol_unit)?;
+        }
+        if let Some(d) = self.dt_max {
+            positive("solver.dt_max", d, "s")?;
+        }
+        let base = self.base_dt();
+        if let Some(d) = self.dt_min {
+            positive("solver.dt_min", d, "s")?;
+            if d > base {
+                return Err(Error::invalid(
+                    "solver.dt_min",
+                    num(d),
+                    format!("exceeds the largest step dt_max = {} s", num(base)),
+                ));
+            }
+        }
+        let levels = (base / self.smallest_dt()).log2().ceil();
+        if levels > MAX_REFINE as f64 {
+            return Err(Error::invalid(
+                "solver.dt_min",
+                num(self.smallest_dt()),
+                format!(
+                    "is dt_max / 2^{levels}: adaptive steps halve at most {MAX_REFINE} times \
+                     (dt_min >= {} s)",
+                    num(base / (1u64 << MAX_REFINE) as f64)
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// A tree Brownian path keys a bridge per grid segment, so it bounds
+    /// their number.
+    pub fn check_segments(&self, segments: usize) -> Result<()> {
+        if self.brownian == BrownianKind::Tree && segments as u64 > MAX_SEGMENTS {
+            return Err(Error::invalid(
+                "solver.brownian",
+                "tree",
+                format!(
+                    "the grid has {segments} segments (output times and loading breakpoints); a \
+                     tree path supports {MAX_SEGMENTS}"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Richardson makes two runs, which a standard-error target cannot stop.
+    pub fn check_target(&self, has_target: bool) -> Result<()> {
+        if self.richardson && has_target {
+            return Err(Error::invalid(
+                "solver.richardson",
+                "true",
+                "makes two runs (dt and dt/2); ensemble.target_sem stops one: drop one of them",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Adaptive steps on the planned grid (steps per segment): the stream
+    /// keys its bridges per base step, a tree holds MAX_DEPTH levels.
+    pub fn check_refinement(&self, steps: impl Iterator<Item = u64> + Clone) -> Result<()> {
+        if !self.adaptive {
+            return Ok(());
+        }
+        if self.brownian == BrownianKind::Stream {
+            if let Some(n) = steps.clone().find(|&n| n >= MAX_REFINED_STEPS) {
+                return Err(Error::invalid(
+                    "solver.dt_max",
+                    num(self.base_dt()),
+                    format!(
+                        "gives {n} base steps between two output times; adaptive steps on the \
+                         stream path allow {MAX_REFINED_STEPS}"
+                    ),
+                ));
+            }
+        }
+        let max_level = self.max_level();
+        // A tree's refined nodes must stay inside their segment's block of words.
+        let deepest = steps.map(|n| n.trailing_zeros()).max();
+        if self.brownian == BrownianKind::Tree && deepest.is_some_and(|d| d + max_level > MAX_DEPTH)
+        {
+            return Err(Error::invalid(
+                "solver.dt_min",
+                num(self.smallest_dt()),
+                format!(
+                    "refines a tree of 2^{} steps per segment {max_level} more times; a tree \
+                     path holds 2^{MAX_DEPTH} levels: raise dt_min or dt_max",
+                    deepest.unwrap_or(0),
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
