@@ -43,6 +43,7 @@
 
 mod flow_util;
 
+use flow_util::{fit, mean_se};
 use stochpore_core::brownian::PathNoise;
 use stochpore_core::flow::Steps as _;
 use stochpore_core::flow::plan::FlowPlan;
@@ -152,13 +153,6 @@ fn runs(p: &FlowPlan, lo: u32, hi: u32, paths: u64) -> Vec<Vec<State>> {
     out
 }
 
-fn mean_se(x: &[f64]) -> (f64, f64) {
-    let n = x.len() as f64;
-    let m = x.iter().sum::<f64>() / n;
-    let v = x.iter().map(|y| (y - m).powi(2)).sum::<f64>() / (n - 1.0);
-    (m, (v / n).sqrt())
-}
-
 /// Paired differences of mean and of std, with standard errors (the std's by
 /// the delta method, as in tests/orders.rs).
 fn weak_error(x: &[f64], y: &[f64]) -> [(f64, f64); 2] {
@@ -175,34 +169,6 @@ fn weak_error(x: &[f64], y: &[f64]) -> [(f64, f64); 2] {
     let vy = y.iter().map(|b| (b - my).powi(2)).sum::<f64>() / (n - 1.0);
     let (sx, sy) = ((vy + dv).sqrt(), vy.sqrt());
     [mean, (sx - sy, dv_se / (sx + sy))]
-}
-
-/// Weighted least-squares slope of ln|e| on ln h and its standard error.
-fn fit(h: &[f64], e: &[(f64, f64)]) -> (f64, f64) {
-    let pts: Vec<(f64, f64, f64)> = h
-        .iter()
-        .zip(e)
-        .map(|(h, (x, se))| (h.ln(), x.abs().ln(), (x.abs() / se).powi(2)))
-        .collect();
-    let sw: f64 = pts.iter().map(|p| p.2).sum();
-    let mx = pts.iter().map(|p| p.2 * p.0).sum::<f64>() / sw;
-    let my = pts.iter().map(|p| p.2 * p.1).sum::<f64>() / sw;
-    let sxx: f64 = pts.iter().map(|p| p.2 * (p.0 - mx).powi(2)).sum();
-    let order = pts
-        .iter()
-        .map(|q| q.2 * (q.0 - mx) * (q.1 - my))
-        .sum::<f64>()
-        / sxx;
-    let chi2: f64 = pts
-        .iter()
-        .map(|q| q.2 * (q.1 - my - order * (q.0 - mx)).powi(2))
-        .sum();
-    let birge = if pts.len() > 2 {
-        (chi2 / (pts.len() - 2) as f64).sqrt().max(1.0)
-    } else {
-        1.0
-    };
-    (order, birge / sxx.sqrt())
 }
 
 /// The measured order against `theory`: within 3 standard errors of the fit

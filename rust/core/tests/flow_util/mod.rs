@@ -1,5 +1,5 @@
-//! Helpers of the flow tests: scenes from TOML pieces, per-path samples, and
-//! the normal CDF.
+//! Helpers of the flow tests: scenes from TOML pieces, per-path samples,
+//! means with standard errors, the weighted order fit, and the normal CDF.
 #![allow(dead_code)]
 
 use stochpore_core::Overrides;
@@ -50,6 +50,42 @@ pub fn cov(x: &[f64], y: &[f64]) -> f64 {
         .map(|(a, b)| (a - mx) * (b - my))
         .sum::<f64>()
         / (n - 1.0)
+}
+
+/// (mean, standard error of the mean) of a sample.
+pub fn mean_se(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    let v = x.iter().map(|y| (y - m).powi(2)).sum::<f64>() / (n - 1.0);
+    (m, (v / n).sqrt())
+}
+
+/// Weighted least-squares slope of ln|e| on ln h and its standard error.
+pub fn fit(h: &[f64], e: &[(f64, f64)]) -> (f64, f64) {
+    let pts: Vec<(f64, f64, f64)> = h
+        .iter()
+        .zip(e)
+        .map(|(h, (x, se))| (h.ln(), x.abs().ln(), (x.abs() / se).powi(2)))
+        .collect();
+    let sw: f64 = pts.iter().map(|p| p.2).sum();
+    let mx = pts.iter().map(|p| p.2 * p.0).sum::<f64>() / sw;
+    let my = pts.iter().map(|p| p.2 * p.1).sum::<f64>() / sw;
+    let sxx: f64 = pts.iter().map(|p| p.2 * (p.0 - mx).powi(2)).sum();
+    let order = pts
+        .iter()
+        .map(|q| q.2 * (q.0 - mx) * (q.1 - my))
+        .sum::<f64>()
+        / sxx;
+    let chi2: f64 = pts
+        .iter()
+        .map(|q| q.2 * (q.1 - my - order * (q.0 - mx)).powi(2))
+        .sum();
+    let birge = if pts.len() > 2 {
+        (chi2 / (pts.len() - 2) as f64).sqrt().max(1.0)
+    } else {
+        1.0
+    };
+    (order, birge / sxx.sqrt())
 }
 
 /// The standard normal CDF, through erfc (fractional error < 1.2e-7).
