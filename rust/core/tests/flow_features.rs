@@ -4,6 +4,7 @@
 
 use std::time::Duration;
 use stochpore_core::Overrides;
+use stochpore_core::brownian::BrownianKind;
 use stochpore_core::ensemble::accum::{ChunkAcc, Kind, decode, encode};
 use stochpore_core::ensemble::checkpoint::{self, Options};
 use stochpore_core::ensemble::{
@@ -205,4 +206,106 @@ fn a_flow_target_is_checked_like_a_pore_one() {
     assert!(err("relative = 0.01\nbatch = 100").contains("multiple of 64"));
     assert!(err("relative = 0.01\ntimes = [0.3]").contains("is not an output time"));
     assert!(err("").contains("needs relative"));
+}
+
+/// j2-creep with the step-control keys of `mode`: tree paths, adaptive
+/// steps (on the stream's bridges or the tree), Richardson pairs. Hardening
+/// makes the drift change, so the adaptive runs refine steps.
+fn stepped(mode: &str) -> FlowScene {
+    let mut s = scene();
+    s.yield_.h = Some(1e9);
+    let v = &mut s.solver;
+    match mode {
+        "tree" => v.brownian = BrownianKind::Tree,
+        "adaptive" => {
+            v.adaptive = true;
+            v.dt_max = Some(0.1);
+        }
+        "adaptive-tree" => {
+            v.adaptive = true;
+            v.brownian = BrownianKind::Tree;
+            v.rtol = Some(1e-4);
+        }
+        "richardson" => v.richardson = true,
+        "richardson-tree" => {
+            v.richardson = true;
+            v.brownian = BrownianKind::Tree;
+        }
+        _ => panic!("mode {mode}"),
+    }
+    s.output.variables.push("steps".to_string());
+    s
+}
+
+#[test]
+fn the_step_modes_are_bitwise_reproducible_across_threads_and_chunks() {
+    for mode in [
+        "tree",
+        "adaptive",
+        "adaptive-tree",
+        "richardson",
+        "richardson-tree",
+    ] {
+        let s = stepped(mode);
+        let a = one_run(&plan_of(&s, 256, 64), 1);
+        let b = one_run(&plan_of(&s, 256, 192), 2);
+        same(&a, &b);
+        // Each mode is its own run: not the plain stream's tables.
+        assert_ne!(
+            format!("{:?}", a.moments),
+            format!("{:?}", one_run(&plan(256, 64), 1).moments),
+            "{mode}"
+        );
+    }
+}
+
+#[test]
+fn adaptive_ranges_and_resumes_equal_one_run_and_richardson_refuses_checkpoints() {
+    let p = plan_of(&stepped("adaptive"), 256, 64);
+    let c = Control::default();
+    let setup = pilot_setup(&p, &c).unwrap();
+    let halves: Vec<ChunkAcc> = [(0, 128), (128, 128)]
+        .into_iter()
+        .map(|(first, count)| run_range(&p, &setup, first, count, 1, &c).unwrap())
+        .collect();
+    let merged = merge_chunks(&p, setup, halves).unwrap();
+    same(&merged.tables, &one_run(&p, 2));
+    // The adaptive counts are recorded: more steps than the 20 base steps.
+    let m = &merged.tables.moments;
+    let row = match m.column("variable") {
+        Some(stochpore_core::ensemble::ColumnData::Str(v)) => {
+            v.iter().rposition(|n| n == "steps").expect("steps")
+        }
+        _ => panic!("no variable column"),
+    };
+    let steps = match m.column("mean") {
+        Some(stochpore_core::ensemble::ColumnData::F64(v)) => v[row],
+        _ => panic!("no mean column"),
+    };
+    assert!(steps > 20.0, "{steps}");
+    let dir = std::env::temp_dir().join(format!("stochpore-flow-rich-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // Checkpoint at 128 paths, resume to 256 on two threads.
+    let ck = |resume| Options {
+        path: dir.join("a.ck"),
+        every: Duration::ZERO,
+        resume,
+    };
+    let s = stepped("adaptive");
+    checkpoint::run(&plan_of(&s, 128, 64), 1, &c, Some(&ck(false))).unwrap();
+    let more = checkpoint::run(&plan_of(&s, 256, 128), 2, &c, Some(&ck(true))).unwrap();
+    same(&more.tables, &one_run(&p, 1));
+    // A Richardson plan makes two runs: no checkpoint, with the key named.
+    let r = plan_of(&stepped("richardson"), 128, 64);
+    let opts = Options {
+        path: dir.join("r.ck"),
+        every: Duration::ZERO,
+        resume: false,
+    };
+    let e = checkpoint::run(&r, 1, &c, Some(&opts))
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(e.starts_with("solver.richardson = true"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -347,3 +347,91 @@ fn cell(t: &Tables, name: &str) -> (f64, f64) {
     };
     (col("mean"), col("sem"))
 }
+
+/// j2-creep's TOML with `extra` lines in [solver] (and `tail` appended).
+fn with_solver(extra: &str, tail: &str) -> String {
+    let text = AnyScene::load("j2-creep").expect("built-in").to_toml();
+    format!(
+        "{}{tail}\n",
+        text.replace("[solver]\n", &format!("[solver]\n{extra}\n"))
+    )
+}
+
+fn error_of(text: &str) -> String {
+    match AnyScene::from_toml(text, "s.toml") {
+        Err(e) => e.to_string(),
+        Ok(AnyScene::Flow(f)) => match f.check_plan() {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("accepted:\n{text}"),
+        },
+        Ok(AnyScene::Pore(_)) => panic!("a flow scene"),
+    }
+}
+
+#[test]
+fn bad_step_control_values_name_the_key_and_the_value() {
+    let target = "[ensemble.target_sem]\nrelative = 0.01\nvariables = [\"q\"]";
+    let cases: [(&str, &str, &str); 10] = [
+        ("brownian = \"forest\"", "", "solver.brownian"),
+        ("adaptive = \"yes\"", "", "solver.adaptive"),
+        (
+            "adaptive = true\nrtol = 2.0",
+            "",
+            "solver.rtol = 2: must be < 1",
+        ),
+        (
+            "rtol = 1e-3",
+            "",
+            "solver.rtol = 0.001: applies to adaptive steps only",
+        ),
+        (
+            "adaptive = true\natol = -1.0",
+            "",
+            "solver.atol = -1: must be > 0 (1, a plastic strain)",
+        ),
+        (
+            "adaptive = true\ndt_max = 0.0",
+            "",
+            "solver.dt_max = 0: must be > 0",
+        ),
+        (
+            "adaptive = true\ndt_min = 1.0",
+            "",
+            "solver.dt_min = 1: exceeds the largest step",
+        ),
+        (
+            "adaptive = true\ndt_min = 1e-30",
+            "",
+            "solver.dt_min = 1e-30: is dt_max / 2^",
+        ),
+        (
+            "adaptive = true\nrichardson = true",
+            "",
+            "solver.richardson = true: extrapolates",
+        ),
+        (
+            "richardson = true",
+            target,
+            "solver.richardson = true: makes two runs",
+        ),
+    ];
+    for (extra, tail, want) in cases {
+        let e = error_of(&with_solver(extra, tail));
+        eprintln!("{extra}: {e}");
+        assert!(e.contains(want), "{extra}: {e}");
+    }
+    // Good values pass, and a plan says what it does.
+    let ok = AnyScene::from_toml(
+        &with_solver("brownian = \"tree\"\nadaptive = true\nrtol = 1e-4", ""),
+        "s.toml",
+    );
+    let Ok(AnyScene::Flow(f)) = ok else {
+        panic!("{:?}", ok.err())
+    };
+    let p = f.check_plan().unwrap();
+    let info = p.info(1);
+    assert!(info.adaptive && info.brownian == BrownianKind::Tree);
+    assert!(info.reasons.iter().any(|r| r.starts_with("adaptive:")));
+    // Tree segments hold a power of 2 steps (1 s at dt = 0.01 s: 128).
+    assert!(p.segments.iter().all(|g| g.steps.is_power_of_two()));
+}
