@@ -1,6 +1,7 @@
 //! Runner features on flow scenes, through the same `Job` interface as pore
-//! scenes: checkpoint + resume, ranges merged in order (what Dask runs), and
-//! `target_sem`. Each equals one uninterrupted run bitwise.
+//! scenes: checkpoint + resume, ranges merged in order (what Dask runs),
+//! `target_sem`, and the step modes (tree paths, adaptive steps, Richardson
+//! pairs). Each equals one uninterrupted run bitwise.
 
 use std::time::Duration;
 use stochpore_core::Overrides;
