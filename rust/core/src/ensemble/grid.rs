@@ -16,6 +16,28 @@ pub struct Segment {
     pub record: Option<usize>,
 }
 
+impl Segment {
+    /// [t0, t1] (s) in `steps` equal steps.
+    pub fn new(t0: f64, t1: f64, steps: u64, load: Linear, record: Option<usize>) -> Segment {
+        let h = (t1 - t0) / steps as f64;
+        Segment {
+            t0,
+            steps,
+            h,
+            sqrt_h: h.sqrt(),
+            load,
+            record,
+        }
+    }
+
+    /// Twice the steps at half the step (the fine run of a Richardson pair).
+    pub fn halve(&mut self) {
+        self.steps *= 2;
+        self.h *= 0.5;
+        self.sqrt_h = self.h.sqrt();
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct Grid {
     pub segments: Vec<Segment>,

@@ -3,7 +3,7 @@
 //! variables, and the explicit stability estimate.
 
 use super::scene::FlowScene;
-use super::solver::{FlowMethod, FlowModel};
+use super::solver::{FlowMethod, FlowModel, NO_LOAD};
 use super::tensor::COMPONENTS;
 use super::validate::resolve;
 use crate::brownian::BrownianKind;
@@ -80,16 +80,10 @@ pub fn neg_work_name(w: f64) -> String {
     format!("neg_W_p[{}]", num(w))
 }
 
-/// Equal steps from the previous knot to knot `knot`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FlowSegment {
-    pub t0: f64,
-    pub steps: u64,
-    pub h: f64,
-    pub sqrt_h: f64,
-    /// Index of the knot at the end of the segment.
-    pub knot: usize,
-}
+/// Equal steps from the previous knot to the next: segment i ends at knot
+/// i and records `knot_output[i]` (the load piece is unused: the flow
+/// controls are functions of time).
+pub use crate::ensemble::grid::Segment as FlowSegment;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct FlowStability {
@@ -245,17 +239,8 @@ impl FlowPlan {
         let keys = scene.solver.step_keys();
         let mut segments = Vec::with_capacity(knots.len());
         let mut t = 0.0;
-        for (i, &tk) in knots.iter().enumerate() {
-            let span = tk - t;
-            let steps = keys.segment_steps(span);
-            let h = span / steps as f64;
-            segments.push(FlowSegment {
-                t0: t,
-                steps,
-                h,
-                sqrt_h: h.sqrt(),
-                knot: i,
-            });
+        for (&tk, &out) in knots.iter().zip(&knot_output) {
+            segments.push(keys.segment(t, tk, NO_LOAD, out));
             t = tk;
         }
         let total_steps = segments.iter().map(|s| s.steps).sum();
@@ -466,11 +451,7 @@ impl FlowPlan {
     pub fn richardson_pair(&self) -> (FlowPlan, FlowPlan) {
         let mut fine = self.clone();
         fine.richardson = false;
-        for s in &mut fine.segments {
-            s.steps *= 2;
-            s.h *= 0.5;
-            s.sqrt_h = s.h.sqrt();
-        }
+        fine.segments.iter_mut().for_each(|s| s.halve());
         fine.total_steps *= 2;
         let mut coarse = self.clone();
         coarse.richardson = false;

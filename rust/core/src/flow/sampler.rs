@@ -8,7 +8,7 @@
 
 use super::adaptive;
 use super::plan::{FlowPlan, FlowVar, START};
-use super::solver::{FlowMethod, FlowModel, State};
+use super::solver::{FlowMethod, FlowModel, NO_LOAD, State};
 use super::tensor::{Sym, VOIGT, angle, equivalent_strain, mean, trace, von_mises};
 use crate::brownian::tree::Refiner;
 use crate::brownian::{PathBrownian, component_seed};
@@ -16,7 +16,6 @@ use crate::ensemble::{
     ColumnData, Control, LEAF, Layout, Recorder, Sampler, Table, Tables, run_sampler,
 };
 use crate::error::{Error, Result};
-use crate::models::loading::Linear;
 use crate::solvers::adaptive::Counts;
 use crate::solvers::{Euler, Implicit, Scheme, Stages, Step};
 
@@ -84,10 +83,6 @@ pub fn simulate_path(
         FlowMethod::Implicit => simulate::<Implicit>(plan, path, rec, event),
     }
 }
-
-/// The pore's load piece, unused by the flow rule (its controls are
-/// functions of time).
-const NO_LOAD: Linear = Linear { c0: 0.0, c1: 0.0 };
 
 fn simulate<S: Scheme<FlowModel>>(
     plan: &FlowPlan,
@@ -201,9 +196,9 @@ fn simulate<S: Scheme<FlowModel>>(
         }
         let s = &bufs[cur].hi;
         if !tr.wk.is_empty() {
-            tr.wk[seg.knot] = s.w_p;
+            tr.wk[si] = s.w_p;
         }
-        if let Some(k) = plan.knot_output[seg.knot] {
+        if let Some(k) = seg.record {
             if !finite_state(s) {
                 return Err(Error::NonFinite {
                     path,

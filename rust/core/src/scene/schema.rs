@@ -7,7 +7,7 @@ pub use crate::models::pore_thermal::Discretization;
 pub use crate::models::pressure::Loading;
 pub use crate::models::var::{Collapsed, Var};
 pub use crate::noise::spec::{Noise, NoiseKind, NoiseSpec, Spatial};
-use crate::sections::de::{count_u32, count_u64, strict_bool, strict_opt_bool};
+use crate::sections::de::{count_u32, count_u64, strict_bool};
 pub use crate::sections::{Ensemble, TargetSem, Times, whole};
 pub use crate::solvers::Method;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -270,36 +270,7 @@ impl Default for Solver {
 }
 
 /// `[solver]` as written: every key optional.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SolverSpec {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub method: Option<Method>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dt: Option<f64>,
-    #[serde(default, skip_serializing_if = "BrownianKind::is_stream")]
-    pub brownian: BrownianKind,
-    #[serde(
-        default,
-        skip_serializing_if = "Option::is_none",
-        deserialize_with = "strict_opt_bool"
-    )]
-    pub adaptive: Option<bool>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rtol: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub atol: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dt_min: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dt_max: Option<f64>,
-    #[serde(
-        default,
-        skip_serializing_if = "std::ops::Not::not",
-        deserialize_with = "strict_bool"
-    )]
-    pub richardson: bool,
-}
+pub type SolverSpec = crate::sections::steps::SolverSpec<Method>;
 
 impl From<SolverSpec> for Solver {
     fn from(s: SolverSpec) -> Self {

@@ -1,11 +1,71 @@
-//! The step-control keys of `[solver]` both models share (`brownian`,
-//! `adaptive`, `rtol`, `atol`, `dt_min`, `dt_max`, `richardson`): their
-//! values, and their limits on a planned grid, checked here once.
+//! `[solver]` as both models write it: the scheme (`method`, of each
+//! model's own kind), `dt` and the step-control keys (`brownian`,
+//! `adaptive`, `rtol`, `atol`, `dt_min`, `dt_max`, `richardson`), parsed
+//! once, and their values and limits on a planned grid checked once.
 
 use super::check::{num, positive};
+use super::de::{strict_bool, strict_opt_bool};
 use crate::brownian::BrownianKind;
 use crate::brownian::tree::{MAX_DEPTH, MAX_REFINE, MAX_REFINED_STEPS, MAX_SEGMENTS};
+use crate::ensemble::grid::Segment;
 use crate::error::{Error, Result};
+use crate::models::loading::Linear;
+use serde::{Deserialize, Serialize};
+
+/// `[solver]` as written: every key optional (a model that needs `method`
+/// or `dt` says so when it converts the spec). Absent keys stay out of the
+/// canonical text, so a scene's fingerprint does not change with them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverSpec<M> {
+    #[serde(default = "none", skip_serializing_if = "Option::is_none")]
+    pub method: Option<M>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
+    #[serde(default, skip_serializing_if = "BrownianKind::is_stream")]
+    pub brownian: BrownianKind,
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict_opt_bool"
+    )]
+    pub adaptive: Option<bool>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rtol: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub atol: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_min: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_max: Option<f64>,
+    #[serde(
+        default,
+        skip_serializing_if = "std::ops::Not::not",
+        deserialize_with = "strict_bool"
+    )]
+    pub richardson: bool,
+}
+
+/// No method given (serde's plain `default` would ask M: Default).
+fn none<M>() -> Option<M> {
+    None
+}
+
+impl<M> Default for SolverSpec<M> {
+    fn default() -> Self {
+        SolverSpec {
+            method: None,
+            dt: None,
+            brownian: BrownianKind::Stream,
+            adaptive: None,
+            rtol: None,
+            atol: None,
+            dt_min: None,
+            dt_max: None,
+            richardson: false,
+        }
+    }
+}
 
 /// A scene's step-control keys as written, with its fixed step `dt` (s).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -58,6 +118,12 @@ impl StepKeys {
         } else {
             steps
         }
+    }
+
+    /// The segment [t0, t1] (s) of a grid at the base step, with its load
+    /// piece and the output it records, if any.
+    pub fn segment(&self, t0: f64, t1: f64, load: Linear, record: Option<usize>) -> Segment {
+        Segment::new(t0, t1, self.segment_steps(t1 - t0), load, record)
     }
 
     /// The keys' own values: the adaptive keys only with `adaptive = true`,

@@ -30,17 +30,7 @@ pub(super) fn grid(s: &Scene, history: &PressureHistory) -> Grid {
         if tk <= t {
             continue;
         }
-        let span = tk - t;
-        let steps = keys.segment_steps(span);
-        let h = span / steps as f64;
-        segments.push(Segment {
-            t0: t,
-            steps,
-            h,
-            sqrt_h: h.sqrt(),
-            load: history.piece(0.5 * (t + tk)),
-            record: rec,
-        });
+        segments.push(keys.segment(t, tk, history.piece(0.5 * (t + tk)), rec));
         t = tk;
     }
     let mut pressure = vec![0.0; times.len()];

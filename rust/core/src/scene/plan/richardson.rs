@@ -8,11 +8,7 @@ impl Plan {
     pub fn richardson_pair(&self) -> (Plan, Plan) {
         let mut fine = self.clone();
         fine.richardson = false;
-        for s in &mut fine.grid.segments {
-            s.steps *= 2;
-            s.h *= 0.5;
-            s.sqrt_h = s.h.sqrt();
-        }
+        fine.grid.segments.iter_mut().for_each(|s| s.halve());
         fine.grid.total_steps *= 2;
         let mut coarse = self.clone();
         coarse.richardson = false;
