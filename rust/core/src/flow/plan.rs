@@ -236,7 +236,7 @@ impl FlowPlan {
                 }
             }
         }
-        let keys = scene.solver.step_keys();
+        let keys = scene.solver.clone();
         let mut segments = Vec::with_capacity(knots.len());
         let mut t = 0.0;
         for (&tk, &out) in knots.iter().zip(&knot_output) {
@@ -388,7 +388,7 @@ impl FlowPlan {
             None => Ok(()),
             Some(r) => Err(Error::invalid(
                 "solver.dt",
-                format!("{:e}", self.scene.solver.step_keys().base_dt()),
+                format!("{:e}", self.scene.solver.base_dt()),
                 r.clone(),
             )),
         }
@@ -477,7 +477,7 @@ impl FlowPlan {
             strong_order: self.method.strong_order(self.additive_noise()),
             // The extrapolation cancels the leading h term of the weak error.
             weak_order: self.method.weak_order() + f64::from(u8::from(self.richardson)),
-            dt_max: self.scene.solver.step_keys().base_dt(),
+            dt_max: self.scene.solver.base_dt(),
             run: RunSize {
                 steps: self.total_steps,
                 output_times: self.times.len(),

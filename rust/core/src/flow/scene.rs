@@ -3,7 +3,7 @@
 //! strains are dimensionless, angles in degrees.
 
 pub use crate::brownian::BrownianKind;
-use crate::sections::steps::SolverSpec;
+use crate::sections::steps::{MethodKey, Solver};
 use crate::sections::{Ensemble, Times};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -246,81 +246,15 @@ pub struct FlowNoiseSpec {
 
 pub use super::solver::FlowMethod;
 
-/// `[solver]`: the scheme and its step, and the step-control keys the pore
-/// scene has too (parsed and checked by `sections::steps`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "SolverSpec<FlowMethod>", into = "SolverSpec<FlowMethod>")]
-pub struct FlowSolver {
-    pub method: FlowMethod,
-    /// Largest step (s); the base step of adaptive runs unless dt_max is given.
-    pub dt: f64,
-    /// Where the Wiener increments come from: "stream" or "tree" (halving
-    /// dt refines the same Brownian path).
-    pub brownian: BrownianKind,
-    /// Per-path adaptive steps: a base step is halved on the same Brownian
-    /// path where its embedded error estimate exceeds the tolerance.
-    pub adaptive: bool,
-    /// Relative tolerance of adaptive steps on the plastic strain (default 1e-3).
-    pub rtol: Option<f64>,
-    /// Absolute tolerance on the plastic strain (1; default 1e-6).
-    pub atol: Option<f64>,
-    /// Smallest adaptive step (s; default dt_max / 2^16).
-    pub dt_min: Option<f64>,
-    /// Base step of adaptive runs (s; default dt).
-    pub dt_max: Option<f64>,
-    /// Weak Richardson extrapolation: runs at dt and dt/2 on the same
-    /// Brownian paths; the moments are 2 m(dt/2) - m(dt).
-    pub richardson: bool,
-}
+/// `[solver]`: the scheme (required), its step `dt` (required) and the
+/// step-control keys the pore scene has too, parsed and checked by
+/// `sections::steps`.
+pub type FlowSolver = Solver<FlowMethod>;
 
-impl TryFrom<SolverSpec<FlowMethod>> for FlowSolver {
-    type Error = String;
-    fn try_from(s: SolverSpec<FlowMethod>) -> Result<Self, String> {
-        Ok(FlowSolver {
-            method: s.method.ok_or("missing field `method`")?,
-            dt: s.dt.ok_or("missing field `dt`")?,
-            brownian: s.brownian,
-            adaptive: s.adaptive.unwrap_or(false),
-            rtol: s.rtol,
-            atol: s.atol,
-            dt_min: s.dt_min,
-            dt_max: s.dt_max,
-            richardson: s.richardson,
-        })
-    }
-}
-
-impl From<FlowSolver> for SolverSpec<FlowMethod> {
-    fn from(s: FlowSolver) -> Self {
-        SolverSpec {
-            method: Some(s.method),
-            dt: Some(s.dt),
-            brownian: s.brownian,
-            adaptive: s.adaptive.then_some(true),
-            rtol: s.rtol,
-            atol: s.atol,
-            dt_min: s.dt_min,
-            dt_max: s.dt_max,
-            richardson: s.richardson,
-        }
-    }
-}
-
-impl FlowSolver {
-    /// The step-control keys, for their shared checks.
-    pub fn step_keys(&self) -> crate::sections::StepKeys {
-        crate::sections::StepKeys {
-            dt: self.dt,
-            brownian: self.brownian,
-            adaptive: self.adaptive,
-            rtol: self.rtol,
-            atol: self.atol,
-            dt_min: self.dt_min,
-            dt_max: self.dt_max,
-            richardson: self.richardson,
-            atol_unit: "1, a plastic strain",
-        }
-    }
+impl MethodKey for FlowMethod {
+    const DEFAULT: Option<Self> = None;
+    const AUTO_DT: bool = false;
+    const ATOL_UNIT: &'static str = "1, a plastic strain";
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -231,110 +231,16 @@ fn room_temperature() -> f64 {
 /// `[solver]`. Every key is optional: `method` defaults to "auto" and a
 /// missing `dt` is chosen by the plan from the scene's time scales
 /// (`plan::auto_dt`). A scene that gives `dt` runs exactly as written.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(from = "SolverSpec", into = "SolverSpec")]
-pub struct Solver {
-    /// "euler" | "heun" | "implicit" | "platen15" | "auto".
-    pub method: Method,
-    /// Largest step (s); each interval between output times is split evenly.
-    /// 0 with `dt_given = false`: not given, the plan chooses it.
-    pub dt: f64,
-    /// Where the Wiener increments come from.
-    pub brownian: BrownianKind,
-    /// Per-path adaptive steps: each base step of dt_max is halved where
-    /// the embedded error estimate exceeds the tolerance, on the same path.
-    pub adaptive: bool,
-    /// Relative tolerance of adaptive steps (default 1e-3).
-    pub rtol: Option<f64>,
-    /// Absolute tolerance on a (m; default 1e-3 rtol a0).
-    pub atol: Option<f64>,
-    /// Smallest adaptive step (s; default dt_max / 2^16).
-    pub dt_min: Option<f64>,
-    /// Base step of adaptive runs (s; default dt).
-    pub dt_max: Option<f64>,
-    /// Weak Richardson extrapolation (Talay and Tubaro 1990): the run is made
-    /// at dt and at dt/2 on the same Brownian paths, and the moments table
-    /// reports 2 m(dt/2) - m(dt) and sqrt(2 var(dt/2) - var(dt)).
-    pub richardson: bool,
-    /// Whether the scene gave `dt` (else the plan chooses it).
-    pub dt_given: bool,
-    /// Whether the scene gave `adaptive` (a thermal scene whose step the
-    /// plan chooses takes adaptive steps unless it says `adaptive = false`).
-    pub adaptive_given: bool,
-}
-
-impl Default for Solver {
-    fn default() -> Self {
-        SolverSpec::default().into()
-    }
-}
+pub type Solver = crate::sections::steps::Solver<Method>;
 
 /// `[solver]` as written: every key optional.
 pub type SolverSpec = crate::sections::steps::SolverSpec<Method>;
 
-impl From<SolverSpec> for Solver {
-    fn from(s: SolverSpec) -> Self {
-        Solver {
-            method: s.method.unwrap_or(Method::Auto),
-            dt: s.dt.unwrap_or(0.0),
-            brownian: s.brownian,
-            adaptive: s.adaptive.unwrap_or(false),
-            rtol: s.rtol,
-            atol: s.atol,
-            dt_min: s.dt_min,
-            dt_max: s.dt_max,
-            richardson: s.richardson,
-            dt_given: s.dt.is_some(),
-            adaptive_given: s.adaptive.is_some(),
-        }
-    }
-}
-
-impl From<Solver> for SolverSpec {
-    fn from(s: Solver) -> Self {
-        SolverSpec {
-            method: Some(s.method),
-            dt: (s.dt_given || s.dt != 0.0).then_some(s.dt),
-            brownian: s.brownian,
-            adaptive: (s.adaptive_given || s.adaptive).then_some(s.adaptive),
-            rtol: s.rtol,
-            atol: s.atol,
-            dt_min: s.dt_min,
-            dt_max: s.dt_max,
-            richardson: s.richardson,
-        }
-    }
-}
-
-impl Solver {
-    /// Whether the plan chooses dt (the scene gave none).
-    pub fn dt_is_auto(&self) -> bool {
-        !self.dt_given && self.dt == 0.0
-    }
-
-    /// The step-control keys, for their shared checks.
-    pub fn step_keys(&self) -> crate::sections::StepKeys {
-        crate::sections::StepKeys {
-            dt: self.dt,
-            brownian: self.brownian,
-            adaptive: self.adaptive,
-            rtol: self.rtol,
-            atol: self.atol,
-            dt_min: self.dt_min,
-            dt_max: self.dt_max,
-            richardson: self.richardson,
-            atol_unit: "m",
-        }
-    }
-
-    /// The grid's step (s): dt, or dt_max for adaptive runs.
-    pub fn base_dt(&self) -> f64 {
-        self.step_keys().base_dt()
-    }
-
-    /// The smallest step a run takes (s).
-    pub fn smallest_dt(&self) -> f64 {
-        self.step_keys().smallest_dt()
+impl Default for Solver {
+    fn default() -> Self {
+        SolverSpec::default()
+            .try_into()
+            .unwrap_or_else(|e: String| unreachable!("a pore [solver] has defaults: {e}"))
     }
 }
 

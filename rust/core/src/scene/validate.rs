@@ -386,7 +386,7 @@ pub fn steps(s: &Scene) -> Result<()> {
     let o = &s.output;
     positive("solver.dt", s.solver.dt, "s")?;
     positive("output.t_end", o.t_end, "s")?;
-    s.solver.step_keys().check()?;
+    s.solver.check()?;
     let steps = o.t_end / s.solver.base_dt();
     if steps > MAX_STEPS {
         return Err(Error::invalid(

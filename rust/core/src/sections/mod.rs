@@ -11,5 +11,5 @@ pub mod times;
 
 pub use de::whole;
 pub use ensemble::{Ensemble, Overrides, RunSize, TargetSem};
-pub use steps::StepKeys;
+pub use steps::{MethodKey, Solver, SolverSpec};
 pub use times::Times;

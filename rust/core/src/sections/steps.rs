@@ -10,6 +10,7 @@ use crate::brownian::tree::{MAX_DEPTH, MAX_REFINE, MAX_REFINED_STEPS, MAX_SEGMEN
 use crate::ensemble::grid::Segment;
 use crate::error::{Error, Result};
 use crate::models::loading::Linear;
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 /// `[solver]` as written: every key optional (a model that needs `method`
@@ -67,23 +68,106 @@ impl<M> Default for SolverSpec<M> {
     }
 }
 
-/// A scene's step-control keys as written, with its fixed step `dt` (s).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StepKeys {
-    pub dt: f64,
-    pub brownian: BrownianKind,
-    pub adaptive: bool,
-    pub rtol: Option<f64>,
-    pub atol: Option<f64>,
-    pub dt_min: Option<f64>,
-    pub dt_max: Option<f64>,
-    pub richardson: bool,
-    /// The unit of `atol` in messages ("m" for the pore radius, "1" for a
-    /// strain).
-    pub atol_unit: &'static str,
+/// The scheme names of a model's `[solver].method`.
+pub trait MethodKey: Copy + std::fmt::Debug + PartialEq + Serialize + DeserializeOwned {
+    /// The method of a scene that gives none (None: the key is required).
+    const DEFAULT: Option<Self>;
+    /// Whether `dt` may be left out (the plan then chooses it).
+    const AUTO_DT: bool;
+    /// The unit of `atol` in messages.
+    const ATOL_UNIT: &'static str;
 }
 
-impl StepKeys {
+impl MethodKey for crate::solvers::Method {
+    const DEFAULT: Option<Self> = Some(crate::solvers::Method::Auto);
+    const AUTO_DT: bool = true;
+    const ATOL_UNIT: &'static str = "m";
+}
+
+/// `[solver]` of a model whose methods are `M`: the scheme, its step and
+/// the step-control keys.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(
+    try_from = "SolverSpec<M>",
+    into = "SolverSpec<M>",
+    bound = "M: MethodKey"
+)]
+pub struct Solver<M: MethodKey> {
+    pub method: M,
+    /// Largest step (s); each interval between knots is split evenly. 0
+    /// with `dt_given = false`: not given, the plan chooses it.
+    pub dt: f64,
+    /// Where the Wiener increments come from: "stream", or "tree" (halving
+    /// dt refines the same Brownian path).
+    pub brownian: BrownianKind,
+    /// Per-path adaptive steps: each base step of dt_max is halved where
+    /// the embedded error estimate exceeds the tolerance, on the same path.
+    pub adaptive: bool,
+    /// Relative tolerance of adaptive steps (default 1e-3).
+    pub rtol: Option<f64>,
+    /// Absolute tolerance (`M::ATOL_UNIT`; each model's default).
+    pub atol: Option<f64>,
+    /// Smallest adaptive step (s; default dt_max / 2^16).
+    pub dt_min: Option<f64>,
+    /// Base step of adaptive runs (s; default dt).
+    pub dt_max: Option<f64>,
+    /// Weak Richardson extrapolation (Talay and Tubaro 1990): the run is made
+    /// at dt and at dt/2 on the same Brownian paths, and the moments table
+    /// reports 2 m(dt/2) - m(dt) and sqrt(2 var(dt/2) - var(dt)).
+    pub richardson: bool,
+    /// Whether the scene gave `dt` (else the plan chooses it).
+    pub dt_given: bool,
+    /// Whether the scene gave `adaptive` (a pore scene whose step the plan
+    /// chooses takes adaptive steps unless it says `adaptive = false`).
+    pub adaptive_given: bool,
+}
+
+impl<M: MethodKey> TryFrom<SolverSpec<M>> for Solver<M> {
+    type Error = String;
+    fn try_from(s: SolverSpec<M>) -> std::result::Result<Self, String> {
+        let dt = match s.dt {
+            Some(dt) => dt,
+            None if M::AUTO_DT => 0.0,
+            None => return Err("missing field `dt`".into()),
+        };
+        Ok(Solver {
+            method: s.method.or(M::DEFAULT).ok_or("missing field `method`")?,
+            dt,
+            brownian: s.brownian,
+            adaptive: s.adaptive.unwrap_or(false),
+            rtol: s.rtol,
+            atol: s.atol,
+            dt_min: s.dt_min,
+            dt_max: s.dt_max,
+            richardson: s.richardson,
+            dt_given: s.dt.is_some(),
+            adaptive_given: s.adaptive.is_some(),
+        })
+    }
+}
+
+impl<M: MethodKey> From<Solver<M>> for SolverSpec<M> {
+    fn from(s: Solver<M>) -> Self {
+        SolverSpec {
+            method: Some(s.method),
+            dt: (s.dt_given || s.dt != 0.0).then_some(s.dt),
+            brownian: s.brownian,
+            adaptive: (s.adaptive_given || s.adaptive).then_some(s.adaptive),
+            rtol: s.rtol,
+            atol: s.atol,
+            dt_min: s.dt_min,
+            dt_max: s.dt_max,
+            richardson: s.richardson,
+        }
+    }
+}
+
+impl<M: MethodKey> Solver<M> {
+    /// Whether the plan chooses dt (the scene gave none).
+    pub fn dt_is_auto(&self) -> bool {
+        !self.dt_given && self.dt == 0.0
+    }
+
     /// The grid's step (s): dt, or dt_max for adaptive runs.
     pub fn base_dt(&self) -> f64 {
         if self.adaptive {
@@ -160,7 +244,7 @@ impl StepKeys {
             }
         }
         if let Some(a) = self.atol {
-            positive("solver.atol", a, self.atol_unit)?;
+            positive("solver.atol", a, M::ATOL_UNIT)?;
         }
         if let Some(d) = self.dt_max {
             positive("solver.dt_max", d, "s")?;

@@ -55,7 +55,7 @@ pub fn resolve(s: &FlowScene) -> Result<FlowModel> {
     let control = control(s)?;
     let noise = noise(&s.noise)?;
     positive("solver.dt", s.solver.dt, "s")?;
-    let keys = s.solver.step_keys();
+    let keys = &s.solver;
     keys.check()?;
     keys.check_target(s.ensemble.target_sem.is_some())?;
     crate::sections::check::ensemble(&s.ensemble)?;

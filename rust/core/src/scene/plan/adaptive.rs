@@ -20,7 +20,7 @@ pub(super) fn adaptive_tolerance(
         return Ok(None);
     }
     let base = s.base_dt();
-    let max_level = s.step_keys().max_level();
+    let max_level = s.max_level();
     let rtol = s.rtol.unwrap_or(1e-3);
     Ok(Some(Tolerance {
         rtol,

@@ -23,7 +23,7 @@ pub(super) fn grid(s: &Scene, history: &PressureHistory) -> Grid {
     }
     knots.sort_by(|x, y| x.0.total_cmp(&y.0));
     let record_initial = times[0] == 0.0;
-    let keys = s.solver.step_keys();
+    let keys = &s.solver;
     let mut segments = Vec::new();
     let mut t = 0.0;
     for (tk, rec) in knots {

@@ -8,7 +8,7 @@ use crate::scene::schema::{Method, Scene};
 
 /// A tree Brownian path stores a bridge per grid segment, so it bounds them.
 pub fn tree_segments(scene: &Scene, segments: usize) -> Result<()> {
-    scene.solver.step_keys().check_segments(segments)
+    scene.solver.check_segments(segments)
 }
 
 /// Platen's order-1.5 scheme needs the second-order (a, v) form, which the
@@ -36,8 +36,7 @@ pub fn platen_variant(variant: Variant, admitted: bool) -> Result<()> {
 /// the Brownian path's limits on the grid.
 pub fn adaptive(scene: &Scene, variant: Variant, grid: &Grid) -> Result<()> {
     let s = &scene.solver;
-    s.step_keys()
-        .check_target(scene.ensemble.target_sem.is_some())?;
+    s.check_target(scene.ensemble.target_sem.is_some())?;
     if !s.adaptive {
         return Ok(());
     }
@@ -57,6 +56,5 @@ pub fn adaptive(scene: &Scene, variant: Variant, grid: &Grid) -> Result<()> {
              (or \"auto\")",
         ));
     }
-    s.step_keys()
-        .check_refinement(grid.segments.iter().map(|g| g.steps))
+    s.check_refinement(grid.segments.iter().map(|g| g.steps))
 }
