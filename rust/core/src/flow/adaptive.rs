@@ -5,6 +5,7 @@
 //! the total strain follow from it through the control).
 
 use super::solver::{FlowModel, NO_LOAD, State};
+use crate::brownian::PathBrownian;
 use crate::brownian::tree::{Increment, Refiner};
 use crate::solvers::adaptive::{self, Counts, Stepper, Tolerance};
 use crate::solvers::{Scheme, Stages, Step};
@@ -53,28 +54,37 @@ impl<S: Scheme<FlowModel>> Stepper<[Increment; 6]> for FlowStepper<'_, S> {
     }
 }
 
-/// The base step [t, t + base] from `state` by adaptive steps on the bridges
-/// below it (one per Wiener component; quiet ones without noise).
-#[allow(clippy::too_many_arguments)]
+/// A base step of the grid: [t, t + base] (s), under the tolerance.
+pub struct BaseStep<'a> {
+    pub t: f64,
+    pub base: f64,
+    pub tol: &'a Tolerance,
+}
+
+/// The base step from `ws.hi` by adaptive steps on the Brownian bridges
+/// below the increments `noise` drew last (one per Wiener component; quiet
+/// ones without noise). Out of line: the fixed-step loop stays small.
+#[inline(never)]
 pub fn advance<S: Scheme<FlowModel>>(
     model: &FlowModel,
-    state: State,
     ws: &mut Stages<FlowModel>,
-    t: f64,
-    base: f64,
-    tol: &Tolerance,
-    bridges: &mut [Refiner; 6],
+    noise: Option<&[PathBrownian; 6]>,
+    k: BaseStep<'_>,
     counts: &mut Counts,
     on_accept: &mut dyn FnMut(f64, &State),
 ) -> State {
+    let mut bridges: [Refiner; 6] = match noise {
+        Some(n) => std::array::from_fn(|c| n[c].refiner(k.base)),
+        None => std::array::from_fn(|_| Refiner::quiet(k.base)),
+    };
     let mut stepper = FlowStepper::<S> {
         model,
-        tol: *tol,
-        state,
+        tol: *k.tol,
+        state: ws.hi,
         ws,
         on_accept,
         scheme: std::marker::PhantomData,
     };
-    adaptive::walk(&mut stepper, t, base, tol, bridges, 0, counts);
+    adaptive::walk(&mut stepper, k.t, k.base, k.tol, &mut bridges, 0, counts);
     stepper.state
 }

@@ -10,7 +10,6 @@ use super::adaptive;
 use super::plan::{FlowPlan, FlowVar, START};
 use super::solver::{FlowMethod, FlowModel, NO_LOAD, State};
 use super::tensor::{Sym, VOIGT, angle, equivalent_strain, mean, trace, von_mises};
-use crate::brownian::tree::Refiner;
 use crate::brownian::{PathBrownian, component_seed};
 use crate::ensemble::{
     ColumnData, Control, LEAF, Layout, Recorder, Sampler, Table, Tables, run_sampler,
@@ -146,30 +145,26 @@ fn simulate<S: Scheme<FlowModel>>(
                 }
             }
             if let Some(tol) = &plan.adaptive {
-                // The base step's bridges: below the increments just drawn.
-                let mut bridges: [Refiner; 6] = match noise.as_ref() {
-                    Some(n) => std::array::from_fn(|c| n[c].refiner(seg.h)),
-                    None => std::array::from_fn(|_| Refiner::quiet(seg.h)),
-                };
-                let from = bufs[cur].hi;
                 let mut on_accept = |t1: f64, s: &State| {
                     if !yielded && m.f(&s.tau, s.kappa) >= 0.0 {
                         yielded = true;
                         event(EVENT_YIELD, t1);
                     }
                 };
-                let end = adaptive::advance::<S>(
-                    m,
-                    from,
-                    &mut bufs[cur],
+                let ws = &mut bufs[cur];
+                let step = adaptive::BaseStep {
                     t,
-                    seg.h,
+                    base: seg.h,
                     tol,
-                    &mut bridges,
+                };
+                ws.hi = adaptive::advance::<S>(
+                    m,
+                    ws,
+                    noise.as_ref(),
+                    step,
                     &mut tr.counts,
                     &mut on_accept,
                 );
-                bufs[cur].hi = end;
                 continue;
             }
             tr.counts.accepted += 1;
