@@ -1,5 +1,5 @@
 //! The flow plan as a runner `Job`, so that checkpoints, distributed pieces
-//! and `target_sem` work for flow scenes as for pore scenes.
+//! `target_sem` and Richardson pairs work for flow scenes as for pore scenes.
 
 use super::plan::FlowPlan;
 use super::sampler::{FlowSampler, finish};
@@ -74,6 +74,10 @@ impl Job for FlowPlan {
         p.substeps = if coarse { 2 } else { 1 };
         let steps = p.total_steps;
         Some((p, steps))
+    }
+
+    fn richardson_pair(&self) -> Option<(FlowPlan, FlowPlan)> {
+        self.richardson.then(|| FlowPlan::richardson_pair(self))
     }
 
     fn with_sampler<T>(&self, f: impl FnOnce(&dyn Sampler) -> Result<T>) -> Result<T> {

@@ -2,6 +2,8 @@
 //! `validate` checks the values and resolves the model). SI units: Pa, s;
 //! strains are dimensionless, angles in degrees.
 
+pub use crate::brownian::BrownianKind;
+use crate::sections::steps::{MethodKey, Solver};
 use crate::sections::{Ensemble, Times};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -244,12 +246,15 @@ pub struct FlowNoiseSpec {
 
 pub use super::solver::FlowMethod;
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FlowSolver {
-    pub method: FlowMethod,
-    /// Largest step (s).
-    pub dt: f64,
+/// `[solver]`: the scheme (required), its step `dt` (required) and the
+/// step-control keys the pore scene has too, parsed and checked by
+/// `sections::steps`.
+pub type FlowSolver = Solver<FlowMethod>;
+
+impl MethodKey for FlowMethod {
+    const DEFAULT: Option<Self> = None;
+    const AUTO_DT: bool = false;
+    const ATOL_UNIT: &'static str = "1, a plastic strain";
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -7,7 +7,7 @@ pub use crate::models::pore_thermal::Discretization;
 pub use crate::models::pressure::Loading;
 pub use crate::models::var::{Collapsed, Var};
 pub use crate::noise::spec::{Noise, NoiseKind, NoiseSpec, Spatial};
-use crate::sections::de::{count_u32, count_u64, strict_bool, strict_opt_bool};
+use crate::sections::de::{count_u32, count_u64, strict_bool};
 pub use crate::sections::{Ensemble, TargetSem, Times, whole};
 pub use crate::solvers::Method;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -292,132 +292,16 @@ fn room_temperature() -> f64 {
 /// `[solver]`. Every key is optional: `method` defaults to "auto" and a
 /// missing `dt` is chosen by the plan from the scene's time scales
 /// (`plan::auto_dt`). A scene that gives `dt` runs exactly as written.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(from = "SolverSpec", into = "SolverSpec")]
-pub struct Solver {
-    /// "euler" | "heun" | "implicit" | "platen15" | "auto".
-    pub method: Method,
-    /// Largest step (s); each interval between output times is split evenly.
-    /// 0 with `dt_given = false`: not given, the plan chooses it.
-    pub dt: f64,
-    /// Where the Wiener increments come from.
-    pub brownian: BrownianKind,
-    /// Per-path adaptive steps: each base step of dt_max is halved where
-    /// the embedded error estimate exceeds the tolerance, on the same path.
-    pub adaptive: bool,
-    /// Relative tolerance of adaptive steps (default 1e-3).
-    pub rtol: Option<f64>,
-    /// Absolute tolerance on a (m; default 1e-3 rtol a0).
-    pub atol: Option<f64>,
-    /// Smallest adaptive step (s; default dt_max / 2^16).
-    pub dt_min: Option<f64>,
-    /// Base step of adaptive runs (s; default dt).
-    pub dt_max: Option<f64>,
-    /// Weak Richardson extrapolation (Talay and Tubaro 1990): the run is made
-    /// at dt and at dt/2 on the same Brownian paths, and the moments table
-    /// reports 2 m(dt/2) - m(dt) and sqrt(2 var(dt/2) - var(dt)).
-    pub richardson: bool,
-    /// Whether the scene gave `dt` (else the plan chooses it).
-    pub dt_given: bool,
-    /// Whether the scene gave `adaptive` (a thermal scene whose step the
-    /// plan chooses takes adaptive steps unless it says `adaptive = false`).
-    pub adaptive_given: bool,
-}
+pub type Solver = crate::sections::steps::Solver<Method>;
+
+/// `[solver]` as written: every key optional.
+pub type SolverSpec = crate::sections::steps::SolverSpec<Method>;
 
 impl Default for Solver {
     fn default() -> Self {
-        SolverSpec::default().into()
-    }
-}
-
-/// `[solver]` as written: every key optional.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SolverSpec {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub method: Option<Method>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dt: Option<f64>,
-    #[serde(default, skip_serializing_if = "BrownianKind::is_stream")]
-    pub brownian: BrownianKind,
-    #[serde(
-        default,
-        skip_serializing_if = "Option::is_none",
-        deserialize_with = "strict_opt_bool"
-    )]
-    pub adaptive: Option<bool>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rtol: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub atol: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dt_min: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dt_max: Option<f64>,
-    #[serde(
-        default,
-        skip_serializing_if = "std::ops::Not::not",
-        deserialize_with = "strict_bool"
-    )]
-    pub richardson: bool,
-}
-
-impl From<SolverSpec> for Solver {
-    fn from(s: SolverSpec) -> Self {
-        Solver {
-            method: s.method.unwrap_or(Method::Auto),
-            dt: s.dt.unwrap_or(0.0),
-            brownian: s.brownian,
-            adaptive: s.adaptive.unwrap_or(false),
-            rtol: s.rtol,
-            atol: s.atol,
-            dt_min: s.dt_min,
-            dt_max: s.dt_max,
-            richardson: s.richardson,
-            dt_given: s.dt.is_some(),
-            adaptive_given: s.adaptive.is_some(),
-        }
-    }
-}
-
-impl From<Solver> for SolverSpec {
-    fn from(s: Solver) -> Self {
-        SolverSpec {
-            method: Some(s.method),
-            dt: (s.dt_given || s.dt != 0.0).then_some(s.dt),
-            brownian: s.brownian,
-            adaptive: (s.adaptive_given || s.adaptive).then_some(s.adaptive),
-            rtol: s.rtol,
-            atol: s.atol,
-            dt_min: s.dt_min,
-            dt_max: s.dt_max,
-            richardson: s.richardson,
-        }
-    }
-}
-
-impl Solver {
-    /// Whether the plan chooses dt (the scene gave none).
-    pub fn dt_is_auto(&self) -> bool {
-        !self.dt_given && self.dt == 0.0
-    }
-
-    /// The grid's step (s): dt, or dt_max for adaptive runs.
-    pub fn base_dt(&self) -> f64 {
-        if self.adaptive {
-            self.dt_max.unwrap_or(self.dt)
-        } else {
-            self.dt
-        }
-    }
-
-    /// The smallest step a run takes (s).
-    pub fn smallest_dt(&self) -> f64 {
-        if self.adaptive {
-            self.dt_min.unwrap_or(self.base_dt() / 65536.0)
-        } else {
-            self.dt
-        }
+        SolverSpec::default()
+            .try_into()
+            .unwrap_or_else(|e: String| unreachable!("a pore [solver] has defaults: {e}"))
     }
 }
 

@@ -224,6 +224,30 @@ pub fn resolve<V: PartialEq>(
 }
 
 /// Why the MLMC tables hold what they hold: `check` and the plan show it.
+/// MLMC levels refine fixed steps on one Brownian path: no adaptive steps
+/// and no Richardson pair (either model).
+pub fn fixed_steps<V>(e: &Ensemble<V>, adaptive: bool, richardson: bool) -> Result<()> {
+    if e.estimator != Estimator::Mlmc {
+        return Ok(());
+    }
+    if adaptive {
+        return Err(Error::invalid(
+            "solver.adaptive",
+            "true",
+            "estimator = \"mlmc\" couples fixed steps dt0 / 2^l on one Brownian path; set \
+             solver.adaptive = false (and give solver.dt or ensemble.level0_dt)",
+        ));
+    }
+    if richardson {
+        return Err(Error::invalid(
+            "solver.richardson",
+            "true",
+            "estimator = \"mlmc\" removes the bias level by level; set richardson = false",
+        ));
+    }
+    Ok(())
+}
+
 pub fn omitted() -> &'static str {
     "estimator = \"mlmc\" estimates means and second moments (mean, std, sem; event fractions) \
      by telescoping sums over levels; quantiles, histograms, sampled paths and hitting-time \

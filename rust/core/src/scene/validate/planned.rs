@@ -2,26 +2,14 @@
 //! variant). The plan calls them as it computes those quantities, so that
 //! `Scene::check` reports them with the other value checks.
 
+use crate::brownian::BrownianKind;
 use crate::error::{Error, Result};
 use crate::scene::plan::{Grid, Variant};
-use crate::scene::schema::{BrownianKind, Method, Scene};
+use crate::scene::schema::{Method, Scene};
 
 /// A tree Brownian path stores a bridge per grid segment, so it bounds them.
 pub fn tree_segments(scene: &Scene, segments: usize) -> Result<()> {
-    if scene.solver.brownian == BrownianKind::Tree
-        && segments as u64 > crate::brownian::tree::MAX_SEGMENTS
-    {
-        return Err(Error::invalid(
-            "solver.brownian",
-            "tree",
-            format!(
-                "the grid has {segments} segments (output times and loading breakpoints); a tree \
-                 path supports {}",
-                crate::brownian::tree::MAX_SEGMENTS
-            ),
-        ));
-    }
-    Ok(())
+    scene.solver.check_segments(segments)
 }
 
 /// Platen's order-1.5 scheme needs the second-order (a, v) form, which the
@@ -49,13 +37,7 @@ pub fn platen_variant(variant: Variant, admitted: bool) -> Result<()> {
 /// the Brownian path's limits on the grid.
 pub fn adaptive(scene: &Scene, variant: Variant, grid: &Grid) -> Result<()> {
     let s = &scene.solver;
-    if s.richardson && scene.ensemble.target_sem.is_some() {
-        return Err(Error::invalid(
-            "solver.richardson",
-            "true",
-            "makes two runs (dt and dt/2); ensemble.target_sem stops one: drop one of them",
-        ));
-    }
+    s.check_target(scene.ensemble.target_sem.is_some())?;
     if !s.adaptive {
         return Ok(());
     }
@@ -75,42 +57,7 @@ pub fn adaptive(scene: &Scene, variant: Variant, grid: &Grid) -> Result<()> {
              (or \"auto\")",
         ));
     }
-    if s.brownian == BrownianKind::Stream {
-        if let Some(g) = grid
-            .segments
-            .iter()
-            .find(|g| g.steps >= crate::brownian::tree::MAX_REFINED_STEPS)
-        {
-            return Err(Error::invalid(
-                "solver.dt_max",
-                crate::scene::validate::num(s.base_dt()),
-                format!(
-                    "gives {} base steps between two output times; adaptive steps on the stream \
-                     path allow {}",
-                    g.steps,
-                    crate::brownian::tree::MAX_REFINED_STEPS
-                ),
-            ));
-        }
-    }
-    let max_level = crate::scene::plan::adaptive::max_level(s);
-    // A tree's refined nodes must stay inside their segment's block of words.
-    let deepest = grid.segments.iter().map(|g| g.steps.trailing_zeros()).max();
-    if s.brownian == BrownianKind::Tree
-        && deepest.is_some_and(|d| d + max_level > crate::brownian::tree::MAX_DEPTH)
-    {
-        return Err(Error::invalid(
-            "solver.dt_min",
-            crate::scene::validate::num(s.smallest_dt()),
-            format!(
-                "refines a tree of 2^{} steps per segment {max_level} more times; a tree path \
-                 holds 2^{} levels: raise dt_min or dt_max",
-                deepest.unwrap_or(0),
-                crate::brownian::tree::MAX_DEPTH
-            ),
-        ));
-    }
-    Ok(())
+    s.check_refinement(grid.segments.iter().map(|g| g.steps))
 }
 
 /// MLMC levels refine fixed steps on one Brownian path: no adaptive steps,
@@ -123,21 +70,7 @@ pub fn mlmc(scene: &Scene, adaptive: bool, steps: u64) -> Result<()> {
     if e.estimator != Estimator::Mlmc {
         return Ok(());
     }
-    if adaptive {
-        return Err(Error::invalid(
-            "solver.adaptive",
-            "true",
-            "estimator = \"mlmc\" couples fixed steps dt0 / 2^l on one Brownian path; set \
-             solver.adaptive = false (and give solver.dt or ensemble.level0_dt)",
-        ));
-    }
-    if scene.solver.richardson {
-        return Err(Error::invalid(
-            "solver.richardson",
-            "true",
-            "estimator = \"mlmc\" removes the bias level by level; set richardson = false",
-        ));
-    }
+    crate::sections::mlmc::fixed_steps(e, adaptive, scene.solver.richardson)?;
     if scene.output.collapsed == crate::scene::schema::Collapsed::Drop {
         return Err(Error::invalid(
             "output.collapsed",
