@@ -13,9 +13,11 @@
 //! - `brownian` (Brownian paths), `noise` (the random stress);
 //! - `models` (equations of each model), then `solvers` (schemes over them);
 //! - `ensemble`: the runner over any [`ensemble::Job`] (checkpoints,
-//!   distributed pieces, `target_sem`, tables);
-//! - `sections`: the scene sections every model shares (`[ensemble]`,
-//!   output times, target, value checks);
+//!   distributed pieces, `target_sem`, tables) and the MLMC estimator
+//!   (`ensemble::mlmc`, levels through `Job::level`);
+//! - `sections`: the scene sections every model shares (`[ensemble]` with
+//!   the MLMC keys, the step-control keys of `[solver]`, output times,
+//!   target, value checks);
 //! - `flow` (the flow rule's scene, plan and sampler), then `scene` (the pore
 //!   scene and plan, and `AnyScene`), which compile scenes into the layers below.
 
