@@ -111,3 +111,8 @@ def cli_count(text: str) -> int:
         raise argparse.ArgumentTypeError(f"{text}: must be a whole number >= 1") from None
     assert n is not None
     return n
+
+
+def cli_floats(text: str) -> list[float]:
+    """An argparse ``type`` for comma-separated numbers (``1e-2,3e-3``)."""
+    return [float(x) for x in text.split(",") if x.strip()]

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 import polars as pl
 
+from . import _args
 from ._run import run
 from ._scene import Scene, as_scene
 
@@ -241,15 +242,11 @@ def plot_mlmc_bench(table: pl.DataFrame, path: str | Path, title: str = "") -> P
     return out
 
 
-def _floats(text: str) -> list[float]:
-    return [float(x) for x in text.split(",") if x.strip()]
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="stochpore bench mlmc", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("scene", nargs="?", default="iso-bench")
-    p.add_argument("--eps", type=_floats, default=[1e-2, 3e-3, 1e-3],
+    p.add_argument("--eps", type=_args.cli_floats, default=[1e-2, 3e-3, 1e-3],
                    help="target relative RMSEs, comma-separated")
     p.add_argument("--t", type=float, default=1e-9, help="time of the target cell (s)")
     p.add_argument("--variable", default="a")

@@ -306,10 +306,6 @@ def plot_work_precision(table: pl.DataFrame, path: str | Path) -> Path:
     return out
 
 
-def _floats(text: str) -> list[float]:
-    return [float(x) for x in text.split(",") if x.strip()]
-
-
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="stochpore bench work-precision",
@@ -318,9 +314,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("scene", help="a scene file or a built-in name")
     p.add_argument("--solvers", default="euler,heun,platen15",
                    help="fixed-step methods, comma-separated (default euler,heun,platen15)")
-    p.add_argument("--dts", type=_floats, default=None,
+    p.add_argument("--dts", type=_args.cli_floats, default=None,
                    help="steps in s, comma-separated (default the scene's dt x 1, 1/2, 1/4, 1/8)")
-    p.add_argument("--rtols", type=_floats, default=[],
+    p.add_argument("--rtols", type=_args.cli_floats, default=[],
                    help="tolerances of adaptive runs, comma-separated")
     p.add_argument("--adaptive", default="platen15",
                    help="methods run adaptively at each --rtols (default platen15)")

@@ -169,40 +169,9 @@ pub fn resolve<V: PartialEq>(
         (None, Some(a)) => SemBound::Absolute(a),
         (None, None) => unreachable!("validate requires rmse or rmse_abs"),
     };
-    let var_idx: Vec<usize> = if e.mlmc_target.is_empty() {
-        vec![0]
-    } else {
-        e.mlmc_target
-            .iter()
-            .filter_map(|v| vars.iter().position(|w| w == v))
-            .collect()
-    };
-    let tol = 1e-9 * t_end.abs();
-    let ks: Vec<usize> = if e.mlmc_times.is_empty() {
-        (0..times.len()).collect()
-    } else {
-        e.mlmc_times
-            .iter()
-            .map(|&x| {
-                times
-                    .iter()
-                    .position(|&tk| (tk - x).abs() <= tol)
-                    .ok_or_else(|| {
-                        Error::invalid(
-                            "ensemble.mlmc_times",
-                            num(x),
-                            format!(
-                                "is not an output time; output times run from {:e} to {:e} s \
-                                 ({} of them)",
-                                times[0],
-                                times[times.len() - 1],
-                                times.len()
-                            ),
-                        )
-                    })
-            })
-            .collect::<Result<_>>()?
-    };
+    // Default: the first output variable.
+    let var_idx = super::target::var_indices(&e.mlmc_target, vars, 1);
+    let ks = super::target::time_indices("ensemble.mlmc_times", &e.mlmc_times, times, t_end)?;
     let moments = if e.mlmc_moments.is_empty() {
         vec![MlmcMoment::Mean]
     } else {
@@ -211,10 +180,7 @@ pub fn resolve<V: PartialEq>(
     let pilot = e.mlmc_pilot.unwrap_or(DEFAULT_PILOT).div_ceil(BLOCK) * BLOCK;
     Ok(Some(Spec {
         rmse,
-        cells: ks
-            .iter()
-            .flat_map(|&k| var_idx.iter().map(move |&v| k * stride + v))
-            .collect(),
+        cells: super::target::cells(&ks, &var_idx, stride),
         mean: moments.contains(&MlmcMoment::Mean),
         std: moments.contains(&MlmcMoment::Std),
         levels_max: e.levels_max.unwrap_or(DEFAULT_LEVELS_MAX),
@@ -223,7 +189,6 @@ pub fn resolve<V: PartialEq>(
     }))
 }
 
-/// Why the MLMC tables hold what they hold: `check` and the plan show it.
 /// MLMC levels refine fixed steps on one Brownian path: no adaptive steps
 /// and no Richardson pair (either model).
 pub fn fixed_steps<V>(e: &Ensemble<V>, adaptive: bool, richardson: bool) -> Result<()> {
@@ -248,6 +213,7 @@ pub fn fixed_steps<V>(e: &Ensemble<V>, adaptive: bool, richardson: bool) -> Resu
     Ok(())
 }
 
+/// Why the MLMC tables hold what they hold: `check` and the plan show it.
 pub fn omitted() -> &'static str {
     "estimator = \"mlmc\" estimates means and second moments (mean, std, sem; event fractions) \
      by telescoping sums over levels; quantiles, histograms, sampled paths and hitting-time \

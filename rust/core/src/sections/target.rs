@@ -62,6 +62,58 @@ pub fn check<V: PartialEq>(
     Ok(())
 }
 
+/// Indices in `vars` of the `wanted` variables; the first `default` when
+/// none are named.
+pub fn var_indices<V: PartialEq>(wanted: &[V], vars: &[V], default: usize) -> Vec<usize> {
+    if wanted.is_empty() {
+        (0..default.min(vars.len())).collect()
+    } else {
+        wanted
+            .iter()
+            .filter_map(|v| vars.iter().position(|w| w == v))
+            .collect()
+    }
+}
+
+/// Indices in `times` (s) of the `wanted` times, every one when none are
+/// given. A listed time matches an output time within 1e-9 of t_end, so
+/// that 1.5e-9 finds the last of `times = 51` however it was rounded; `key`
+/// names the list in the error for a time that is not an output time.
+pub fn time_indices(key: &str, wanted: &[f64], times: &[f64], t_end: f64) -> Result<Vec<usize>> {
+    if wanted.is_empty() {
+        return Ok((0..times.len()).collect());
+    }
+    let tol = 1e-9 * t_end.abs();
+    wanted
+        .iter()
+        .map(|&x| {
+            times
+                .iter()
+                .position(|&tk| (tk - x).abs() <= tol)
+                .ok_or_else(|| {
+                    Error::invalid(
+                        key,
+                        num(x),
+                        format!(
+                            "is not an output time; output times run from {:e} to {:e} s ({} of them)",
+                            times[0],
+                            times[times.len() - 1],
+                            times.len()
+                        ),
+                    )
+                })
+        })
+        .collect()
+}
+
+/// Layout cells of the given output times and variables (`stride`:
+/// variables per output time).
+pub fn cells(ks: &[usize], var_idx: &[usize], stride: usize) -> Vec<usize> {
+    ks.iter()
+        .flat_map(|&k| var_idx.iter().map(move |&v| k * stride + v))
+        .collect()
+}
+
 /// `[ensemble.target_sem]` against the run's output `times` (s) and recorded
 /// `vars`; `stride`: variables per output time in the layout (the recorded
 /// ones, then any the model adds, such as per-shell profiles).
@@ -78,45 +130,10 @@ pub fn resolve<V: PartialEq>(
         // validate() requires one of them.
         (None, None) => unreachable!("validate requires relative or absolute"),
     };
-    let var_idx: Vec<usize> = if t.variables.is_empty() {
-        (0..vars.len()).collect()
-    } else {
-        t.variables
-            .iter()
-            .filter_map(|v| vars.iter().position(|w| w == v))
-            .collect()
-    };
-    // A listed time matches an output time within 1e-9 of t_end, so that
-    // 1.5e-9 finds the last of `times = 51` however it was rounded.
-    let tol = 1e-9 * t_end.abs();
-    let ks: Vec<usize> = if t.times.is_empty() {
-        (0..times.len()).collect()
-    } else {
-        t.times
-            .iter()
-            .map(|&x| {
-                times
-                    .iter()
-                    .position(|&tk| (tk - x).abs() <= tol)
-                    .ok_or_else(|| {
-                        Error::invalid(
-                            "ensemble.target_sem.times",
-                            num(x),
-                            format!(
-                                "is not an output time; output times run from {:e} to {:e} s ({} of them)",
-                                times[0],
-                                times[times.len() - 1],
-                                times.len()
-                            ),
-                        )
-                    })
-            })
-            .collect::<Result<_>>()?
-    };
-    let cells = ks
-        .iter()
-        .flat_map(|&k| var_idx.iter().map(move |&v| k * stride + v))
-        .collect();
+    let default = vars.len();
+    let var_idx = var_indices(&t.variables, vars, default);
+    let ks = time_indices("ensemble.target_sem.times", &t.times, times, t_end)?;
+    let cells = cells(&ks, &var_idx, stride);
     Ok(Target {
         cells,
         bound,

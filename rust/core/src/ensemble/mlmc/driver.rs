@@ -232,13 +232,8 @@ fn drive<J: Job>(job: &J, spec: &Spec, control: &Control) -> Result<Outcome> {
             .iter()
             .map(|&q| status(&levels, spec, q))
             .collect();
-        let want = optimal(&reg, &levels.cost, spec)?;
         let n = levels.counts();
-        todo = want
-            .iter()
-            .zip(&n)
-            .map(|(w, n)| w.saturating_sub(*n))
-            .collect();
+        todo = shortfall(&optimal(&reg, &levels.cost, spec)?, &n);
         if todo
             .iter()
             .zip(&n)
@@ -288,13 +283,8 @@ fn drive<J: Job>(job: &J, spec: &Spec, control: &Control) -> Result<Outcome> {
                 (st, r)
             })
             .collect();
-        let want = optimal(&reg, &levels.cost, spec)?;
         let n = levels.counts();
-        todo = want
-            .iter()
-            .zip(&n)
-            .map(|(w, n)| w.saturating_sub(*n))
-            .collect();
+        todo = shortfall(&optimal(&reg, &levels.cost, spec)?, &n);
         let new = top as usize;
         todo[new] = todo[new].max(BLOCK);
     }
@@ -308,4 +298,12 @@ pub(super) fn cell_name(layout: &super::super::Layout, c: usize) -> String {
         layout.vars[c % nv],
         layout.times[c / nv]
     )
+}
+
+/// Samples each level still needs to reach `want`.
+fn shortfall(want: &[u64], have: &[u64]) -> Vec<u64> {
+    want.iter()
+        .zip(have)
+        .map(|(w, n)| w.saturating_sub(*n))
+        .collect()
 }

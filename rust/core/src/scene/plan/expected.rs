@@ -3,10 +3,10 @@
 //! refinements where it speeds the wall, so this is a floor per path.
 
 use super::Plan;
+use super::quiet::{means, quiet};
 use crate::ensemble::monitor::Control;
-use crate::ensemble::table::ColumnData;
 use crate::error::Result;
-use crate::scene::schema::{NoiseSpec, Var};
+use crate::scene::schema::Var;
 
 /// Base steps beyond which `check` skips the estimate (it would cost a
 /// path's run time).
@@ -28,26 +28,7 @@ fn noise_free_steps(plan: &Plan) -> Result<Option<f64>> {
     {
         return Ok(None);
     }
-    let mut s = plan.scene.clone();
-    s.noise = NoiseSpec::default();
-    s.ensemble = Default::default();
-    s.ensemble.paths = 1;
-    let o = &mut s.output;
-    o.variables = vec![Var::Steps];
-    o.quantiles.clear();
-    o.histogram_bins = 0;
-    o.histogram_range.clear();
-    o.profiles = false;
-    o.sample_paths = 0;
-    let quiet = Plan::compile(s)?;
+    let quiet = Plan::compile(quiet(&plan.scene, vec![Var::Steps]))?;
     let t = crate::ensemble::run(&quiet, 1, &Control::default())?;
-    let (Some(ColumnData::Str(v)), Some(ColumnData::F64(m))) =
-        (t.moments.column("variable"), t.moments.column("mean"))
-    else {
-        return Ok(None);
-    };
-    Ok(v.iter()
-        .zip(m)
-        .rfind(|(name, _)| name.as_str() == "steps")
-        .map(|(_, &x)| x))
+    Ok(means(&t.moments, "steps").last().copied())
 }

@@ -11,6 +11,7 @@ mod info;
 mod job;
 mod memory;
 mod orders;
+mod quiet;
 mod richardson;
 mod shells;
 pub use shells::{ShellChoice, distance as pilot_distance, pilot as shell_pilot};

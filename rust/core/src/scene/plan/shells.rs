@@ -10,11 +10,11 @@
 //! collapse radius: it grades the mass coordinate).
 
 use super::Plan;
+use super::quiet::{means, quiet};
 use crate::ensemble::monitor::Control;
-use crate::ensemble::table::{ColumnData, Table};
 use crate::error::{Error, Result};
 use crate::models::pore_thermal::{Discretization, PANEL};
-use crate::scene::schema::{Method, NoiseSpec, Scene, Shells, Times, Var};
+use crate::scene::schema::{Method, Scene, Shells, Times, Var};
 use crate::scene::validate::MAX_SHELLS;
 use std::collections::HashMap;
 use std::sync::{Mutex, OnceLock};
@@ -104,21 +104,10 @@ pub fn choose(scene: &Scene) -> Result<ShellChoice> {
 /// a (m) and T_surface (K) of the noise-free pilot at `n` points, at the
 /// pilot's output times.
 pub fn pilot(scene: &Scene, n: u32) -> Result<Series> {
-    let mut s = scene.clone();
+    let mut s = quiet(scene, vec![Var::A, Var::TSurface]);
     s.physics.shells = Shells::Count(n);
-    s.noise = NoiseSpec::default();
-    s.ensemble = Default::default();
-    s.ensemble.paths = 1;
-    s.description = None;
     let t_end = s.output.t_end;
-    let o = &mut s.output;
-    o.variables = vec![Var::A, Var::TSurface];
-    o.times = Times::Count(PILOT_TIMES);
-    o.quantiles.clear();
-    o.histogram_bins = 0;
-    o.histogram_range.clear();
-    o.profiles = false;
-    o.sample_paths = 0;
+    s.output.times = Times::Count(PILOT_TIMES);
     let sv = &mut s.solver;
     sv.method = Method::Heun;
     sv.adaptive = true;
@@ -173,20 +162,6 @@ fn pilot_failed(n: u32, why: &str) -> Error {
             "the pilot run at {n} points that picks the count cannot run ({why}); give a count"
         ),
     )
-}
-
-/// The mean column of `var`'s rows, in time order.
-fn means(t: &Table, var: &str) -> Vec<f64> {
-    let (Some(ColumnData::Str(v)), Some(ColumnData::F64(m))) =
-        (t.column("variable"), t.column("mean"))
-    else {
-        return Vec::new();
-    };
-    v.iter()
-        .zip(m)
-        .filter(|(name, _)| name.as_str() == var)
-        .map(|(_, &x)| x)
-        .collect()
 }
 
 /// Max relative difference of a and T_surface between two pilots, over
