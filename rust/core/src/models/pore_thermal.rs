@@ -382,22 +382,37 @@ impl PoreThermal {
         let (mut fric, mut visc, mut fd) = (0.0, 0.0, 0.0);
         heating.clear();
         let n = temps.len();
+        let (cs, ws) = (&self.cells.centres, &self.cells.dm);
+        // Every per-node product runs four nodes at a time, in the scalar
+        // code's operation order (no FMA), so each term keeps its bits; the
+        // sums then add the terms one by one, in node order, as before.
+        let (y1, tm) = (Lanes::splat(self.mat.y1), Lanes::splat(self.mat.tm));
+        let (a3l, a2vl, rcl) = (Lanes::splat(a3), Lanes::splat(a2v), Lanes::splat(rc));
+        let (one, two, twelve) = (Lanes::splat(1.0), Lanes::splat(2.0), Lanes::splat(12.0));
         for c in (0..n).step_by(WIDTH) {
             let k = WIDTH.min(n - c);
-            let mut tt = [self.mat.tm; WIDTH];
+            let (mut tt, mut mm, mut ww) = ([self.mat.tm; WIDTH], [0.0; WIDTH], [0.0; WIDTH]);
             tt[..k].copy_from_slice(&temps[c..c + k]);
-            let eta = self.mat.viscosity_lanes(Lanes::new(tt)).to_array();
+            mm[..k].copy_from_slice(&cs[c..c + k]);
+            ww[..k].copy_from_slice(&ws[c..c + k]);
+            let (t, w) = (Lanes::new(tt), Lanes::new(ww));
+            let eta = self.mat.viscosity_lanes(t);
+            let q = one / (a3l + Lanes::new(mm));
+            let y = (y1 * (one - t / tm)).max(Lanes::splat(0.0));
+            let f = (y * w * q).to_array();
+            let u = (eta * w * q * q).to_array();
+            let h = ((two * y * a2vl * q + twelve * eta * a2vl * a2vl * q * q) * rcl).to_array();
             for j in 0..k {
-                let (m, w) = (self.cells.centres[c + j], self.cells.dm[c + j]);
-                let q = 1.0 / (a3 + m);
-                let y = self.mat.yield_stress(tt[j]);
-                fric += y * w * q;
-                visc += eta[j] * w * q * q;
-                heating.push((2.0 * y * a2v * q + 12.0 * eta[j] * a2v * a2v * q * q) * rc);
-                if draft {
+                fric += f[j];
+                visc += u[j];
+            }
+            heating.extend_from_slice(&h[..k]);
+            if draft {
+                let eta = eta.to_array();
+                for j in 0..k {
                     // dr = dm / (3 r^2)
-                    let r = cbrt(a3 + m);
-                    fd += 2.0 * tt[j] * eta[j] * w / (3.0 * r * r);
+                    let r = cbrt(a3 + mm[j]);
+                    fd += 2.0 * tt[j] * eta[j] * ww[j] / (3.0 * r * r);
                 }
             }
         }
@@ -559,17 +574,38 @@ struct Stage {
     draft: bool,
 }
 
+/// The Lagrange basis of the 4 nodes at abscissa x in [-1, 1].
+const fn basis(x: f64) -> [f64; PANEL] {
+    let mut l = [1.0; PANEL];
+    let mut k = 0;
+    while k < PANEL {
+        let mut j = 0;
+        while j < PANEL {
+            if j != k {
+                l[k] *= (x - GL4[j].0) / (GL4[k].0 - GL4[j].0);
+            }
+            j += 1;
+        }
+        k += 1;
+    }
+    l
+}
+
+/// The basis at the panel ends, where every stage checks for the melt front.
+const ENDS: [[f64; PANEL]; 2] = [basis(-1.0), basis(1.0)];
+
 /// The cubic through a panel's 4 nodal values `tp` at GL abscissa x in [-1, 1].
 fn cubic(tp: &[f64], x: f64) -> f64 {
+    let l = if x == -1.0 {
+        ENDS[0]
+    } else if x == 1.0 {
+        ENDS[1]
+    } else {
+        basis(x)
+    };
     let mut t = 0.0;
-    for (k, &(xk, _)) in GL4.iter().enumerate() {
-        let mut l = 1.0;
-        for (j, &(xj, _)) in GL4.iter().enumerate() {
-            if j != k {
-                l *= (x - xj) / (xk - xj);
-            }
-        }
-        t += l * tp[k];
+    for k in 0..PANEL {
+        t += l[k] * tp[k];
     }
     t
 }
