@@ -381,6 +381,7 @@ impl PoreThermal {
         let Stage { a3, rc, a2v, draft } = self.stage(a, v);
         let (mut fric, mut visc, mut fd) = (0.0, 0.0, 0.0);
         heating.clear();
+        heating.reserve(temps.len());
         let n = temps.len();
         let (cs, ws) = (&self.cells.centres, &self.cells.dm);
         // Every per-node product runs four nodes at a time, in the scalar
@@ -406,7 +407,12 @@ impl PoreThermal {
                 fric += f[j];
                 visc += u[j];
             }
-            heating.extend_from_slice(&h[..k]);
+            if k == WIDTH {
+                // A whole vector: fixed-size stores, not a memcpy call.
+                heating.extend_from_slice(&h);
+            } else {
+                heating.extend_from_slice(&h[..k]);
+            }
             if draft {
                 let eta = eta.to_array();
                 for j in 0..k {
