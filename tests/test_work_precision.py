@@ -53,3 +53,22 @@ def test_paired_errors_shrink_at_the_strong_order(table: tuple[pl.DataFrame, Pat
 def test_bad_steps_are_refused() -> None:
     with pytest.raises(ValueError, match=r"dts = \[0\.0\]"):
         stochpore.work_precision("iso-bench", dts=[0.0], paths=64)
+
+
+def test_fixed_rows_of_an_adaptive_scene_take_fixed_steps() -> None:
+    """A scene that asks for adaptive steps (as hmx-hotspot does) must not turn the
+    report's fixed-step rows, or its reference, adaptive: each fixed row takes the tree
+    grid's fixed count (doubling as dt halves, no rejections), and Euler's paired strong
+    error still halves with dt."""
+    scene = stochpore.Scene.builtin("iso-bench").replace(
+        material={"Y": 0.0}, solver={"method": "heun", "adaptive": True, "rtol": 1e-2})
+    t = stochpore.work_precision(scene, solvers=("euler",), dts=[2e-12, 1e-12, 5e-13],
+                                 paths=200, t=6e-10, threads=2, baseline=False,
+                                 rtols=[1e-2], adaptive=("heun",))
+    e = t.filter(pl.col("solver") == "euler").sort("dt", descending=True)
+    assert e["steps"].to_list() == [512.0, 1024.0, 2048.0]
+    assert (e["rejected"] == 0).all()
+    err = e["strong_error"].to_numpy()
+    assert ((err[:-1] / err[1:] > 1.6) & (err[:-1] / err[1:] < 2.5)).all(), err
+    a = t.filter(pl.col("solver") == "heun-adaptive")
+    assert a.height == 1 and a["rtol"][0] == 1e-2

@@ -46,18 +46,27 @@ COLUMNS = [
 ]
 
 
+# Step-control keys a run sets itself: a scene's own (hmx-hotspot asks for adaptive
+# steps) must not leak into a fixed-step row, or into a tolerance row's settings.
+_STEP_CONTROL = ("adaptive", "rtol", "atol", "dt_min", "dt_max", "richardson")
+
+
 def _setup(scene: Scene, solver: dict[str, Any], t: float, var: str, paths: int,
            sample: bool) -> Scene:
     out: dict[str, Any] = {"t_end": t, "times": 2, "variables": [var],
                            "sample_paths": paths if sample else 0, "histogram_bins": 0,
                            "profiles": False}
-    return scene.replace(solver=solver, output=out, ensemble={"paths": paths})
+    d = scene.to_dict()
+    kept = {k: v for k, v in d.get("solver", {}).items() if k not in _STEP_CONTROL}
+    d["solver"] = {**kept, **solver}
+    return Scene.from_dict(d).replace(output=out, ensemble={"paths": paths})
 
 
 def _solver(method: str, dt: float, rtol: float | None, brownian: str) -> dict[str, Any]:
-    s: dict[str, Any] = {"method": method, "dt": dt, "brownian": brownian}
+    s: dict[str, Any] = {"method": method, "dt": dt, "brownian": brownian,
+                         "adaptive": rtol is not None}
     if rtol is not None:
-        s.update(adaptive=True, rtol=rtol)
+        s["rtol"] = rtol
     return s
 
 
