@@ -2,12 +2,17 @@
 //! single-level run at the finest step (within 4 combined standard errors),
 //! the coupling (the variance of the corrections decays at the strong rate),
 //! level 0 is the plain run at dt_0, bitwise tables across threads and
-//! chunks, and key-named refusals.
+//! chunks, and key-named refusals; rounds farmed out as batches, or
+//! stopped after k rounds and resumed from a checkpoint, equal one run bit
+//! for bit, and progress counts every path-step.
 
 mod common;
 
 use common::{assert_tables_bitwise, f64s, strs, u64s};
-use stochpore_core::ensemble::{self, Control, Tables};
+use std::sync::atomic::Ordering;
+use std::time::Duration;
+use stochpore_core::ensemble::mlmc::{self, State};
+use stochpore_core::ensemble::{self, Control, Job, Tables, checkpoint};
 use stochpore_core::error::Error;
 use stochpore_core::scene::AnyScene;
 use stochpore_core::scene::any_plan::AnyPlan;
@@ -248,4 +253,118 @@ fn plan_shows_the_starting_levels() {
     assert_eq!(lp.start[0].steps_per_sample, 40);
     assert_eq!(lp.start[2].steps_per_sample, 240);
     assert!(lp.omitted.contains("quantiles"));
+}
+
+fn assert_mlmc_bitwise(a: &Tables, b: &Tables, what: &str) {
+    for (x, y, t) in [
+        (&a.moments, &b.moments, "moments"),
+        (&a.events, &b.events, "events"),
+        (&a.levels, &b.levels, "levels"),
+        (&a.mlmc, &b.mlmc, "mlmc"),
+    ] {
+        assert_tables_bitwise(x, y, &format!("{what}: {t}"));
+    }
+}
+
+#[test]
+fn rounds_farmed_out_or_resumed_equal_one_run() {
+    // At 1e-2 the run takes several rounds and adds levels past the pilot.
+    let text = iso(&MLMC.replace("rmse = 2e-2", "rmse = 1e-2"));
+    let p = plan_of(&text);
+    let spec = p.mlmc().unwrap().expect("mlmc spec");
+    let c = Control::default();
+    let (one, end) = mlmc::run_with(&p, &spec, 2, &c, None, None).unwrap();
+    assert!(
+        end.rounds >= 3 && end.top >= 3,
+        "rounds {}, top {}",
+        end.rounds,
+        end.top
+    );
+    // Progress: every model path-step simulated is counted, and the total
+    // planned is what was done once the run ends.
+    let steps = end.work().0;
+    let lv = &end.levels;
+    let want: f64 = lv
+        .sums
+        .iter()
+        .zip(&lv.cost)
+        .map(|(s, c)| s.n as f64 * c)
+        .sum();
+    assert_eq!(steps, want as u64);
+    assert_eq!(c.done.load(Ordering::Relaxed), steps);
+    assert_eq!(c.total.load(Ordering::Relaxed), steps);
+
+    // Farmed out: small batches computed last first (as workers might
+    // finish them), absorbed in path order.
+    let mut st = mlmc::start(&p, &spec, &Control::default()).unwrap();
+    let mut out_of_order = 0;
+    let farmed = loop {
+        let bs = mlmc::batches(&st, 2e4);
+        let mut sums: Vec<_> = bs
+            .iter()
+            .rev()
+            .map(|b| mlmc::blocks(&p, b.level, &st.levels.shift, b.first, b.count, &c).unwrap())
+            .collect();
+        sums.reverse();
+        // A level's later batch before its earlier one is refused.
+        if let Some(i) = (1..bs.len()).find(|&i| bs[i].level == bs[i - 1].level) {
+            let mut s2 = st.clone();
+            assert!(mlmc::absorb(&mut s2, &bs[i], &sums[i]).is_err());
+            out_of_order += 1;
+        }
+        for (b, s) in bs.iter().zip(&sums) {
+            mlmc::absorb(&mut st, b, s).unwrap();
+        }
+        if let Some(o) = mlmc::advance(&p, &spec, &mut st).unwrap() {
+            break o;
+        }
+    };
+    assert!(out_of_order > 0);
+    assert_eq!(st, end);
+    assert_mlmc_bitwise(&one.tables, &farmed.tables, "farmed");
+
+    // Stopped after 2 rounds (the hook saves, then fails), then resumed.
+    let path = std::env::temp_dir().join(format!("stochpore-mlmc-{}.ck", std::process::id()));
+    let fp = p.fingerprint();
+    let mut k = 0;
+    let mut hook = |s: &State| {
+        k += 1;
+        if k == 2 {
+            mlmc::resume::save(&path, fp, s)?;
+            return Err(Error::Cancelled);
+        }
+        Ok(())
+    };
+    let stopped = mlmc::run_with(&p, &spec, 2, &Control::default(), None, Some(&mut hook));
+    assert!(matches!(stopped, Err(Error::Cancelled)));
+    let opts = checkpoint::Options {
+        path: path.clone(),
+        every: Duration::ZERO,
+        resume: true,
+    };
+    let resumed = checkpoint::run(&p, 1, &Control::default(), Some(&opts)).unwrap();
+    assert_mlmc_bitwise(&one.tables, &resumed.tables, "resumed");
+    // The finished run's checkpoint gives its tables again.
+    let again = checkpoint::run(&p, 2, &Control::default(), Some(&opts)).unwrap();
+    assert_mlmc_bitwise(&one.tables, &again.tables, "finished");
+    let (pfp, samples) = checkpoint::peek(&path).unwrap();
+    assert_eq!((pfp, samples), (fp, end.samples()));
+
+    // Another scene (another target) is refused by name.
+    let other = plan_of(&text.replace("rmse = 1e-2", "rmse = 3e-2"));
+    match checkpoint::run(&other, 1, &Control::default(), Some(&opts)) {
+        Err(Error::Invalid { key, reason, .. }) => {
+            assert!(key.starts_with("checkpoint"), "{key}");
+            assert!(reason.contains("another scene"), "{reason}");
+        }
+        Err(e) => panic!("expected Invalid, got {e}"),
+        Ok(_) => panic!("a checkpoint of another scene was resumed"),
+    }
+    // A plain-MC scene does not read an MLMC state as its accumulators.
+    let mc = plan_of(&iso("paths = 256"));
+    assert!(matches!(
+        checkpoint::run(&mc, 1, &Control::default(), Some(&opts)),
+        Err(Error::Invalid { .. })
+    ));
+    let _ = std::fs::remove_file(&path);
 }

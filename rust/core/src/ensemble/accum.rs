@@ -313,6 +313,10 @@ pub enum Kind {
     Setup = 1,
     Chunk = 2,
     Run = 3,
+    /// An MLMC run's state between rounds (`mlmc::State`).
+    MlmcState = 4,
+    /// An MLMC batch's block sums.
+    MlmcBatch = 5,
 }
 
 /// Binary form: MAGIC, FORMAT_VERSION (u16 LE), the kind (u8), the scene

@@ -138,10 +138,14 @@ pub fn load<J: Job>(path: &Path, job: &J) -> Result<RunAcc> {
     Ok(acc)
 }
 
-/// Paths held by a checkpoint file, and its fingerprint, without a plan.
+/// Paths held by a checkpoint file (an MLMC run's: samples over all
+/// levels), and its fingerprint, without a plan.
 pub fn peek(path: &Path) -> Result<(u64, u64)> {
     let bytes = std::fs::read(path).map_err(|e| io(path, e))?;
     let what = format!("checkpoint {}", path.display());
+    if let Some(r) = super::mlmc::resume::peek(&bytes, &what) {
+        return r;
+    }
     let (fp, acc): (u64, RunAcc) = decode(unseal(&bytes, &what)?, Kind::Run, &what)?;
     Ok((fp, acc.paths))
 }
@@ -210,6 +214,11 @@ pub fn run<J: Job>(
     let Some(o) = opts else {
         return super::runner::run_plan(job, threads, control, Drive::default());
     };
+    if let Some(spec) = job.mlmc()? {
+        // MLMC checkpoints hold its state between rounds, not accumulators.
+        job.check_runnable()?;
+        return super::mlmc::resume::run(job, &spec, threads, control, o);
+    }
     let resume = if o.resume {
         Some(load(&o.path, job)?)
     } else {

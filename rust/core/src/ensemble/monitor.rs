@@ -14,8 +14,12 @@ use std::time::{Duration, Instant};
 #[derive(Debug, Default)]
 pub struct Control {
     pub cancel: AtomicBool,
-    /// Paths finished so far.
+    /// Paths finished so far (with `total` set: work units).
     pub done: AtomicU64,
+    /// Work in all when the job knows it only as it goes (MLMC: model
+    /// path-steps of the rounds planned so far, `done` in the same unit);
+    /// 0: the handle's total paths.
+    pub total: AtomicU64,
 }
 
 pub struct RunHandle<T = Tables> {
@@ -84,9 +88,13 @@ impl<T: Send + 'static> RunHandle<T> {
         }
     }
 
-    /// (paths done, paths in all).
-    pub fn progress(&self) -> (u64, u64) {
-        (self.control.done.load(Ordering::Relaxed), self.total)
+    /// (done, in all, unit): paths, or a job's own work units.
+    pub fn progress(&self) -> (u64, u64, &'static str) {
+        let done = self.control.done.load(Ordering::Relaxed);
+        match self.control.total.load(Ordering::Relaxed) {
+            0 => (done, self.total, "paths"),
+            t => (done, t, "path-steps"),
+        }
     }
 
     pub fn elapsed(&self) -> Duration {
@@ -111,18 +119,21 @@ impl Progress {
         if !self.enabled {
             return;
         }
-        let (done, total) = h.progress();
+        let (done, total, unit) = h.progress();
         if self.bar.is_none() && h.elapsed() > Duration::from_secs(1) {
             let bar = indicatif::ProgressBar::new(total).with_elapsed(h.elapsed());
             bar.set_style(
                 indicatif::ProgressStyle::with_template(
-                    "{spinner} {bar:40} {pos}/{len} paths  {elapsed} (eta {eta})",
+                    "{spinner} {bar:40} {human_pos}/{human_len} {msg}  {elapsed} (eta {eta})",
                 )
                 .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
             );
+            bar.set_message(unit);
             self.bar = Some(bar);
         }
         if let Some(b) = &self.bar {
+            // An MLMC run's total grows as it plans more samples or levels.
+            b.set_length(total);
             b.set_position(done);
         }
     }

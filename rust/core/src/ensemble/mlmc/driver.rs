@@ -9,83 +9,157 @@
 use super::super::job::Job;
 use super::super::monitor::Control;
 use super::super::runner::pool;
-use super::super::sampler::{Capture, Recorder, Sampler};
+use super::super::sampler::{Capture, Recorder};
 use super::super::target::SemBound;
 use super::super::{LEAF, Outcome};
 use super::estimate::{Levels, Quantity, bias, regularised};
 use super::fit::{decay, planning};
-use super::level::{BLOCK, Coupled, LevelSums, cells};
-use super::{Spec, level_seed, tables};
+use super::level::{BLOCK, LevelSums, cells};
+use super::rounds::{level_jobs, sample};
+use super::{Spec, tables};
 use crate::error::{Error, Result};
-use rayon::prelude::*;
+use std::sync::atomic::Ordering;
 
-/// Blocks simulated between two ordered merges: bounds memory in flight.
-const WAVE: u64 = 256;
 /// More samples than this at one level is a target no run can meet.
 const MAX_SAMPLES: u64 = 1 << 40;
 
+/// Where an MLMC run stands between two rounds: the levels sampled so far,
+/// the finest one, and the samples each level is still to get. A function
+/// of the seed and the rounds done, so a checkpoint of it, or its rounds
+/// farmed out, continue exactly as one uninterrupted run.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct State {
+    pub levels: Levels,
+    pub top: u32,
+    /// Samples each level gets next, appended at its path n_l.
+    pub todo: Vec<u64>,
+    /// Rounds finished (a round samples the todo, then decides).
+    pub rounds: u64,
+}
+
+impl State {
+    /// Model path-steps simulated so far, and after the todo.
+    pub fn work(&self) -> (u64, u64) {
+        let lv = &self.levels;
+        let done: f64 = lv
+            .sums
+            .iter()
+            .zip(&lv.cost)
+            .map(|(s, c)| s.n as f64 * c)
+            .sum();
+        let todo: f64 = self
+            .todo
+            .iter()
+            .zip(&lv.cost)
+            .map(|(n, c)| *n as f64 * c)
+            .sum();
+        (done as u64, (done + todo) as u64)
+    }
+
+    /// Samples over all levels so far.
+    pub fn samples(&self) -> u64 {
+        self.levels.counts().iter().sum()
+    }
+}
+
 /// Run `job` by MLMC to `spec` on `threads` threads (0: all cores).
 pub fn run<J: Job>(job: &J, spec: &Spec, threads: usize, control: &Control) -> Result<Outcome> {
-    job.check_runnable()?;
-    pool(threads)?.install(|| drive(job, spec, control))
+    run_with(job, spec, threads, control, None, None).map(|r| r.0)
 }
 
-/// A level's fine plan and its coarse partner (none at level 0), with the
-/// steps per sample of both.
-fn level_jobs<J: Job>(job: &J, seed: u64, l: u32) -> Result<(J, Option<J>, f64)> {
-    let none = || {
-        Error::invalid(
-            "ensemble.estimator",
-            "\"mlmc\"",
-            "this model's plan has no MLMC levels",
-        )
-    };
-    let s = level_seed(seed, l);
-    let (fine, nf) = job.level(l, s, false).ok_or_else(none)?;
-    if l == 0 {
-        return Ok((fine, None, nf as f64));
-    }
-    let (coarse, nc) = job.level(l - 1, s, true).ok_or_else(none)?;
-    Ok((fine, Some(coarse), (nf + nc) as f64))
-}
+/// Called after every round with the state (a checkpoint writer); an error
+/// from it stops the run.
+pub type RoundHook<'a> = &'a mut (dyn FnMut(&State) -> Result<()> + Send);
 
-/// Samples [from, from + count) of level l (whole blocks) added to `sums`.
-fn sample<J: Job>(
+/// `run`, continuing from `resume` (a checkpoint's state) if given, with
+/// `on_round` after every round; also returns the final state.
+pub fn run_with<J: Job>(
     job: &J,
-    seed: u64,
-    l: u32,
-    shift: &[f64],
-    sums: &mut LevelSums,
-    count: u64,
+    spec: &Spec,
+    threads: usize,
     control: &Control,
-) -> Result<()> {
-    let (fine, coarse, _) = level_jobs(job, seed, l)?;
-    let from = sums.n;
-    let blocks = |f: &dyn Sampler, c: Option<&dyn Sampler>, sums: &mut LevelSums| {
-        let pair = Coupled {
-            fine: f,
-            coarse: c,
-            shift,
-        };
-        let nb = count / BLOCK;
-        let mut b0 = 0;
-        while b0 < nb {
-            let b1 = (b0 + WAVE).min(nb);
-            let part: Vec<LevelSums> = (b0..b1)
-                .into_par_iter()
-                .map(|b| pair.block(from + b * BLOCK, BLOCK, control))
-                .collect::<Result<_>>()?;
-            // In block order: the sums do not depend on who computed them.
-            for p in &part {
-                sums.add(p);
+    resume: Option<State>,
+    mut on_round: Option<RoundHook<'_>>,
+) -> Result<(Outcome, State)> {
+    job.check_runnable()?;
+    pool(threads)?.install(|| {
+        let mut st = match resume {
+            Some(st) => {
+                check_resumable(job, spec, &st)?;
+                st
             }
-            b0 = b1;
+            None => start(job, spec, control)?,
+        };
+        control.done.store(st.work().0, Ordering::Relaxed);
+        loop {
+            control.total.store(st.work().1, Ordering::Relaxed);
+            for l in 0..st.todo.len() {
+                let dn = std::mem::take(&mut st.todo[l]);
+                if dn > 0 {
+                    let lv = &mut st.levels;
+                    sample(job, l as u32, &lv.shift, &mut lv.sums[l], dn, control)?;
+                }
+            }
+            let done = advance(job, spec, &mut st)?;
+            if let Some(hook) = on_round.as_mut() {
+                hook(&st)?;
+            }
+            if let Some(out) = done {
+                return Ok((out, st));
+            }
         }
-        Ok(())
+    })
+}
+
+/// A state continues this run only if its levels are this run's: the same
+/// cells, no level past levels_max, and one cost per level.
+fn check_resumable<J: Job>(job: &J, spec: &Spec, st: &State) -> Result<()> {
+    let ncell = cells(&job.layout()?);
+    let lv = &st.levels;
+    let n = lv.sums.len();
+    let ok = n == st.top as usize + 1
+        && st.top <= spec.levels_max
+        && lv.cost.len() == n
+        && st.todo.len() == n
+        && lv.shift.len() == ncell
+        && lv
+            .sums
+            .iter()
+            .all(|s| s.s.len() == ncell && s.n % BLOCK == 0);
+    if ok {
+        return Ok(());
+    }
+    Err(Error::invalid(
+        "checkpoint",
+        format!("{n} levels, {} cells", lv.shift.len()),
+        format!(
+            "is not a state of this MLMC run ({ncell} cells, levels_max {})",
+            spec.levels_max
+        ),
+    ))
+}
+
+/// The state before the first round: the pilot shift, levels 0..=2 and
+/// their pilot samples to take.
+pub fn start<J: Job>(job: &J, spec: &Spec, control: &Control) -> Result<State> {
+    let layout = job.layout()?;
+    let seed = layout.seed;
+    let ncell = cells(&layout);
+    let top = spec.first_levels();
+    let mut levels = Levels {
+        sums: Vec::new(),
+        shift: pilot_shift(job, seed, control)?,
+        cost: Vec::new(),
     };
-    fine.with_sampler(|f| match &coarse {
-        None => blocks(f, None, sums),
-        Some(c) => c.with_sampler(|c| blocks(f, Some(c), sums)),
+    for l in 0..=top {
+        levels.sums.push(LevelSums::new(ncell));
+        levels.cost.push(level_jobs(job, seed, l)?.2);
+    }
+    Ok(State {
+        levels,
+        top,
+        todo: vec![spec.pilot; top as usize + 1],
+        rounds: 0,
     })
 }
 
@@ -204,90 +278,84 @@ fn zero_quantity(spec: &Spec, st: &Status) -> Error {
     )
 }
 
-fn drive<J: Job>(job: &J, spec: &Spec, control: &Control) -> Result<Outcome> {
+/// After a round's samples (the todo all taken): the tables if every
+/// quantity meets its target, else the next round's todo (more samples, or
+/// a new finest level), or the levels_max error.
+pub fn advance<J: Job>(job: &J, spec: &Spec, st: &mut State) -> Result<Option<Outcome>> {
+    if st.todo.iter().any(|&n| n > 0) {
+        return Err(Error::invalid(
+            "mlmc state",
+            format!("{:?} samples to take", st.todo),
+            "a round is decided only after all its samples are in",
+        ));
+    }
+    st.rounds += 1;
     let layout = job.layout()?;
-    let seed = layout.seed;
-    let ncell = cells(&layout);
-    let shift = pilot_shift(job, seed, control)?;
-    let mut top = spec.first_levels();
-    let mut levels = Levels {
-        sums: Vec::new(),
-        shift,
-        cost: Vec::new(),
-    };
-    for l in 0..=top {
-        levels.sums.push(LevelSums::new(ncell));
-        levels.cost.push(level_jobs(job, seed, l)?.2);
-    }
+    let levels = &mut st.levels;
     let quantities = spec.quantities();
-    let mut todo: Vec<u64> = vec![spec.pilot; top as usize + 1];
-    loop {
-        for (l, &dn) in todo.iter().enumerate() {
-            if dn > 0 {
-                let s = &mut levels.sums[l];
-                sample(job, seed, l as u32, &levels.shift, s, dn, control)?;
-            }
-        }
-        let reg: Vec<_> = quantities
-            .iter()
-            .map(|&q| status(&levels, spec, q))
-            .collect();
-        let n = levels.counts();
-        todo = shortfall(&optimal(&reg, &levels.cost, spec)?, &n);
-        if todo
-            .iter()
-            .zip(&n)
-            .any(|(&d, &n)| d as f64 > 0.01 * n as f64)
-        {
-            continue;
-        }
-        let short: Vec<&Status> = reg
-            .iter()
-            .map(|r| &r.0)
-            .filter(|s| s.bias > s.eps / std::f64::consts::SQRT_2)
-            .collect();
-        if short.is_empty() {
-            let status = reg.into_iter().map(|r| r.0).collect();
-            return Ok(tables::outcome(&layout, spec, &levels, status));
-        }
-        if top >= spec.levels_max {
-            let s = short[0];
-            return Err(Error::invalid(
-                "ensemble.levels_max",
-                spec.levels_max,
-                format!(
-                    "the target is not met: at level {top} (dt {:e} s) the bias estimate {:e} of \
-                     the {} of {} still exceeds eps / sqrt 2 = {:e}; raise levels_max, or loosen \
-                     ensemble.rmse",
-                    spec.dt0 / 2f64.powi(top as i32),
-                    s.bias,
-                    s.q.name(),
-                    cell_name(&layout, s.q.cell()),
-                    s.eps / std::f64::consts::SQRT_2
-                ),
-            ));
-        }
-        top += 1;
-        levels.sums.push(LevelSums::new(ncell));
-        levels.cost.push(level_jobs(job, seed, top)?.2);
-        // The new level's variance from the fitted strong rate, until sampled.
-        let reg: Vec<_> = reg
-            .into_iter()
-            .map(|(st, mut r)| {
-                let last = r[r.len() - 1];
-                let b = planning(st.beta);
-                r.push((
-                    last.0 / 2f64.powf(planning(st.alpha)),
-                    last.1 / 2f64.powf(b),
-                ));
-                (st, r)
-            })
-            .collect();
-        let n = levels.counts();
-        todo = shortfall(&optimal(&reg, &levels.cost, spec)?, &n);
-        let new = top as usize;
-        todo[new] = todo[new].max(BLOCK);
+    let reg: Vec<_> = quantities
+        .iter()
+        .map(|&q| status(levels, spec, q))
+        .collect();
+    let n = levels.counts();
+    let todo = shortfall(&optimal(&reg, &levels.cost, spec)?, &n);
+    if todo
+        .iter()
+        .zip(&n)
+        .any(|(&d, &n)| d as f64 > 0.01 * n as f64)
+    {
+        st.todo = todo;
+        return Ok(None);
     }
+    let short: Vec<&Status> = reg
+        .iter()
+        .map(|r| &r.0)
+        .filter(|s| s.bias > s.eps / std::f64::consts::SQRT_2)
+        .collect();
+    if short.is_empty() {
+        let status = reg.into_iter().map(|r| r.0).collect();
+        return Ok(Some(tables::outcome(&layout, spec, levels, status)));
+    }
+    let top = st.top;
+    if top >= spec.levels_max {
+        let s = short[0];
+        return Err(Error::invalid(
+            "ensemble.levels_max",
+            spec.levels_max,
+            format!(
+                "the target is not met: at level {top} (dt {:e} s) the bias estimate {:e} of \
+                 the {} of {} still exceeds eps / sqrt 2 = {:e}; raise levels_max, or loosen \
+                 ensemble.rmse",
+                spec.dt0 / 2f64.powi(top as i32),
+                s.bias,
+                s.q.name(),
+                cell_name(&layout, s.q.cell()),
+                s.eps / std::f64::consts::SQRT_2
+            ),
+        ));
+    }
+    st.top += 1;
+    levels.sums.push(LevelSums::new(cells(&layout)));
+    levels.cost.push(level_jobs(job, layout.seed, st.top)?.2);
+    // The new level's variance from the fitted strong rate, until sampled.
+    let reg: Vec<_> = reg
+        .into_iter()
+        .map(|(st, mut r)| {
+            let last = r[r.len() - 1];
+            let b = planning(st.beta);
+            r.push((
+                last.0 / 2f64.powf(planning(st.alpha)),
+                last.1 / 2f64.powf(b),
+            ));
+            (st, r)
+        })
+        .collect();
+    let n = levels.counts();
+    let mut todo = shortfall(&optimal(&reg, &levels.cost, spec)?, &n);
+    let new = st.top as usize;
+    todo[new] = todo[new].max(BLOCK);
+    st.todo = todo;
+    Ok(None)
 }
 
 /// "a at t = 1e-9 s" for value cell c.

@@ -30,7 +30,7 @@ impl Quantity {
 }
 
 /// The levels sampled so far.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Levels {
     pub sums: Vec<LevelSums>,
     /// Per cell the pilot mean every level's values are taken from.

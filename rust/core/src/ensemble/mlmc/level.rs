@@ -29,7 +29,7 @@ const Z2: usize = 5;
 const YZ: usize = 6;
 
 /// One level's sums over paths [0, n).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LevelSums {
     pub n: u64,
     pub s: Vec<[f64; SUMS]>,

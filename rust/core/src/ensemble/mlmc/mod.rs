@@ -6,7 +6,13 @@
 //!
 //! Files: `level` (the coupled sampler and its sums), `estimate` (the
 //! telescoping sums and the target quantities), `fit` (the rates alpha,
-//! beta, gamma), `driver` (the adaptive algorithm), `tables` (output).
+//! beta, gamma), `driver` (the adaptive algorithm, round by round on a
+//! `State`), `rounds` (a round's samples, here or as batches run elsewhere),
+//! `resume` (checkpoints of the state), `tables` (output).
+//!
+//! A round's samples depend on nothing but (seed, level, path), and are
+//! summed block by block in path order: the rounds can be farmed out (Dask)
+//! or stopped and resumed, and the tables stay bitwise those of one run.
 //!
 //! Reproducibility: level l's paths draw their streams from
 //! `level_seed(seed, l)` keyed by path; samples come in whole blocks of
@@ -16,25 +22,29 @@ mod driver;
 mod estimate;
 mod fit;
 mod level;
+pub mod resume;
+mod rounds;
 mod tables;
 
-pub use driver::run;
+pub use driver::{RoundHook, State, advance, run, run_with, start};
 pub use estimate::{Levels, Quantity};
 pub use level::{BLOCK, LevelSums};
+pub use rounds::{Batch, absorb, batches, blocks};
 pub use tables::summary;
 
 use super::target::SemBound;
 use crate::error::Error;
 
-/// The refusal of what an MLMC run cannot be split into: its levels and
-/// their samples are chosen as it goes, on one machine.
+/// The refusal of the plain-MC pieces (a range of paths, wave hooks) for an
+/// MLMC run: its work comes in rounds of level batches instead.
 pub fn single_machine(what: &str) -> Error {
     Error::invalid(
         "ensemble.estimator",
         "\"mlmc\"",
         format!(
-            "chooses its levels and samples as it runs, in one process; {what} take a fixed \
-             set of paths: use estimator = \"mc\""
+            "runs in rounds of level batches chosen as it goes, not in one fixed range of \
+             paths; {what} of MLMC go through its rounds (mlmc::batches and mlmc::resume, \
+             stochpore.distributed.run, checkpoint=)"
         ),
     )
 }
