@@ -187,6 +187,9 @@ def test_cli_check_prints_the_level_plan_and_refuses_bad_keys(tmp_path, capsys) 
     assert "ensemble.rmse" in capsys.readouterr().err
 
 
-def test_distributed_and_checkpointed_runs_are_refused(tmp_path) -> None:
-    with pytest.raises(stochpore.SceneError, match="estimator"):
-        stochpore.run(mlmc_iso(), progress=False, checkpoint=str(tmp_path / "c.ckpt"))
+def test_plain_mc_pieces_refuse_an_mlmc_scene() -> None:
+    # A fixed range of paths is no MLMC work unit: its rounds are (test_mlmc_distributed).
+    from stochpore import _native
+
+    with pytest.raises(stochpore.SceneError, match="rounds of level batches"):
+        _native.pilot(mlmc_iso()._native)

@@ -7,6 +7,12 @@ by leaf, exactly as the local runner does, so the moment, event, histogram and
 path tables equal a local run's with the same seed bit for bit, whatever the
 number of workers, the task size, or which worker ran (or re-ran) a task.
 
+Multilevel Monte Carlo scenes (``[ensemble] estimator = "mlmc"``) run in rounds: the
+adaptive driver stays here (it decides the levels and samples), and each round's level
+batches (level l, paths [i0, i1), whole blocks) are Dask tasks. A batch depends only on
+(seed, level, path); the driver adds the batches' block sums in path order, so the
+tables equal a local MLMC run's bit for bit as well.
+
 Needs the optional extra: ``pip install .[distributed]`` (Dask distributed).
 
     from dask.distributed import Client
@@ -49,6 +55,13 @@ def _task(toml: str, setup: bytes, first: int, count: int, paths: int | None,
     scene = _native.NativeScene.from_toml(toml, "<dask task>")
     return _native.run_range(scene, setup, first, count, paths=paths, seed=seed,
                              threads=threads)
+
+
+def _mlmc_task(toml: str, state: bytes, level: int, first: int, count: int,
+               seed: int | None, threads: int) -> bytes:
+    """Run on a worker: one MLMC batch's block sums as bytes."""
+    scene = _native.NativeScene.from_toml(toml, "<dask task>")
+    return _native.mlmc_blocks(scene, state, level, first, count, seed=seed, threads=threads)
 
 
 def _ranges(start: int, end: int, size: int) -> list[tuple[int, int]]:
@@ -156,6 +169,63 @@ class Job:
         return Result(raw, scene=self.scene.name)
 
 
+class MlmcJob:
+    """A distributed MLMC run: the driver here, each round's level batches on Dask.
+
+    Build one with :func:`submit`; :meth:`result` runs the rounds. Each round is
+    split into about ``tasks_per_worker`` tasks per worker by model path-steps (a
+    task is whole blocks of one level); lost workers' tasks are recomputed by Dask."""
+
+    def __init__(self, scene: Scene, client: Client, seed: int | None, threads: int,
+                 retries: int, tasks_per_worker: int = 4) -> None:
+        self.scene = scene
+        self.native: _native.NativeScene = scene._native
+        self.client = client
+        self.seed = seed
+        self.threads = threads
+        self.retries = retries
+        self.tasks_per_worker = tasks_per_worker
+        self.note: str | None = None
+        self.toml = scene.to_toml()
+        self.rounds = 0
+        self.tasks = 0
+        # The pilot shift (level 0's first leaf) is computed here, once.
+        self.state: bytes = _native.mlmc_start(self.native, seed=seed)
+
+    def result(self) -> Result:
+        """Run rounds until the RMSE target holds (or the levels_max error)."""
+        from dask.base import tokenize
+
+        while True:
+            workers = max(1, len(self.client.scheduler_info().get("workers", {})))
+            batches = _native.mlmc_batches(self.native, self.state,
+                                           self.tasks_per_worker * workers, seed=self.seed)
+            futures = []
+            for level, first, count in batches:
+                key = "stochpore-mlmc-" + tokenize(self.toml, self.state, level, first,
+                                                  count, self.seed)
+                futures.append(self.client.submit(
+                    _mlmc_task, self.toml, self.state, level, first, count, self.seed,
+                    self.threads, key=key, retries=self.retries))
+            results = self.client.gather(futures)
+            self.tasks += len(futures)
+            self.rounds += 1
+            self.state, raw = _native.mlmc_advance(self.native, self.state, results,
+                                                   seed=self.seed)
+            if raw is not None:
+                break
+        raw["plan"] = self.scene.plan(seed=self.seed)
+        raw["plan"]["tasks"] = self.tasks
+        raw["plan"]["rounds"] = self.rounds
+        if self.note:
+            raw["plan"].setdefault("notes", []).append(self.note)
+        return Result(raw, scene=self.scene.name)
+
+
+def _is_mlmc(scene: Scene) -> bool:
+    return scene.to_dict().get("ensemble", {}).get("estimator") == "mlmc"
+
+
 def _client(client: Client | str) -> tuple[Client, bool]:
     distributed = _require_dask()
     if isinstance(client, str):
@@ -176,7 +246,7 @@ def submit(
     chunk: int | None = None,
     threads: int = 1,
     retries: int = 2,
-) -> Job:
+) -> Job | MlmcJob:
     """Start a distributed run without waiting; see :func:`run`."""
     paths, seed = _args.paths(paths), _args.seed(seed)
     threads = _args.count("threads", threads)
@@ -186,7 +256,11 @@ def submit(
     _require_dask()
     c, _ = _client(client)
     sc, note = fit_samples(as_scene(scene), paths)
-    job = Job(sc, c, paths, seed, chunk, threads, retries)
+    job: Job | MlmcJob
+    if _is_mlmc(sc):
+        job = MlmcJob(sc, c, seed, threads, retries)
+    else:
+        job = Job(sc, c, paths, seed, chunk, threads, retries)
     job.note = note
     return job
 
@@ -211,7 +285,8 @@ def run(
     paths, seed : as in :func:`stochpore.run` (``[ensemble.target_sem]`` is honoured:
         batches run until the target holds at a check or the cap is reached).
     chunk : paths per Dask task, rounded up to a multiple of LEAF (64; default: about four
-        tasks per worker).
+        tasks per worker). MLMC scenes split each round into about four tasks per worker
+        by model path-steps instead (their samples per level come from the target).
     threads : engine threads inside each task (1 suits one-thread workers).
     retries : Dask retries of a task that raised; a task whose worker died is
         rescheduled by the scheduler regardless.
@@ -225,4 +300,4 @@ def run(
             c.close()
 
 
-__all__ = ["Job", "run", "submit", "EXTRA_HINT"]
+__all__ = ["Job", "MlmcJob", "run", "submit", "EXTRA_HINT"]

@@ -24,6 +24,7 @@ use stochpore_core::{Error, Overrides, Scene, report};
 
 mod convert;
 mod errors;
+mod mlmc;
 
 use convert::depythonize_scene;
 use errors::{Res, SceneError};
@@ -477,6 +478,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_range, m)?)?;
     m.add_function(wrap_pyfunction!(merge, m)?)?;
     m.add_function(wrap_pyfunction!(checkpoint_info, m)?)?;
+    m.add_function(wrap_pyfunction!(mlmc::mlmc_start, m)?)?;
+    m.add_function(wrap_pyfunction!(mlmc::mlmc_batches, m)?)?;
+    m.add_function(wrap_pyfunction!(mlmc::mlmc_blocks, m)?)?;
+    m.add_function(wrap_pyfunction!(mlmc::mlmc_advance, m)?)?;
     m.add_function(wrap_pyfunction!(fingerprint, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_points, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_axis, m)?)?;

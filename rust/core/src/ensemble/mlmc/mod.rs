@@ -29,7 +29,7 @@ mod tables;
 pub use driver::{RoundHook, State, advance, run, run_with, start};
 pub use estimate::{Levels, Quantity};
 pub use level::{BLOCK, LevelSums};
-pub use rounds::{Batch, absorb, batches, blocks};
+pub use rounds::{Batch, absorb, batches, blocks, run_batch};
 pub use tables::summary;
 
 use super::target::SemBound;

@@ -53,6 +53,18 @@ pub fn blocks<J: Job>(
     Ok(out)
 }
 
+/// `blocks` of batch `b` on a pool of `threads` threads (0: all cores).
+pub fn run_batch<J: Job>(
+    job: &J,
+    b: &Batch,
+    shift: &[f64],
+    threads: usize,
+    control: &Control,
+) -> Result<Vec<LevelSums>> {
+    super::super::runner::pool(threads)?
+        .install(|| blocks(job, b.level, shift, b.first, b.count, control))
+}
+
 /// Run level l's blocks of [first, first + count) wave by wave, handing
 /// each wave's sums (in block order) to `sink`.
 fn each_wave<J: Job>(
