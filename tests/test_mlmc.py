@@ -193,3 +193,47 @@ def test_plain_mc_pieces_refuse_an_mlmc_scene() -> None:
 
     with pytest.raises(stochpore.SceneError, match="rounds of level batches"):
         _native.pilot(mlmc_iso()._native)
+
+
+def test_thermal_profiles_are_mlmc_means_per_shell() -> None:
+    # The shells are the same at every level, so each (t, shell) cell telescopes like
+    # any other: the MLMC profile agrees with a single-level run at the finest step.
+    t = 3e-9
+    sc = thermal(estimator="mlmc", rmse=EPS, mlmc_target=["T_surface"], mlmc_times=[t],
+                 level0_dt=2e-10).replace(output={"profiles": True})
+    ml = stochpore.run(sc, seed=3, threads=2, progress=False)
+    pr = ml.profile_table
+    assert pr.height == 4 * pr["shell"].n_unique() and pr["shell"].n_unique() >= 8
+    assert (ml.profiles(t)["T_sem"] > 0).all()
+    assert not ml.moments["variable"].str.starts_with("T[").any()
+    dt = 2e-10 / 2 ** int(ml.levels["level"].max())  # type: ignore[operator]
+    sl = stochpore.run(thermal(paths=4096, seed=99).replace(
+        solver={"dt": dt}, output={"profiles": True}), threads=2, progress=False)
+    assert sl.profile_table.height == pr.height
+    a, b = ml.profiles(t).sort("shell"), sl.profiles(t).sort("shell")
+    for col in ("T", "r"):
+        d = (a[f"{col}_mean"] - b[f"{col}_mean"]).abs().to_numpy()
+        tol = 4 * np.hypot(a[f"{col}_sem"].to_numpy(), b[f"{col}_sem"].to_numpy())
+        assert (d <= tol).all(), (col, d, tol)
+
+
+def test_flow_work_table_is_omitted_with_the_reason() -> None:
+    # j2-creep's default windows (0.5, 1 s): dW_p[w] is undefined before t = w (n = 0,
+    # as in a plain run), then an MLMC mean like any cell; E dW_p[w] = q lambda w
+    # exactly (see the RMSE test above), so the estimate is within 4 of its sem.
+    sc = stochpore.Scene.builtin("j2-creep").replace(
+        ensemble={"estimator": "mlmc", "rmse": 2e-2, "mlmc_target": ["W_p"],
+                  "mlmc_times": [10.0], "level0_dt": 0.5})
+    res = stochpore.run(sc, threads=2, progress=False)
+    assert res.work.height == 0
+    assert "work table" in res.plan["mlmc"]["omitted"]
+    for w in (0.5, 1.0):
+        dw = res.moments.filter(pl.col("variable") == f"dW_p[{w:g}]")
+        early, late = dw.filter(pl.col("t") < w), dw.filter(pl.col("t") >= w)
+        assert early.height > 0 and (early["n"] == 0).all()
+        assert early["mean"].null_count() == early.height
+        assert late.height > 0 and (late["n"] > 0).all() and (late["sem"] > 0).all()
+        err = (late["mean"] - 1.2e8 * 0.02 * w).abs() / late["sem"]
+        assert err.max() < 4.5, err  # type: ignore[operator]
+    neg = res.moments.filter(pl.col("variable").str.starts_with("neg_W_p["))
+    assert neg.height > 0

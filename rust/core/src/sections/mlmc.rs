@@ -217,5 +217,8 @@ pub fn fixed_steps<V>(e: &Ensemble<V>, adaptive: bool, richardson: bool) -> Resu
 pub fn omitted() -> &'static str {
     "estimator = \"mlmc\" estimates means and second moments (mean, std, sem; event fractions) \
      by telescoping sums over levels; quantiles, histograms, sampled paths and hitting-time \
-     statistics are not expectations of one payoff per path, so the run omits them"
+     statistics are not expectations of one payoff per path, so the run omits them; so is \
+     a flow scene's work table (its fluctuation-theorem slope needs the work histograms): \
+     the work moments and P(dW_p < 0) (variables dW_p[w], neg_W_p[w]) are in the moments \
+     with their MLMC sem. Thermal profiles are MLMC means per time and shell"
 }

@@ -314,7 +314,7 @@ pub fn advance<J: Job>(job: &J, spec: &Spec, st: &mut State) -> Result<Option<Ou
         .collect();
     if short.is_empty() {
         let status = reg.into_iter().map(|r| r.0).collect();
-        return Ok(Some(tables::outcome(&layout, spec, levels, status)));
+        return Ok(Some(tables::outcome(job, &layout, spec, levels, status)));
     }
     let top = st.top;
     if top >= spec.levels_max {

@@ -57,7 +57,9 @@ impl Levels {
     /// The standard deviation sqrt(E[P^2] - E[P]^2), clipped at 0.
     pub fn std(&self, c: usize) -> f64 {
         let (m1, m2) = self.raw(c);
-        (m2 - m1 * m1).max(0.0).sqrt()
+        let v = m2 - m1 * m1;
+        // f64::max would turn an undefined cell's NaN into 0.
+        if v.is_nan() { v } else { v.max(0.0).sqrt() }
     }
 
     pub fn estimate(&self, q: Quantity) -> f64 {

@@ -33,6 +33,9 @@ const YZ: usize = 6;
 pub struct LevelSums {
     pub n: u64,
     pub s: Vec<[f64; SUMS]>,
+    /// Per cell the paths where it is undefined on both sides (a flow work
+    /// window longer than its time): 0 or every path, else the block fails.
+    pub undefined: Vec<u64>,
 }
 
 /// Sample mean and variance (n - 1) from a sum and a sum of squares.
@@ -52,12 +55,16 @@ impl LevelSums {
         LevelSums {
             n: 0,
             s: vec![[0.0; SUMS]; cells],
+            undefined: vec![0; cells],
         }
     }
 
     /// Append the sums of the next paths (merged in path order).
     pub fn add(&mut self, o: &LevelSums) {
         self.n += o.n;
+        for (a, b) in self.undefined.iter_mut().zip(&o.undefined) {
+            *a += b;
+        }
         for (a, b) in self.s.iter_mut().zip(&o.s) {
             for (x, y) in a.iter_mut().zip(b) {
                 *x += y;
@@ -65,26 +72,40 @@ impl LevelSums {
         }
     }
 
+    /// Whether cell c is undefined (NaN moments, as a plain run's n = 0).
+    pub fn is_undefined(&self, c: usize) -> bool {
+        self.undefined[c] > 0
+    }
+
+    fn mv(&self, c: usize, sum: usize, sq: usize) -> (f64, f64) {
+        if self.is_undefined(c) {
+            return (f64::NAN, f64::NAN);
+        }
+        mean_var(self.n, self.s[c][sum], self.s[c][sq])
+    }
+
     /// Mean and variance of P_l - shift in cell c.
     pub fn p(&self, c: usize) -> (f64, f64) {
-        mean_var(self.n, self.s[c][P], self.s[c][P2])
+        self.mv(c, P, P2)
     }
 
     /// Mean and variance of Y_l (the first-moment correction).
     pub fn y(&self, c: usize) -> (f64, f64) {
-        mean_var(self.n, self.s[c][Y], self.s[c][Y2])
+        self.mv(c, Y, Y2)
     }
 
     /// Mean and variance of the second-moment correction z.
     pub fn z(&self, c: usize) -> (f64, f64) {
-        mean_var(self.n, self.s[c][Z], self.s[c][Z2])
+        self.mv(c, Z, Z2)
     }
 
     /// Sample covariance of y and z.
     pub fn cov_yz(&self, c: usize) -> f64 {
         let s = &self.s[c];
         let nf = self.n as f64;
-        if self.n > 1 {
+        if self.is_undefined(c) {
+            f64::NAN
+        } else if self.n > 1 {
             (s[YZ] - s[Y] * s[Z] / nf) / (nf - 1.0)
         } else {
             0.0
@@ -125,6 +146,13 @@ impl Coupled<'_> {
             sums.n += n;
             leaf += n;
         }
+        // A cell undefined on some paths only: their mean would be conditional.
+        if let Some(c) = (0..layout.value_cells()).find(|&c| {
+            let u = sums.undefined[c];
+            u > 0 && u < count
+        }) {
+            return Err(missing(layout, c, first));
+        }
         Ok(sums)
     }
 
@@ -142,6 +170,10 @@ impl Coupled<'_> {
             let at = i * vc + cell;
             let q = c.map(|c| c.values[at]);
             let (pf, pc) = (f.values[at], q.unwrap_or(0.0));
+            if pf.is_nan() && q.is_none_or(f64::is_nan) {
+                sums.undefined[cell] += 1;
+                continue;
+            }
             if pf.is_nan() || pc.is_nan() {
                 return Err(missing(layout, cell, leaf + i as u64));
             }
@@ -192,8 +224,9 @@ fn missing(layout: &Layout, cell: usize, path: u64) -> Error {
         "ensemble.estimator",
         "\"mlmc\"",
         format!(
-            "path {path} recorded no {} at t = {:e} s: MLMC needs every path's value in every \
-             cell (a dropped path makes the mean conditional on survival)",
+            "a path from {path} on recorded no {} at t = {:e} s where others did: MLMC needs \
+             every path's value in every cell (a dropped path makes the mean conditional on \
+             survival)",
             layout.vars[cell % nv],
             layout.times[cell / nv]
         ),

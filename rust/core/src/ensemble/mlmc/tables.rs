@@ -6,6 +6,7 @@
 
 use super::super::Outcome;
 use super::super::accum::{CellSetup, RunAcc};
+use super::super::job::Job;
 use super::super::sampler::Layout;
 use super::super::table::{ColumnData, Table, Tables};
 use super::super::target::Stop;
@@ -35,7 +36,16 @@ fn moments(layout: &Layout, lv: &Levels) -> Table {
         "variable",
         strs(cells.clone().map(|c| layout.vars[c % nv].clone()).collect()),
     );
-    t.push("n", ColumnData::U64(vec![n0; layout.value_cells()]));
+    // An undefined cell (a work window longer than its time) has no samples.
+    t.push(
+        "n",
+        ColumnData::U64(
+            cells
+                .clone()
+                .map(|c| if lv.sums[0].is_undefined(c) { 0 } else { n0 })
+                .collect(),
+        ),
+    );
     t.push("mean", f64s(cells.clone().map(|c| lv.mean(c)).collect()));
     t.push("std", f64s(cells.clone().map(|c| lv.std(c)).collect()));
     t.push("sem", f64s(cells.clone().map(|c| lv.sem(c)).collect()));
@@ -197,13 +207,30 @@ fn diagnostics(layout: &Layout, lv: &Levels, status: &[Status]) -> Table {
     t
 }
 
-pub(super) fn outcome(layout: &Layout, spec: &Spec, lv: &Levels, status: Vec<Status>) -> Outcome {
+/// The run's tables, with the model's own rearrangements: a thermal scene's
+/// shell rows become its profiles table (per time and shell, MLMC means like
+/// any cell: the shells are the same at every level). A flow scene's work
+/// table is left out: its fluctuation-theorem slope needs the work
+/// histograms and its standard errors are one level's binomial ones; the
+/// work moments and the P(dW_p < 0) indicators (`neg_W_p[w]`) are in the
+/// moments with their MLMC sem.
+pub(super) fn outcome<J: Job>(
+    job: &J,
+    layout: &Layout,
+    spec: &Spec,
+    lv: &Levels,
+    status: Vec<Status>,
+) -> Outcome {
     let tables = Tables {
         moments: moments(layout, lv),
         events: events(layout, lv),
         levels: level_table(layout, spec, lv),
         mlmc: diagnostics(layout, lv, &status),
         ..Tables::default()
+    };
+    let tables = Tables {
+        work: Table::default(),
+        ..job.finish_tables(tables)
     };
     let setup = CellSetup {
         specs: Vec::new(),
