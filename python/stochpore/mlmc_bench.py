@@ -12,7 +12,11 @@ variable at one time:
   weak bias <= eps / sqrt 2. Euler's bias is measured here on coupled tree paths (t/32,
   t/64, t/128) with its fitted order; heun + Richardson's step is the work-precision
   benchmark's (16 ps at 1e-3, README) scaled with its weak order 2.
-- ``numpy-euler``: :func:`stochpore.baselines.pore.simulate_numpy` at Euler's step.
+  With ``single=("euler", "heun")`` plain heun is a candidate too, its bias measured
+  the same way (the right choice where heun's weak bias is already small at coarse
+  steps, as on thermal scenes before collapse).
+- ``numpy-euler``: :func:`stochpore.baselines.pore.simulate_numpy` at Euler's step, on
+  isothermal scenes (the baseline's model); omitted on others.
 
 A run that would take longer than the budget is timed on fewer paths and scaled
 linearly in paths (``extrapolated`` = True). The reference is the MLMC run at the
@@ -126,12 +130,20 @@ def mlmc_bench(
     budget_s: float = 60.0,
     numpy_budget_s: float = 20.0,
     seed: int = 1,
+    single: Sequence[str] = ("euler",),
+    bias_k0: int = 5,
 ) -> pl.DataFrame:
     """Wall time (s) per target RMSE ``eps`` (relative; on the mean, and with ``std``
     the std, of ``variable`` at time ``t`` (s)) of MLMC, the best single-level engine
     runs and the numpy Euler baseline; see the module text for how each is sized.
     Returns one row per (eps, method): ``dt`` (s), ``paths``, ``steps`` (per path),
-    ``wall_s``, ``extrapolated``, ``speedup`` (that method's wall time over MLMC's)."""
+    ``wall_s``, ``extrapolated``, ``speedup`` (that method's wall time over MLMC's).
+    ``single``: the plain single-level schemes ("euler", "heun") whose weak bias is
+    measured at t/2^bias_k0, t/2^(bias_k0+1), t/2^(bias_k0+2) and which are timed beside
+    heun + Richardson."""
+    bad = [m for m in single if m not in ("euler", "heun")]
+    if bad or not single:
+        raise ValueError(f"single = {list(single)!r}: a non-empty list of 'euler', 'heun'")
     base = as_scene(scene).replace(output={"t_end": t, "times": 2, "sample_paths": 0},
                                    ensemble={"seed": seed})
     eps = sorted(eps, reverse=True)
@@ -157,7 +169,10 @@ def mlmc_bench(
                                       ensemble={"paths": 1 << 16}), threads)
     kurt = _cell(pilot, variable, t, "kurt")
     ns_step = wall * 1e9 / ((1 << 16) * t / pilot_dt)
-    euler = _bias_model(base, {"method": "euler"}, 5, variable, t, threads, 1 << 15)
+    models = {m: _bias_model(base, {"method": m}, bias_k0, variable, t, threads, 1 << 15)
+              for m in dict.fromkeys(["euler", *single])}
+    euler = models["euler"]
+    iso = str(base.plan()["variant"]).startswith("isothermal")
     from .baselines.pore import simulate_numpy
 
     numpy_ns: dict[float, float] = {}
@@ -167,31 +182,36 @@ def mlmc_bench(
         ml_wall = next(r["wall_s"] for r in rows if r["eps"] == e and r["method"] == "mlmc")
         dt_e = _step_for(euler, em / math.sqrt(2), t)
         dt_rh = _richardson_step(e, t, rh_dt_at_1e3)
-        for method, solver, dt, steps in [
-            ("euler", {"method": "euler", "dt": dt_e}, dt_e, t / dt_e),
-            ("heun+richardson", {"method": "heun", "dt": dt_rh, "richardson": True}, dt_rh,
-             3 * t / dt_rh),
-        ]:
+        candidates = []
+        for m in single:
+            dt_m = _step_for(models[m], em / math.sqrt(2), t)
+            candidates.append((m, {"method": m, "dt": dt_m}, dt_m, t / dt_m))
+        candidates.append(("heun+richardson", {"method": "heun", "dt": dt_rh,
+                                               "richardson": True}, dt_rh, 3 * t / dt_rh))
+        for method, solver, dt, steps in candidates:
             timing = _engine_row(base, solver, n, steps, threads, budget_s,
                                  ns_step * (2 if "heun" in method else 1))
             rows.append({"eps": e, "method": method, "dt": dt, "paths": n, "steps": steps,
                          **timing})
         # numpy Euler at Euler's step: its cost per path-step measured once per step.
         d = base.replace(solver={"method": "euler", "dt": dt_e}).to_dict()
-        if dt_e not in numpy_ns:
+        if not iso:
+            pass
+        elif dt_e not in numpy_ns:
             probe = 2048
             start = time.perf_counter()
             simulate_numpy(d, paths=probe, seed=seed, record=False)
             numpy_ns[dt_e] = (time.perf_counter() - start) * 1e9 / (probe * t / dt_e)
-        predicted = numpy_ns[dt_e] * 1e-9 * n * t / dt_e
-        if predicted <= numpy_budget_s:
-            start = time.perf_counter()
-            simulate_numpy(d, paths=n, seed=seed, record=False)
-            wall_np, extra = time.perf_counter() - start, False
-        else:
-            wall_np, extra = predicted, True
-        rows.append({"eps": e, "method": "numpy-euler", "dt": dt_e, "paths": n,
-                     "steps": t / dt_e, "wall_s": wall_np, "extrapolated": extra})
+        if iso:
+            predicted = numpy_ns[dt_e] * 1e-9 * n * t / dt_e
+            if predicted <= numpy_budget_s:
+                start = time.perf_counter()
+                simulate_numpy(d, paths=n, seed=seed, record=False)
+                wall_np, extra = time.perf_counter() - start, False
+            else:
+                wall_np, extra = predicted, True
+            rows.append({"eps": e, "method": "numpy-euler", "dt": dt_e, "paths": n,
+                         "steps": t / dt_e, "wall_s": wall_np, "extrapolated": extra})
         for r in rows:
             if r["eps"] == e:
                 r["speedup"] = r["wall_s"] / ml_wall
@@ -200,6 +220,7 @@ def mlmc_bench(
     return table.with_columns(
         pl.lit(euler[3]).alias("euler_order"),
         pl.lit(euler[1] / abs(m_ref)).alias("euler_bias_at_t_32"),
+        pl.lit(models[single[-1]][3]).alias(f"{single[-1]}_order"),
     )
 
 
@@ -259,10 +280,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--budget", type=float, default=60.0,
                    help="longest engine run timed in full (s); longer ones are scaled")
     p.add_argument("--numpy-budget", type=float, default=20.0)
+    p.add_argument("--single", type=lambda v: v.split(","), default=["euler"],
+                   help="plain single-level schemes sized by their measured bias, "
+                        "comma-separated (euler, heun)")
+    p.add_argument("--bias-k0", type=int, default=5,
+                   help="single-level bias measured at t/2^k0, t/2^(k0+1), t/2^(k0+2)")
     p.add_argument("--png", default=None, help="write the log-log plot here")
     a = p.parse_args(argv)
     table = mlmc_bench(a.scene, a.eps, a.t, a.variable, not a.mean_only, a.level0_dt,
-                       a.mlmc_method, a.rh_dt, a.threads, a.budget, a.numpy_budget)
+                       a.mlmc_method, a.rh_dt, a.threads, a.budget, a.numpy_budget,
+                       single=a.single, bias_k0=a.bias_k0)
     with pl.Config(tbl_rows=100, tbl_cols=20, tbl_width_chars=160):
         print(table.select("eps", "method", "dt", "paths", "steps", "path_steps", "wall_s",
                            "extrapolated", "speedup"))
@@ -276,10 +303,17 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"scaled as eps^(1/2)")
     e = min(a.eps)
     last = table.filter(pl.col("eps") == e)
-    for m in ("euler", "heun+richardson", "numpy-euler"):
+    for m in last["method"].to_list():
+        if m == "mlmc":
+            continue
         r = last.filter(pl.col("method") == m).row(0, named=True)
         mark = " (extrapolated)" if r["extrapolated"] else ""
         print(f"eps {e:g}: MLMC is {r['speedup']:.1f}x faster than {m}{mark}")
+    engine = last.filter(~pl.col("method").is_in(["mlmc", "numpy-euler"]))
+    best = engine.sort("wall_s").row(0, named=True)
+    print(f"eps {e:g}: best single level is {best['method']} (dt {best['dt']:.3e} s, "
+          f"{best['paths']} paths, {best['wall_s']:.3g} s): MLMC is {best['speedup']:.1f}x "
+          f"faster")
     if a.png:
         print(f"wrote {plot_mlmc_bench(table, a.png, f'{a.scene}: {a.variable} at t = {a.t:g} s')}")
     return 0

@@ -43,6 +43,8 @@ pub struct PathBrownian {
     last: tree::Increment,
     /// Stream normals per step: 2 draws each step as its two halves.
     substeps: u32,
+    /// With 2 substeps, the last step's halves (area NaN when not drawn).
+    halves: [tree::Increment; 2],
 }
 
 impl PathBrownian {
@@ -57,6 +59,7 @@ impl PathBrownian {
             step: 0,
             last: tree::Increment { dw: 0.0, area: 0.0 },
             substeps: 1,
+            halves: [tree::Increment { dw: 0.0, area: 0.0 }; 2],
         }
     }
 
@@ -71,7 +74,9 @@ impl PathBrownian {
 
     /// The Brownian path below the step drawn last (of length h, s): its
     /// halves, quarters, ... for adaptive steps. With the tree these are its
-    /// deeper levels; with the stream, a bridge keyed by (segment, step).
+    /// deeper levels; with the stream, a bridge keyed by (segment, step), or
+    /// for a step drawn as two halves, those halves and their own bridges (so
+    /// a located event follows the path of the run at half the step).
     pub fn refiner(&self, h: f64) -> tree::Refiner {
         let Some(step) = self.step.checked_sub(1) else {
             // Nothing drawn: a noise-free path.
@@ -86,6 +91,14 @@ impl PathBrownian {
                 t.depth(),
                 step,
                 self.last,
+            ),
+            None if self.substeps == 2 => tree::Refiner::below_pair(
+                self.seed,
+                self.path,
+                self.segment,
+                2 * step,
+                h,
+                self.halves,
             ),
             None => tree::Refiner::below_step(
                 self.seed,
@@ -137,6 +150,7 @@ impl PathBrownian {
                 let half = (0.5 * h).sqrt();
                 let a = self.stream_pair(half);
                 let b = self.stream_pair(half);
+                self.halves = [a, b];
                 // The parent of two halves (brownian::tree).
                 tree::Increment {
                     dw: a.dw + b.dw,
@@ -171,8 +185,19 @@ impl PathBrownian {
             None if self.substeps == 2 => {
                 let half = (0.5 * h).sqrt();
                 let a = self.stream.increment(half);
+                let b = self.stream.increment(half);
+                self.halves = [
+                    tree::Increment {
+                        dw: a,
+                        area: f64::NAN,
+                    },
+                    tree::Increment {
+                        dw: b,
+                        area: f64::NAN,
+                    },
+                ];
                 tree::Increment {
-                    dw: a + self.stream.increment(half),
+                    dw: a + b,
                     area: f64::NAN,
                 }
             }
@@ -243,5 +268,43 @@ mod tests {
             (var - 1.0).abs() < 5.0 * (2.0 / m as f64).sqrt(),
             "var {var}"
         );
+    }
+
+    #[test]
+    fn a_coarse_step_refines_along_the_fine_path() {
+        // The coarse side of an MLMC pair (2 substeps at h) and the fine run
+        // (h / 2): refining coarse step k gives fine steps 2k, 2k + 1 and
+        // their own refinements, bit for bit, with and without areas.
+        let h = 1e-10;
+        for with_area in [true, false] {
+            let mut coarse = PathBrownian::new(BrownianKind::Stream, 5, 3).with_substeps(2);
+            let mut fine = PathBrownian::new(BrownianKind::Stream, 5, 3);
+            coarse.start_segment(0, 8.0 * h, 8);
+            fine.start_segment(0, 8.0 * h, 16);
+            for _ in 0..4 {
+                let mut halves = Vec::new();
+                if with_area {
+                    coarse.increment_area(h, h.sqrt());
+                } else {
+                    coarse.increment(h, h.sqrt());
+                }
+                for _ in 0..2 {
+                    if with_area {
+                        fine.increment_area(h / 2.0, (h / 2.0).sqrt());
+                    } else {
+                        fine.increment(h / 2.0, (h / 2.0).sqrt());
+                    }
+                    halves.push(fine.refiner(h / 2.0));
+                }
+                let mut c = coarse.refiner(h);
+                for l in 1..5u32 {
+                    for i in 0..(1u64 << l) {
+                        let rest = i & ((1 << (l - 1)) - 1);
+                        let f = halves[(i >> (l - 1)) as usize].node(l - 1, rest);
+                        assert_eq!(c.node(l, i), f, "{with_area}: ({l}, {i})");
+                    }
+                }
+            }
+        }
     }
 }

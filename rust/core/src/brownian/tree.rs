@@ -192,6 +192,10 @@ pub struct Refiner {
     cache: [Option<(u64, Increment, Increment)>; MAX_REFINE as usize + 1],
     rng: ChaCha8Rng,
     quiet: bool,
+    /// A stream step drawn as two half steps (`below_pair`): the refiners
+    /// of its halves, so refining it follows the path the run at half the
+    /// step refines (an MLMC coarse side locating an event).
+    pair: Option<Box<[Refiner; 2]>>,
 }
 
 /// Refinement levels below a stream step: its nodes' words stay inside the
@@ -259,7 +263,51 @@ impl Refiner {
             cache: [None; MAX_REFINE as usize + 1],
             rng: SegmentTree::generator(seed, path, base),
             quiet: false,
+            pair: None,
         }
+    }
+
+    /// Below a stream step of length `length` (s) drawn as the sum of the
+    /// half steps `first` and `first + 1` of segment `segment` with
+    /// increments `halves` (area NaN: not drawn by the scheme): level 1 is
+    /// those halves, each refined exactly as `below_step` refines it in the
+    /// run at half the step.
+    pub fn below_pair(
+        seed: u64,
+        path: u64,
+        segment: u64,
+        first: u64,
+        length: f64,
+        halves: [Increment; 2],
+    ) -> Self {
+        let half = |i: usize| {
+            let h = halves[i];
+            let area = (!h.area.is_nan()).then_some(h.area);
+            Self::below_step(
+                seed,
+                path,
+                segment,
+                first + i as u64,
+                0.5 * length,
+                h.dw,
+                area,
+            )
+        };
+        let pair = [half(0), half(1)];
+        let (a, b) = (pair[0].root, pair[1].root);
+        let mut r = Self::build(
+            seed,
+            path,
+            0,
+            1,
+            length,
+            Increment {
+                dw: a.dw + b.dw,
+                area: 0.5 * (a.area + b.area) + 0.25 * (a.dw - b.dw),
+            },
+        );
+        r.pair = Some(Box::new(pair));
+        r
     }
 
     /// A path with no noise: every node is zero.
@@ -278,6 +326,10 @@ impl Refiner {
     pub fn node(&mut self, level: u32, index: u64) -> Increment {
         if level == 0 || self.quiet {
             return self.root;
+        }
+        if let Some(p) = self.pair.as_mut() {
+            let below = level - 1;
+            return p[(index >> below) as usize].node(below, index & ((1 << below) - 1));
         }
         let l = level as usize;
         if let Some((left, a, b)) = self.cache[l] {
@@ -446,5 +498,36 @@ mod tests {
         assert!((s1 / m - 0.5).abs() < 5.0 * (0.25 / m).sqrt());
         assert!((s2 / m - 0.25).abs() < 5.0 * 0.25 * (2.0 / m).sqrt());
         assert!((sa / m - h / 24.0).abs() < 5.0 * (h / 24.0) * (2.0 / m).sqrt());
+    }
+
+    #[test]
+    fn a_paired_step_refines_as_its_halves_do() {
+        // Level 1 is the halves; below, node (l, i) is half i >> (l - 1)'s
+        // node (l - 1, rest): bit for bit, with and without drawn areas.
+        let h = 2e-10;
+        for area in [0.3, f64::NAN] {
+            let halves = [
+                Increment {
+                    dw: 0.7e-5,
+                    area: area * 1e-5,
+                },
+                Increment {
+                    dw: -0.2e-5,
+                    area: -area * 2e-5,
+                },
+            ];
+            let mut pair = Refiner::below_pair(3, 9, 1, 10, h, halves);
+            for l in 1..6u32 {
+                for i in 0..(1u64 << l) {
+                    let (j, rest) = (i >> (l - 1), i & ((1 << (l - 1)) - 1));
+                    let hj = halves[j as usize];
+                    let a = (!hj.area.is_nan()).then_some(hj.area);
+                    let mut half = Refiner::below_step(3, 9, 1, 10 + j, h / 2.0, hj.dw, a);
+                    assert_eq!(pair.node(l, i), half.node(l - 1, rest), "({l}, {i})");
+                }
+            }
+            let r = pair.root();
+            assert_eq!(r.dw, halves[0].dw + halves[1].dw);
+        }
     }
 }
