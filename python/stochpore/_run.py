@@ -37,7 +37,8 @@ def run(
         not depend on it.
     checkpoint : a file to save the run's accumulators to, atomically (temporary
         file + rename), at least ``checkpoint_every`` seconds (s) apart and when the
-        run ends. Ctrl-C leaves the last complete save in place.
+        run ends. Ctrl-C leaves the last complete save in place. MLMC runs save their
+        state after rounds (see :mod:`stochpore.checkpoint`).
     resume : continue from ``checkpoint`` (it must exist) up to ``paths``, which may
         exceed the paths it holds ("add more paths later"). The tables are bitwise
         those of one uninterrupted run.

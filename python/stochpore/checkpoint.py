@@ -12,6 +12,12 @@ the run ends; an interrupted run leaves the last complete save in place. It hold
 the accumulators of paths [0, n), the pilot setup, and a fingerprint of the scene
 (all but ``[ensemble]`` paths, chunk and target_sem): resuming with another scene
 raises :class:`stochpore.SceneError`. The format is versioned (magic ``STOCHACC``).
+
+An MLMC run (``[ensemble] estimator = "mlmc"``) saves its driver's state instead, after
+its rounds (levels, samples per level, per-level sums, pilot shift): resuming continues
+the rounds to the tables of one uninterrupted run, bit for bit. Its fingerprint keeps
+the RMSE target, so a checkpoint resumes only the run it came from; :func:`info` gives
+its samples over all levels as ``paths``.
 """
 
 from __future__ import annotations
