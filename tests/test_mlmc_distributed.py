@@ -1,8 +1,14 @@
 """MLMC on a LocalCluster of 2 worker processes and with checkpoints: the tables equal
-a local MLMC run's bit for bit; a resumed run equals one uninterrupted run; a
-checkpoint of another scene is refused by name."""
+a local MLMC run's bit for bit; a run interrupted (Ctrl-C) after some rounds and
+resumed equals one uninterrupted run; a checkpoint of another scene is refused by
+name."""
 
 from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
 
 import pytest
 import stochpore
@@ -83,3 +89,37 @@ def test_checkpoint_resume_and_another_scene(tmp_path) -> None:
         local(mlmc_iso(2e-2), seed=7, checkpoint=ck, resume=True)
     with pytest.raises(stochpore.SceneError, match="another scene"):
         local(sc, seed=8, checkpoint=ck, resume=True)
+
+
+def test_ctrl_c_after_some_rounds_then_resume_equals_one_run(tmp_path) -> None:
+    sc = mlmc_iso(1.5e-3)
+    scene_file = tmp_path / "s.toml"
+    scene_file.write_text(sc.to_toml())
+    ck = tmp_path / "ml.ck"
+    code = (
+        "import stochpore\n"
+        f"stochpore.run({str(scene_file)!r}, seed=2, threads=1, progress=False, "
+        f"checkpoint={str(ck)!r}, checkpoint_every=0.0)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not ck.exists():
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline
+            time.sleep(0.02)
+        # The first save follows the pilot round (~1/20 of the run's samples).
+        time.sleep(0.05)
+        assert proc.poll() is None, "the run ended before the interrupt"
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert "KeyboardInterrupt" in err
+    held = stochpore.checkpoint.info(ck)["paths"]
+    one = local(sc, seed=2)
+    assert 0 < held < one.diagnostics["mlmc"]["samples"]
+    assert_same_mlmc(local(sc, seed=2, checkpoint=ck, resume=True), one)
