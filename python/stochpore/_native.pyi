@@ -9,6 +9,10 @@ __all__ = [
     "run_range",
     "merge",
     "checkpoint_info",
+    "mlmc_start",
+    "mlmc_batches",
+    "mlmc_blocks",
+    "mlmc_advance",
     "fingerprint",
     "sweep_points",
     "sweep_axis",
@@ -88,6 +92,22 @@ def merge(
     chunk: int | None = None,
 ) -> dict[str, Any]: ...
 def checkpoint_info(path: str) -> dict[str, Any]: ...
+def mlmc_start(scene: NativeScene, seed: int | None = None) -> bytes: ...
+def mlmc_batches(
+    scene: NativeScene, state: bytes, tasks: int, seed: int | None = None
+) -> list[tuple[int, int, int]]: ...
+def mlmc_blocks(
+    scene: NativeScene,
+    state: bytes,
+    level: int,
+    first: int,
+    count: int,
+    seed: int | None = None,
+    threads: int | None = 1,
+) -> bytes: ...
+def mlmc_advance(
+    scene: NativeScene, state: bytes, results: list[bytes], seed: int | None = None
+) -> tuple[bytes, dict[str, Any] | None]: ...
 def fingerprint(scene: NativeScene, seed: int | None = None) -> str: ...
 def sweep_points(
     scene: NativeScene, axes: list[tuple[str, list[Any]]]
