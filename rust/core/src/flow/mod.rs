@@ -5,6 +5,7 @@
 
 pub mod adaptive;
 pub mod job;
+pub mod lanes;
 pub mod plan;
 pub mod sampler;
 pub mod scene;

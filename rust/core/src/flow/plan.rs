@@ -128,6 +128,9 @@ pub struct FlowPlan {
     pub adaptive: Option<Tolerance>,
     /// Weak Richardson extrapolation: the runner runs `richardson_pair`.
     pub richardson: bool,
+    /// Step Euler paths on fixed steps in SIMD lanes (`flow::lanes`); false
+    /// keeps every path on the scalar step (the same bits, slower).
+    pub lanes: bool,
 }
 
 /// The start of the path (time 0) as a knot marker.
@@ -365,6 +368,7 @@ impl FlowPlan {
             substeps: 1,
             adaptive,
             richardson: keys.richardson,
+            lanes: true,
         }
         .with_seed())
     }
@@ -443,6 +447,15 @@ impl FlowPlan {
                     .to_string(),
             );
         }
+        out.push(if super::lanes::eligible(self) {
+            format!(
+                "lanes: {} paths per SIMD vector (euler on fixed steps), each with the \
+                 scalar step's bits",
+                crate::lanes::WIDTH
+            )
+        } else {
+            "lanes: none, one path at a time (the lanes take euler on fixed steps only)".to_string()
+        });
         if self.richardson {
             out.push(format!(
                 "richardson: 2 m(dt/2) - m(dt) on the same Brownian paths cancels the h term of \

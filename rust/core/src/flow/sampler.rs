@@ -23,13 +23,13 @@ pub const EVENT_YIELD: usize = 0;
 
 /// What a path records besides its state: the plastic strain at the last
 /// output, W_p at the knots (for the work windows) and its step counts.
-struct Track {
-    prev: Sym,
-    wk: Vec<f64>,
-    counts: Counts,
+pub(super) struct Track {
+    pub(super) prev: Sym,
+    pub(super) wk: Vec<f64>,
+    pub(super) counts: Counts,
 }
 
-fn value(plan: &FlowPlan, var: FlowVar, s: &State, k: usize, tr: &Track) -> Option<f64> {
+pub(super) fn value(plan: &FlowPlan, var: FlowVar, s: &State, k: usize, tr: &Track) -> Option<f64> {
     let (prev, wk) = (&tr.prev, &tr.wk);
     let m = &plan.model;
     Some(match var {
@@ -65,7 +65,7 @@ fn value(plan: &FlowPlan, var: FlowVar, s: &State, k: usize, tr: &Track) -> Opti
     })
 }
 
-fn finite_state(s: &State) -> bool {
+pub(super) fn finite_state(s: &State) -> bool {
     s.eps_p.iter().chain(s.tau.iter()).all(|x| x.is_finite()) && s.w_p.is_finite()
 }
 
@@ -287,6 +287,9 @@ impl Sampler for FlowSampler<'_> {
     }
 
     fn simulate(&self, first: u64, count: u64, rec: &mut Recorder<'_>) -> Result<()> {
+        if super::lanes::eligible(self.plan) {
+            return super::lanes::simulate(self.plan, first, count, rec);
+        }
         let mut events: Vec<(usize, f64)> = Vec::new();
         for path in first..first + count {
             rec.check_cancel()?;

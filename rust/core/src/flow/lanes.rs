@@ -1,0 +1,469 @@
+//! The flow rule's hot loop in SIMD lanes: `WIDTH` consecutive paths of a
+//! leaf stepped in lock step by Euler-Maruyama on fixed steps, one path per
+//! lane, the symmetric tensors as their six Voigt components.
+//!
+//! Every formula repeats the scalar code's operations in its order (nalgebra
+//! sums a 3x3 dot product over the nine entries column by column, a squared
+//! norm column by column; a scalar times the identity adds a signed zero off
+//! the diagonal), with no FMA, so a path's bits are those of the scalar step
+//! (`models::flow`) whatever lane it sits in. Values are recorded per output
+//! in path order and the yield events after the group, in path order, as the
+//! scalar sampler does. Implicit and adaptive steps keep the scalar path.
+
+use super::plan::FlowPlan;
+use super::sampler::{EVENT_YIELD, Track, finite_state, value};
+use super::solver::{FlowMethod, FlowModel, State};
+use super::tensor::{Sym, from_voigt};
+use crate::brownian::{PathBrownian, component_seed};
+use crate::ensemble::Recorder;
+use crate::error::{Error, Result};
+use crate::lanes::{Lanes, WIDTH};
+use crate::models::flow::loading::{Control, Elastic};
+use crate::models::flow::noise::{FlowNoise, Gating, Strength, Structure};
+use crate::models::flow::potential::Potential;
+use crate::models::flow::yield_surface::{APEX_TOL, YieldSurface};
+
+/// A symmetric tensor of a lane group in Voigt order [xx, yy, zz, yz, xz, xy].
+type T6 = [Lanes; 6];
+
+const SQRT_2_3: f64 = 0.816_496_580_927_726;
+const HALF_SQRT: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+/// Whether a plan's paths run in lanes: Euler on fixed steps (stream or
+/// tree increments, plain or as Richardson halves).
+pub fn eligible(plan: &FlowPlan) -> bool {
+    plan.lanes && plan.method == FlowMethod::Euler && plan.adaptive.is_none()
+}
+
+#[inline(always)]
+fn splat(x: f64) -> Lanes {
+    Lanes::splat(x)
+}
+
+#[inline(always)]
+fn zero6() -> T6 {
+    [splat(0.0); 6]
+}
+
+#[inline(always)]
+fn add(a: &T6, b: &T6) -> T6 {
+    std::array::from_fn(|i| a[i] + b[i])
+}
+
+#[inline(always)]
+fn sub(a: &T6, b: &T6) -> T6 {
+    std::array::from_fn(|i| a[i] - b[i])
+}
+
+#[inline(always)]
+fn scale(c: Lanes, a: &T6) -> T6 {
+    std::array::from_fn(|i| c * a[i])
+}
+
+#[inline(always)]
+fn select(mask: Lanes, a: &T6, b: &T6) -> T6 {
+    std::array::from_fn(|i| mask.select(a[i], b[i]))
+}
+
+/// tr(a), as `tensor::trace`.
+#[inline(always)]
+fn trace(a: &T6) -> Lanes {
+    a[0] + a[1] + a[2]
+}
+
+/// a : b as nalgebra's `dot` on the 3x3 matrices: from 0, column-major.
+#[inline(always)]
+fn ddot(a: &T6, b: &T6) -> Lanes {
+    splat(0.0)
+        + a[0] * b[0]
+        + a[5] * b[5]
+        + a[4] * b[4]
+        + a[5] * b[5]
+        + a[1] * b[1]
+        + a[3] * b[3]
+        + a[4] * b[4]
+        + a[3] * b[3]
+        + a[2] * b[2]
+}
+
+/// |a|^2 as nalgebra's `norm_squared`: each column's three squares, then
+/// the columns.
+#[inline(always)]
+fn norm_sq(a: &T6) -> Lanes {
+    let c0 = a[0] * a[0] + a[5] * a[5] + a[4] * a[4];
+    let c1 = a[5] * a[5] + a[1] * a[1] + a[3] * a[3];
+    let c2 = a[4] * a[4] + a[3] * a[3] + a[2] * a[2];
+    c0 + c1 + c2
+}
+
+/// a + c I as nalgebra adds `c * identity()`: c * 0 (a signed zero) off the
+/// diagonal.
+#[inline(always)]
+fn plus_iso(a: &T6, c: Lanes) -> T6 {
+    let off = c * splat(0.0);
+    [
+        a[0] + c,
+        a[1] + c,
+        a[2] + c,
+        a[3] + off,
+        a[4] + off,
+        a[5] + off,
+    ]
+}
+
+#[inline(always)]
+fn minus_iso(a: &T6, c: Lanes) -> T6 {
+    let off = c * splat(0.0);
+    [
+        a[0] - c,
+        a[1] - c,
+        a[2] - c,
+        a[3] - off,
+        a[4] - off,
+        a[5] - off,
+    ]
+}
+
+/// The deviator, as `tensor::deviator` (the diagonal minus the mean).
+#[inline(always)]
+fn deviator(a: &T6) -> T6 {
+    let m = trace(a) / splat(3.0);
+    [a[0] - m, a[1] - m, a[2] - m, a[3], a[4], a[5]]
+}
+
+fn voigt(t: &Sym) -> [f64; 6] {
+    super::tensor::to_voigt(t)
+}
+
+fn splat6(t: &Sym) -> T6 {
+    voigt(t).map(splat)
+}
+
+/// C : e, as `Elastic::stress`.
+#[inline(always)]
+fn elastic_stress(el: &Elastic, e: &T6) -> T6 {
+    plus_iso(
+        &scale(splat(2.0 * el.g), &deviator(e)),
+        splat(el.k) * trace(e),
+    )
+}
+
+/// The drift at one state: f, lambda, dg/dtau and its norm.
+#[derive(Clone, Copy)]
+struct Drift {
+    f: Lanes,
+    lam: Lanes,
+    n: T6,
+    n_norm: Lanes,
+}
+
+/// The state of a lane group (as `models::flow::State`).
+#[derive(Clone, Copy)]
+struct Paths {
+    eps_p: T6,
+    eps: T6,
+    tau: T6,
+    kappa: Lanes,
+    w_p: Lanes,
+}
+
+impl Paths {
+    /// Lane i as the scalar state.
+    fn lane(&self, i: usize) -> State {
+        let pick = |t: &T6| from_voigt(t.map(|x| x.to_array()[i]));
+        State {
+            eps_p: pick(&self.eps_p),
+            eps: pick(&self.eps),
+            tau: pick(&self.tau),
+            kappa: self.kappa.to_array()[i],
+            w_p: self.w_p.to_array()[i],
+        }
+    }
+}
+
+/// The model's constants for the lane step.
+struct Kernel<'a> {
+    m: &'a FlowModel,
+    noise: Option<FlowNoise>,
+}
+
+impl Kernel<'_> {
+    /// f (Pa) and dg/dtau from the invariants of tau, as
+    /// `Invariants::of`, `value_of` and `gradient_of`.
+    #[inline(always)]
+    fn drift(&self, tau: &T6, kappa: Lanes) -> Drift {
+        let i1 = trace(tau);
+        let m = i1 / splat(3.0);
+        let s = [tau[0] - m, tau[1] - m, tau[2] - m, tau[3], tau[4], tau[5]];
+        let j2 = splat(0.5) * norm_sq(&s);
+        let sqrt_j2 = j2.sqrt();
+        let apex =
+            j2.simd_le(splat(APEX_TOL * APEX_TOL) * norm_sq(tau)) | sqrt_j2.simd_eq(splat(0.0));
+        let two = splat(2.0) * sqrt_j2;
+        let d = select(apex, &zero6(), &s.map(|x| x / two));
+        let sqrt3 = splat(3.0_f64.sqrt());
+        let (f, grad) = match self.m.yield_surface {
+            YieldSurface::VonMises { sigma_y, h } => (
+                sqrt3 * sqrt_j2 - (splat(sigma_y) + splat(h) * kappa),
+                scale(sqrt3, &d),
+            ),
+            YieldSurface::DruckerPrager { alpha, k, h } => (
+                sqrt_j2 + splat(alpha) * i1 - (splat(k) + splat(h) * kappa),
+                plus_iso(&d, splat(alpha)),
+            ),
+        };
+        let n = match self.m.potential {
+            Potential::Associated => grad,
+            Potential::DruckerPrager { beta } => plus_iso(&d, splat(beta)),
+        };
+        Drift {
+            f,
+            lam: self.rate(f),
+            n,
+            n_norm: norm_sq(&n).sqrt(),
+        }
+    }
+
+    /// f alone (the yield check), as `YieldSurface::value`.
+    #[inline(always)]
+    fn f(&self, tau: &T6, kappa: Lanes) -> Lanes {
+        self.drift(tau, kappa).f
+    }
+
+    /// Mark the lanes of `at` still NaN whose state yields (f >= 0) with
+    /// time t (s); how many were marked.
+    fn yields(&self, s: &Paths, t: f64, at: &mut [f64; WIDTH]) -> usize {
+        let f = self.f(&s.tau, s.kappa).to_array();
+        let mut marked = 0;
+        for (y, fi) in at.iter_mut().zip(f) {
+            if y.is_nan() && fi >= 0.0 {
+                *y = t;
+                marked += 1;
+            }
+        }
+        marked
+    }
+
+    /// lambda (1/s), as `Perzyna::rate`.
+    #[inline(always)]
+    fn rate(&self, f: Lanes) -> Lanes {
+        let p = &self.m.perzyna;
+        if p.m == 1.0 {
+            f.simd_le(splat(0.0))
+                .select(splat(0.0), f / splat(p.f_ref * p.eta_v))
+        } else {
+            Lanes::new(f.to_array().map(|x| p.rate(x)))
+        }
+    }
+
+    /// sigma_xi times the gate, as `FlowModel::noise_gain`.
+    #[inline(always)]
+    fn gain(&self, nz: &FlowNoise, d: &Drift, t: f64) -> Lanes {
+        let strength = splat(match nz.strength {
+            Strength::Constant { sigma } => sigma,
+            Strength::StressRate { .. } => nz.strength(self.m.control.stress_rate(t)),
+        });
+        let gate = match nz.gating {
+            Gating::Always => splat(1.0),
+            Gating::Yielding => d.f.simd_ge(splat(0.0)).select(splat(1.0), splat(0.0)),
+            Gating::Rate { lambda_ref } => (d.lam / splat(lambda_ref)).sqrt(),
+        };
+        strength * gate
+    }
+
+    /// gain dW, as `FlowModel::noise_increment` and `FlowNoise::increment`.
+    #[inline(always)]
+    fn noise(&self, d: &Drift, t: f64, dw: &T6) -> T6 {
+        let Some(nz) = &self.noise else {
+            return zero6();
+        };
+        let gain = self.gain(nz, d, t);
+        let h = splat(HALF_SQRT);
+        let w = [dw[0], dw[1], dw[2], h * dw[3], h * dw[4], h * dw[5]];
+        let inc = match nz.structure {
+            Structure::Isotropic => w,
+            Structure::Deviatoric => minus_iso(&w, trace(&w) / splat(3.0)),
+            Structure::NormalPlane => {
+                let n2 = ddot(&d.n, &d.n);
+                let a = ddot(&d.n, &w) / n2;
+                select(n2.simd_gt(splat(0.0)), &sub(&w, &scale(a, &d.n)), &w)
+            }
+        };
+        // `gain != 0.0` (true for NaN).
+        let on = !gain.simd_eq(splat(0.0));
+        select(on, &scale(gain, &inc), &zero6())
+    }
+
+    /// One Euler step from s (drift `d` at s) over [t, t + h].
+    #[inline(always)]
+    fn step(&self, s: &mut Paths, d: &Drift, t: f64, h: f64, dw: &T6) {
+        let mut inc = self.noise(d, t, dw);
+        let plastic = d.lam.simd_gt(splat(0.0));
+        let lh = d.lam * splat(h);
+        inc = select(plastic, &add(&inc, &scale(lh, &d.n)), &inc);
+        // The stage weight 1 multiplies the kappa increment exactly.
+        let dk = splat(1.0) * (lh * splat(SQRT_2_3) * d.n_norm);
+        s.kappa = plastic.select(s.kappa + dk, s.kappa);
+        let t1 = t + h;
+        s.w_p += ddot(&s.tau, &inc);
+        s.eps_p = add(&s.eps_p, &inc);
+        match &self.m.control {
+            Control::Stress(p) => {
+                s.tau = splat6(&p.at(t1));
+                s.eps = s.eps_p;
+            }
+            Control::Strain { path, elastic } => {
+                s.eps = splat6(&path.at(t1));
+                s.tau = elastic_stress(elastic, &sub(&s.eps, &s.eps_p));
+            }
+            Control::Triaxial { rate, elastic, .. } => {
+                let ez = splat(-rate * t1);
+                let de_zz = (ez - s.eps[2]) - inc[2];
+                s.tau[2] += splat(elastic.young()) * de_zz;
+                let nu = splat(-elastic.poisson()) * de_zz;
+                let mut de = inc;
+                de[0] += nu;
+                de[1] += nu;
+                s.eps = add(&s.eps, &de);
+                s.eps[2] = ez;
+            }
+        }
+    }
+}
+
+/// Simulate paths [first, first + count) in groups of `WIDTH`.
+pub fn simulate(plan: &FlowPlan, first: u64, count: u64, rec: &mut Recorder<'_>) -> Result<()> {
+    let mut p = first;
+    while p < first + count {
+        let n = (WIDTH as u64).min(first + count - p) as usize;
+        simulate_group(plan, p, n, rec)?;
+        p += n as u64;
+    }
+    Ok(())
+}
+
+/// Up to `WIDTH` consecutive paths from `first`; lanes past `n` step a copy
+/// of the start without noise and record nothing.
+fn simulate_group(plan: &FlowPlan, first: u64, n: usize, rec: &mut Recorder<'_>) -> Result<()> {
+    let m = &plan.model;
+    let k = Kernel { m, noise: m.noise };
+    let s0 = m.initial();
+    let mut s = Paths {
+        eps_p: splat6(&s0.eps_p),
+        eps: splat6(&s0.eps),
+        tau: splat6(&s0.tau),
+        kappa: splat(s0.kappa),
+        w_p: splat(s0.w_p),
+    };
+    let mut noise: Vec<[PathBrownian; 6]> = match m.noise {
+        Some(_) => (0..n as u64)
+            .map(|l| {
+                std::array::from_fn(|c| {
+                    PathBrownian::new(plan.brownian, component_seed(plan.seed, c), first + l)
+                        .with_substeps(plan.substeps)
+                })
+            })
+            .collect(),
+        None => Vec::new(),
+    };
+    let knots = if plan.windows.is_empty() {
+        0
+    } else {
+        plan.knots.len()
+    };
+    let mut tracks: Vec<Track> = (0..n)
+        .map(|_| Track {
+            prev: Sym::zeros(),
+            wk: vec![0.0; knots],
+            counts: Default::default(),
+        })
+        .collect();
+    // The first yield time of each lane (NaN: not yet; padding lanes never
+    // count).
+    let mut yield_at = [f64::NAN; WIDTH];
+    yield_at[n..].fill(f64::NEG_INFINITY);
+    let mut unyielded = n - k.yields(&s, 0.0, &mut yield_at);
+    let emit = |kk: usize, s: &Paths, tracks: &mut [Track], rec: &mut Recorder<'_>| -> Result<()> {
+        for (l, tr) in tracks.iter_mut().enumerate() {
+            let st = s.lane(l);
+            if !finite_state(&st) {
+                return Err(Error::NonFinite {
+                    path: first + l as u64,
+                    t: plan.times[kk],
+                    what: "plastic strain or stress".to_string(),
+                    limit: plan.stability.dt_limit,
+                });
+            }
+            for (vi, &var) in plan.vars.iter().enumerate() {
+                if let Some(x) = value(plan, var, &st, kk, tr) {
+                    rec.value(first + l as u64, kk, vi, x);
+                }
+            }
+            tr.prev = st.eps_p;
+        }
+        Ok(())
+    };
+    if plan.record_initial {
+        emit(0, &s, &mut tracks, rec)?;
+    }
+    // The drift of the last state seen: it stands while the stress (and,
+    // with hardening, kappa) does, as the scalar step's cache.
+    let hardening = m.yield_surface.hardening() != 0.0;
+    let mut cached: Option<(T6, Lanes, Drift)> = None;
+    let mut dw = zero6();
+    let mut z = [[0.0; WIDTH]; 6];
+    for (si, seg) in plan.segments.iter().enumerate() {
+        rec.check_cancel()?;
+        for lane in noise.iter_mut() {
+            for c in lane.iter_mut() {
+                c.start_segment(si, seg.h * seg.steps as f64, seg.steps);
+            }
+        }
+        for i in 0..seg.steps {
+            let t = seg.t0 + i as f64 * seg.h;
+            if !noise.is_empty() {
+                for (l, lane) in noise.iter_mut().enumerate() {
+                    for (zc, c) in z.iter_mut().zip(lane.iter_mut()) {
+                        zc[l] = c.increment(seg.h, seg.sqrt_h);
+                    }
+                }
+                dw = z.map(Lanes::new);
+            }
+            let d = match &cached {
+                Some((tau, kappa, d))
+                    if (0..6).all(|c| tau[c].simd_eq(s.tau[c]).all())
+                        && (!hardening || kappa.simd_eq(s.kappa).all()) =>
+                {
+                    *d
+                }
+                _ => {
+                    let d = k.drift(&s.tau, s.kappa);
+                    cached = Some((s.tau, s.kappa, d));
+                    d
+                }
+            };
+            k.step(&mut s, &d, t, seg.h, &dw);
+            if unyielded > 0 {
+                unyielded -= k.yields(&s, t + seg.h, &mut yield_at);
+            }
+        }
+        for tr in tracks.iter_mut() {
+            tr.counts.accepted += seg.steps;
+        }
+        if !tracks[0].wk.is_empty() {
+            let w = s.w_p.to_array();
+            for (l, tr) in tracks.iter_mut().enumerate() {
+                tr.wk[si] = w[l];
+            }
+        }
+        if let Some(kk) = seg.record {
+            emit(kk, &s, &mut tracks, rec)?;
+        }
+    }
+    for (l, t) in yield_at.iter().take(n).enumerate() {
+        if t.is_finite() {
+            rec.event(first + l as u64, EVENT_YIELD, *t);
+        }
+    }
+    Ok(())
+}
