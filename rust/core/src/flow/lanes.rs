@@ -14,7 +14,7 @@ use super::plan::FlowPlan;
 use super::sampler::{EVENT_YIELD, Track, finite_state, value};
 use super::solver::{FlowMethod, FlowModel, State};
 use super::tensor::{Sym, from_voigt};
-use crate::brownian::{PathBrownian, component_seed};
+use crate::brownian::{BrownianKind, PathBrownian, PathNoise, component_seed};
 use crate::ensemble::Recorder;
 use crate::error::{Error, Result};
 use crate::lanes::{Lanes, WIDTH};
@@ -331,6 +331,82 @@ impl Kernel<'_> {
     }
 }
 
+/// The Wiener increments of a lane group: per lane, six components, each
+/// keyed by (`component_seed(seed, c)`, path) as in the scalar sampler.
+enum Source {
+    None,
+    /// One stream normal per step: `PathNoise` read directly, the draws
+    /// `PathBrownian` makes on the stream without substeps.
+    Stream(Vec<[PathNoise; 6]>),
+    Brownian(Vec<[PathBrownian; 6]>),
+}
+
+impl Source {
+    fn new(plan: &FlowPlan, first: u64, n: usize) -> Source {
+        if plan.model.noise.is_none() {
+            return Source::None;
+        }
+        let key = |l: usize, c: usize| (component_seed(plan.seed, c), first + l as u64);
+        if plan.brownian == BrownianKind::Stream && plan.substeps == 1 {
+            Source::Stream(
+                (0..n)
+                    .map(|l| {
+                        std::array::from_fn(|c| {
+                            let (seed, path) = key(l, c);
+                            PathNoise::new(seed, path)
+                        })
+                    })
+                    .collect(),
+            )
+        } else {
+            Source::Brownian(
+                (0..n)
+                    .map(|l| {
+                        std::array::from_fn(|c| {
+                            let (seed, path) = key(l, c);
+                            PathBrownian::new(plan.brownian, seed, path)
+                                .with_substeps(plan.substeps)
+                        })
+                    })
+                    .collect(),
+            )
+        }
+    }
+
+    fn start_segment(&mut self, index: usize, length: f64, steps: u64) {
+        if let Source::Brownian(b) = self {
+            for c in b.iter_mut().flatten() {
+                c.start_segment(index, length, steps);
+            }
+        }
+    }
+
+    /// The next step's increments (s^0.5) into dw; lanes without a path
+    /// keep 0.
+    #[inline(always)]
+    fn increments(&mut self, h: f64, sqrt_h: f64, dw: &mut T6) {
+        let mut z = [[0.0; WIDTH]; 6];
+        match self {
+            Source::None => return,
+            Source::Stream(s) => {
+                for (l, lane) in s.iter_mut().enumerate() {
+                    for (zc, c) in z.iter_mut().zip(lane.iter_mut()) {
+                        zc[l] = c.increment(sqrt_h);
+                    }
+                }
+            }
+            Source::Brownian(b) => {
+                for (l, lane) in b.iter_mut().enumerate() {
+                    for (zc, c) in z.iter_mut().zip(lane.iter_mut()) {
+                        zc[l] = c.increment(h, sqrt_h);
+                    }
+                }
+            }
+        }
+        *dw = z.map(Lanes::new);
+    }
+}
+
 /// Simulate paths [first, first + count) in groups of `WIDTH`.
 pub fn simulate(plan: &FlowPlan, first: u64, count: u64, rec: &mut Recorder<'_>) -> Result<()> {
     let mut p = first;
@@ -355,17 +431,7 @@ fn simulate_group(plan: &FlowPlan, first: u64, n: usize, rec: &mut Recorder<'_>)
         kappa: splat(s0.kappa),
         w_p: splat(s0.w_p),
     };
-    let mut noise: Vec<[PathBrownian; 6]> = match m.noise {
-        Some(_) => (0..n as u64)
-            .map(|l| {
-                std::array::from_fn(|c| {
-                    PathBrownian::new(plan.brownian, component_seed(plan.seed, c), first + l)
-                        .with_substeps(plan.substeps)
-                })
-            })
-            .collect(),
-        None => Vec::new(),
-    };
+    let mut noise = Source::new(plan, first, n);
     let knots = if plan.windows.is_empty() {
         0
     } else {
@@ -411,24 +477,12 @@ fn simulate_group(plan: &FlowPlan, first: u64, n: usize, rec: &mut Recorder<'_>)
     let hardening = m.yield_surface.hardening() != 0.0;
     let mut cached: Option<(T6, Lanes, Drift)> = None;
     let mut dw = zero6();
-    let mut z = [[0.0; WIDTH]; 6];
     for (si, seg) in plan.segments.iter().enumerate() {
         rec.check_cancel()?;
-        for lane in noise.iter_mut() {
-            for c in lane.iter_mut() {
-                c.start_segment(si, seg.h * seg.steps as f64, seg.steps);
-            }
-        }
+        noise.start_segment(si, seg.h * seg.steps as f64, seg.steps);
         for i in 0..seg.steps {
             let t = seg.t0 + i as f64 * seg.h;
-            if !noise.is_empty() {
-                for (l, lane) in noise.iter_mut().enumerate() {
-                    for (zc, c) in z.iter_mut().zip(lane.iter_mut()) {
-                        zc[l] = c.increment(seg.h, seg.sqrt_h);
-                    }
-                }
-                dw = z.map(Lanes::new);
-            }
+            noise.increments(seg.h, seg.sqrt_h, &mut dw);
             let d = match &cached {
                 Some((tau, kappa, d))
                     if (0..6).all(|c| tau[c].simd_eq(s.tau[c]).all())
