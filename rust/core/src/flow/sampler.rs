@@ -10,7 +10,7 @@ use super::adaptive;
 use super::plan::{FlowPlan, FlowVar, START};
 use super::solver::{FlowMethod, FlowModel, NO_LOAD, State};
 use super::tensor::{Sym, VOIGT, angle, equivalent_strain, mean, trace, von_mises};
-use crate::brownian::{PathBrownian, component_seed};
+use crate::brownian::{PathBrownian, PathNoise, component_seed};
 use crate::ensemble::{
     ColumnData, Control, LEAF, Layout, Recorder, Sampler, Table, Tables, run_sampler,
 };
@@ -91,7 +91,15 @@ fn simulate<S: Scheme<FlowModel>>(
 ) -> Result<()> {
     let m = &plan.model;
     let s = m.initial();
-    let mut noise: Option<[PathBrownian; 6]> = m.noise.map(|_| {
+    // Fixed steps on the stream without substeps read the stream's normals
+    // directly (the draws `PathBrownian` makes there); the tree, the
+    // substeps and the adaptive refiners need `PathBrownian`.
+    let direct = plan.adaptive.is_none() && plan.brownian.is_stream() && plan.substeps == 1;
+    let mut stream: Option<[PathNoise; 6]> = m
+        .noise
+        .filter(|_| direct)
+        .map(|_| std::array::from_fn(|c| PathNoise::new(component_seed(plan.seed, c), path)));
+    let mut noise: Option<[PathBrownian; 6]> = m.noise.filter(|_| !direct).map(|_| {
         std::array::from_fn(|c| {
             PathBrownian::new(plan.brownian, component_seed(plan.seed, c), path)
                 .with_substeps(plan.substeps)
@@ -139,7 +147,11 @@ fn simulate<S: Scheme<FlowModel>>(
         }
         for i in 0..seg.steps {
             let t = seg.t0 + i as f64 * seg.h;
-            if let Some(n) = noise.as_mut() {
+            if let Some(n) = stream.as_mut() {
+                for (x, c) in dw.iter_mut().zip(n.iter_mut()) {
+                    *x = c.increment(seg.sqrt_h);
+                }
+            } else if let Some(n) = noise.as_mut() {
                 for (x, c) in dw.iter_mut().zip(n.iter_mut()) {
                     *x = c.increment(seg.h, seg.sqrt_h);
                 }
