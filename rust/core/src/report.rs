@@ -551,6 +551,9 @@ pub fn describe_flow(info: &FlowPlanInfo) -> String {
         ),
     );
     line("variables", info.variables.join(", "));
+    for r in &info.reasons {
+        line("why", r.clone());
+    }
     for w in &info.warnings {
         s.push_str(&format!("warning: {w}\n"));
     }
