@@ -4,8 +4,9 @@
 //! and work tables of the two runs are bitwise equal. The cases cover every
 //! branch the lane step has: the three controls, both yield surfaces and
 //! potentials, the three noise structures and gates, both strengths,
-//! Perzyna m = 1 and m != 1, hardening, the stream and the tree, Richardson
-//! halves, and a group cut short (paths not a multiple of the lane width).
+//! Perzyna m = 1 and m != 1, hardening, no noise, the stream and the tree,
+//! Richardson halves, and a group cut short (paths not a multiple of the
+//! lane width).
 
 mod common;
 #[path = "flow_util/mod.rs"]
@@ -169,6 +170,13 @@ dt = 0.01
             ""
         )
     );
+    // Associated Drucker-Prager without noise: one deterministic path.
+    let quiet = strain.replace(
+        "potential = \"drucker_prager\"\ndilatancy_angle = 10.0",
+        "potential = \"associated\"",
+    );
+    let quiet = quiet[..quiet.find("[noise]").expect("noise")].to_string()
+        + &quiet[quiet.find("[solver]").expect("solver")..];
     let mut richardson = case(&ramp);
     richardson.substeps = 2;
     let mut stream_ramp = case(&ramp);
@@ -180,6 +188,7 @@ dt = 0.01
         ("ramp, Richardson halves", richardson),
         ("strain control", case(&strain)),
         ("triaxial", case(&triaxial)),
+        ("associated, no noise", case(&quiet)),
     ]
 }
 
@@ -212,6 +221,10 @@ fn every_path_in_lanes_equals_the_path_alone() {
         let Some(ColumnData::Str(vars)) = col("variable") else {
             panic!("{name}: variable column");
         };
+        assert!(
+            !name.contains("no noise") || lanes.paths == 1,
+            "{name}: one path"
+        );
         let recorded = alone
             .iter()
             .flatten()
@@ -219,6 +232,7 @@ fn every_path_in_lanes_equals_the_path_alone() {
             .filter(|x| !x.is_nan())
             .count();
         assert_eq!(ids.len(), recorded, "{name}: paths rows");
+        assert!(recorded > 0, "{name}: values");
         for i in 0..ids.len() {
             let k = lanes.times.iter().position(|&t| t == ts[i]).expect("t");
             let v = flow_util::var(&lanes, &vars[i]);
