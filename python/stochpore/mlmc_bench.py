@@ -9,8 +9,9 @@ variable at one time:
 - ``euler`` and ``heun+richardson``: single-level engine runs that meet the same RMSE:
   the paths N make the standard errors of mean and std <= eps / sqrt 2 (N = 2 var /
   eps^2, and (kurt + 2) var / (2 eps_std^2) for the std), the step t / 2^k keeps the
-  weak bias <= eps / sqrt 2. Euler's bias is measured here on coupled tree paths (t/32,
-  t/64, t/128) with its fitted order; heun + Richardson's step is the work-precision
+  weak bias <= eps / sqrt 2 (k >= bias_k0: no step coarser than the measured ones).
+  Euler's bias is measured here on coupled tree paths (t/32, t/64, t/128 by default)
+  with its fitted order; heun + Richardson's step is the work-precision
   benchmark's (16 ps at 1e-3, README) scaled with its weak order 2.
   With ``single=("euler", "heun")`` plain heun is a candidate too, its bias measured
   the same way (the right choice where heun's weak bias is already small at coarse
@@ -84,10 +85,13 @@ def _bias_model(base: Scene, solver: dict[str, Any], k0: int, var: str, t: float
 
 
 def _step_for(model: tuple[float, float, float, float], want: float, t: float) -> float:
-    """The largest t / 2^k (k >= 1) whose modelled bias b_1 (dt / dt_1)^p is <= want."""
+    """The largest t / 2^k, no coarser than dt_1, whose modelled bias b_1 (dt / dt_1)^p
+    is <= want. Steps above dt_1 were not measured: before the asymptotic range the
+    bias can cross zero (Euler under dry friction on examples/hotspot-weak-noisy.toml
+    is 2e-5 at t/16 but 3e-3 at t/8), so the power law is not extrapolated there."""
     dt1, b1, _, p = model
     dt = dt1 * (want / max(b1, 1e-300)) ** (1.0 / p)
-    return t / 2.0 ** max(1, math.ceil(math.log2(t / dt)))
+    return min(dt1, t / 2.0 ** max(1, math.ceil(math.log2(t / dt))))
 
 
 def _richardson_step(e: float, t: float, dt_at_1e3: float) -> float:
