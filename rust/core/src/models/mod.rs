@@ -16,6 +16,7 @@ pub mod pore_iso;
 pub mod pore_quasi;
 pub mod pore_thermal;
 pub mod pressure;
+pub mod shell_grid;
 pub mod var;
 
 use crate::lanes::Real;
