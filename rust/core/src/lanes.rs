@@ -7,6 +7,9 @@
 use std::ops::{Add, Div, Mul, Neg, Sub};
 use wide::f64x4;
 
+mod pack;
+pub use pack::Pack;
+
 pub type Lanes = f64x4;
 pub const WIDTH: usize = 4;
 
@@ -77,9 +80,10 @@ impl Real for f64x4 {
     fn exp(self) -> Self {
         f64x4::exp(self)
     }
+    /// `Pack`'s: `wide`'s own makes a lane's bits depend on its neighbours.
     #[inline(always)]
     fn exp_m1(self) -> Self {
-        f64x4::exp_m1(self)
+        f64x4::new(Pack(self.to_array()).exp_m1().0)
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
@@ -124,6 +128,70 @@ impl Real for f64x4 {
     }
 }
 
+/// The dispatched kernels' lanes: the same kernels as `f64x4`, lane by lane.
+impl<const N: usize> Real for Pack<N> {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        Pack::splat(x)
+    }
+    #[inline(always)]
+    fn ln(self) -> Self {
+        Pack::ln(self)
+    }
+    #[inline(always)]
+    fn ln_1p(self) -> Self {
+        Pack::ln_1p(self)
+    }
+    #[inline(always)]
+    fn exp(self) -> Self {
+        Pack::exp(self)
+    }
+    #[inline(always)]
+    fn exp_m1(self) -> Self {
+        Pack::exp_m1(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Pack::sqrt(self)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Pack::abs(self)
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        Pack::max(self, other)
+    }
+    #[inline(always)]
+    fn ln_one_plus(self) -> Self {
+        let one = Pack::splat(1.0);
+        let small = self.simd_lt(one);
+        if small.any() {
+            small.select(self.ln_1p(), (one + self).ln())
+        } else {
+            (one + self).ln()
+        }
+    }
+    #[inline(always)]
+    fn coulomb(self, cap: Self) -> Self {
+        let up = self.simd_gt(cap);
+        let down = self.simd_lt(-cap);
+        let nan = self.is_nan() | cap.is_nan();
+        nan.select(
+            self + cap,
+            up.select(self - cap, down.select(self + cap, Pack::ZERO)),
+        )
+    }
+    #[inline(always)]
+    fn select_le(self, limit: Self, a: Self, b: Self) -> Self {
+        self.simd_gt(limit).select(b, a)
+    }
+    #[inline(always)]
+    fn inv_cbrt_guess(self) -> Self {
+        Pack(self.0.map(|y| y.inv_cbrt_guess()))
+    }
+}
+
 /// One path: the lane kernels on a splatted value, so that a scalar
 /// evaluation is bitwise the same as that path inside a lane group.
 impl Real for f64 {
@@ -145,7 +213,7 @@ impl Real for f64 {
     }
     #[inline(always)]
     fn exp_m1(self) -> Self {
-        f64x4::splat(self).exp_m1().to_array()[0]
+        Pack([self]).exp_m1().0[0]
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
@@ -220,6 +288,84 @@ mod tests {
             worst = worst.max(ulps(y.inv_cbrt(), 1.0 / y.cbrt()));
         }
         assert!(worst <= 3, "inverse cbrt worst {worst} ulps");
+    }
+
+    /// Inputs over the ranges the models use, their edges and the specials.
+    fn inputs() -> Vec<f64> {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::MAX,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            -1.0,
+            1.0,
+            -37.5,
+            -745.0,
+            -744.0,
+            709.0,
+            710.0,
+            -708.5,
+            -1e-300,
+        ];
+        for i in 0..40_000 {
+            let t = i as f64 / 40_000.0;
+            xs.push(10f64.powf(-300.0 + 600.0 * t));
+            xs.push(-50.0 + 100.0 * t + 1e-3 * (i as f64).sin());
+            xs.push(-800.0 + 1600.0 * t);
+        }
+        xs
+    }
+
+    #[test]
+    fn pack_kernels_match_wide_bitwise() {
+        type Op = (&'static str, fn(f64x4) -> f64x4, fn(Pack<4>) -> Pack<4>);
+        let ops: [Op; 4] = [
+            ("ln", f64x4::ln, Pack::ln),
+            ("ln_1p", f64x4::ln_1p, Pack::ln_1p),
+            ("exp", f64x4::exp, Pack::exp),
+            ("exp_m1", f64x4::exp_m1, Pack::exp_m1),
+        ];
+        let xs = inputs();
+        for (name, w, p) in ops {
+            for c in xs.chunks_exact(4) {
+                let x: [f64; 4] = c.try_into().unwrap();
+                let (a, b) = (w(f64x4::new(x)).to_array(), p(Pack(x)).0);
+                for i in 0..4 {
+                    // wide's exp_m1 shortcut (see Pack::exp_m1).
+                    let shortcut = name == "exp_m1" && x.iter().all(|&y| y < -37.429);
+                    assert!(
+                        shortcut || a[i].to_bits() == b[i].to_bits(),
+                        "{name}({:e}): wide {:e}, pack {:e}",
+                        x[i],
+                        a[i],
+                        b[i]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn pack_width_does_not_change_bits() {
+        let xs = inputs();
+        for c in xs.chunks_exact(8) {
+            let x: [f64; 8] = c.try_into().unwrap();
+            let eight = Real::ln_one_plus(Pack(x)).0;
+            let two = x
+                .chunks_exact(2)
+                .flat_map(|h| Real::ln_one_plus(Pack::<2>(h.try_into().unwrap())).0);
+            for (e, t) in eight.iter().zip(two) {
+                assert_eq!(e.to_bits(), t.to_bits());
+            }
+            let e = Pack(x).exp_m1().0;
+            for (i, xi) in x.iter().enumerate() {
+                assert_eq!(e[i].to_bits(), Real::exp_m1(*xi).to_bits());
+            }
+        }
     }
 
     #[test]

@@ -9,7 +9,8 @@
 //!
 //! Layers, low to high; a module imports only from layers below it
 //! (`.ci/layers.py` checks this and the 700-line file limit in CI):
-//! - `error`, `lanes` (SIMD lanes), `stats` (moments, quantile sketches);
+//! - `error`, `lanes` (SIMD lanes), `simd` (run-time choice of their
+//!   instruction set), `stats` (moments, quantile sketches);
 //! - `brownian` (Brownian paths), `noise` (the random stress);
 //! - `models` (equations of each model), then `solvers` (schemes over them);
 //! - `ensemble`: the runner over any [`ensemble::Job`] (checkpoints,
@@ -31,6 +32,7 @@ pub mod noise;
 pub mod report;
 pub mod scene;
 pub mod sections;
+pub mod simd;
 pub mod solvers;
 pub mod stats;
 pub mod sweep;

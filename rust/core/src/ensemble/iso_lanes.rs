@@ -14,6 +14,7 @@ use crate::lanes::{Lanes, WIDTH};
 use crate::models::SecondOrder;
 use crate::models::pore_iso::PoreIso;
 use crate::models::var::{Collapsed, Var};
+use crate::simd::{self, Kernel};
 use crate::solvers::adaptive::{self, Counts};
 use crate::solvers::{Scheme, Stages, State, Step};
 use std::marker::PhantomData;
@@ -125,16 +126,43 @@ impl<S: Scheme<PoreIso> + Scheme<PoreIso, Lanes>> Sampler for IsoLanes<'_, S> {
     }
 
     fn simulate(&self, first: u64, count: u64, rec: &mut Recorder<'_>) -> Result<()> {
+        simd::dispatch(Leaf::<S> {
+            plan: &self.plan,
+            first,
+            count,
+            rec,
+            scheme: PhantomData,
+        })
+    }
+}
+
+/// The paths `first..first + count` of a leaf, as one dispatched kernel.
+struct Leaf<'a, 'p, 'r, S> {
+    plan: &'a PoreRun<'p>,
+    first: u64,
+    count: u64,
+    rec: &'a mut Recorder<'r>,
+    scheme: PhantomData<S>,
+}
+
+impl<S: Scheme<PoreIso> + Scheme<PoreIso, Lanes>> Kernel for Leaf<'_, '_, '_, S> {
+    type Output = Result<()>;
+
+    #[inline(always)]
+    fn run(self) -> Result<()> {
+        let (first, count) = (self.first, self.count);
         let mut p = first;
         while p < first + count {
             let lanes = (LANES as u64).min(first + count - p) as usize;
-            simulate_group::<S, _>(&self.plan, self.plan.model, p, lanes, rec)?;
+            simulate_group::<S, _>(self.plan, self.plan.model, p, lanes, self.rec)?;
             p += lanes as u64;
         }
         Ok(())
     }
 }
 
+/// Inlined into the dispatched kernel, so compiled for its instruction set.
+#[inline(always)]
 fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
     plan: &PoreRun,
     model: &M,
