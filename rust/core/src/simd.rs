@@ -1,26 +1,36 @@
 //! Run-time choice of the instruction set a SIMD kernel is compiled for.
 //!
 //! The crate builds for a baseline CPU (x86-64: SSE2; a wheel runs
-//! anywhere), and the hot kernels are compiled once more with AVX2 by the
-//! crate `multiversion`, which detects the CPU once and calls the best copy.
-//! A kernel is a [`Kernel`] whose `run` is `#[inline(always)]`: it and the
-//! lane arithmetic it inlines (crate `wide`, [`crate::lanes`]) are then
-//! compiled inside each copy, so the AVX2 copy runs 256-bit code although
-//! `wide` itself was configured for the baseline. FMA is never enabled, so
+//! anywhere). A hot kernel is a [`Kernel`]; [`dispatch`] runs it through
+//! `multiversion`, which compiles it again for AVX2 and for AVX-512F,
+//! detects the CPU once and calls the best copy, with 4 lanes (8 on
+//! AVX-512) per [`crate::lanes::Pack`]. `Kernel::run` and everything hot it
+//! calls must be `#[inline(always)]` (or small `#[inline]`) so that it is
+//! compiled inside each copy: a function left out of line runs the
+//! baseline code. `wide`'s types keep the width the build was configured
+//! with whatever the copy (two SSE2 halves per f64x4 in a baseline build),
+//! which is why the dispatched kernels use `Pack`. FMA is never enabled, so
 //! every copy rounds the same way: the level changes speed, never bits.
+//!
+//! To put another kernel on it: a struct holding the call's arguments,
+//! `impl Kernel` with `#[inline(always)] fn run<const W: usize>(self)`
+//! (the body written over `Pack<W>`), and `simd::dispatch(that)`.
 //!
 //! `STOCHPORE_SIMD=baseline` (read once) or [`force_baseline`] makes
 //! [`dispatch`] run the baseline copy, to compare the copies on one machine.
 
+use multiversion::multiversion;
+use multiversion::target::selected_target;
 use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU8, Ordering};
 
 /// A SIMD kernel: the work of one call, with its arguments in `self`.
 pub trait Kernel {
     type Output;
-    /// The kernel's body; implement it `#[inline(always)]` so that it is
-    /// compiled for the instruction set of the copy that calls it.
-    fn run(self) -> Self::Output;
+    /// The kernel's body with `W` paths per vector (the dispatcher picks W
+    /// from the instruction set). Implement it `#[inline(always)]` so that it
+    /// is compiled for the instruction set of the copy that calls it.
+    fn run<const W: usize>(self) -> Self::Output;
 }
 
 /// The instruction set the dispatched kernels run with.
@@ -28,8 +38,10 @@ pub trait Kernel {
 pub enum Level {
     /// The build's own target (x86-64: SSE2 unless RUSTFLAGS raise it).
     Baseline,
-    /// x86-64 with AVX and AVX2 (no FMA).
+    /// x86-64 with AVX and AVX2 (no FMA): 4 lanes of f64.
     Avx2,
+    /// x86-64 with AVX-512F as well: 8 lanes.
+    Avx512,
 }
 
 impl Level {
@@ -37,15 +49,17 @@ impl Level {
         match self {
             Level::Baseline => "baseline",
             Level::Avx2 => "avx2",
+            Level::Avx512 => "avx512f",
         }
     }
 }
 
+/// The override: unset (read `STOCHPORE_SIMD` on first use), auto, or the
+/// baseline copy with 4 or 8 lanes.
 const UNSET: u8 = 0;
 const AUTO: u8 = 1;
-const BASELINE: u8 = 2;
-
-/// The override: unset (read `STOCHPORE_SIMD` on first use), auto or baseline.
+const BASELINE_4: u8 = 4;
+const BASELINE_8: u8 = 8;
 static CHOICE: AtomicU8 = AtomicU8::new(UNSET);
 
 fn choice() -> u8 {
@@ -53,7 +67,7 @@ fn choice() -> u8 {
         UNSET => {
             static ENV: OnceLock<u8> = OnceLock::new();
             *ENV.get_or_init(|| match std::env::var("STOCHPORE_SIMD").as_deref() {
-                Ok("baseline") => BASELINE,
+                Ok("baseline") => BASELINE_4,
                 _ => AUTO,
             })
         }
@@ -61,30 +75,51 @@ fn choice() -> u8 {
     }
 }
 
-/// Run the baseline copy from now on (`false`: the best the CPU offers).
-/// Process-wide; results are the same either way, only the speed differs.
-pub fn force_baseline(on: bool) {
-    CHOICE.store(if on { BASELINE } else { AUTO }, Ordering::Relaxed);
+/// Run the baseline copy with `width` lanes (4 or 8) from now on, or (None)
+/// the best copy the CPU offers. Process-wide; tables are the same either
+/// way, only the speed differs.
+pub fn force_baseline(width: Option<usize>) {
+    CHOICE.store(
+        match width {
+            None => AUTO,
+            Some(8) => BASELINE_8,
+            Some(_) => BASELINE_4,
+        },
+        Ordering::Relaxed,
+    );
 }
 
 /// The level [`dispatch`] runs kernels with on this machine now.
 pub fn level() -> Level {
-    if choice() == BASELINE {
+    if choice() >= BASELINE_4 {
         Level::Baseline
-    } else if avx2() {
+    } else if detected("avx512f") {
+        Level::Avx512
+    } else if detected("avx2") {
         Level::Avx2
     } else {
         Level::Baseline
     }
 }
 
+/// Paths per vector at [`level`].
+pub fn width() -> usize {
+    match (choice(), level()) {
+        (BASELINE_8, _) | (_, Level::Avx512) => 8,
+        _ => 4,
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
-fn avx2() -> bool {
-    std::is_x86_feature_detected!("avx2")
+fn detected(feature: &str) -> bool {
+    match feature {
+        "avx512f" => std::is_x86_feature_detected!("avx512f") && detected("avx2"),
+        _ => std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("avx"),
+    }
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-fn avx2() -> bool {
+fn detected(_: &str) -> bool {
     false
 }
 
@@ -92,14 +127,15 @@ fn avx2() -> bool {
 /// baseline when forced).
 #[inline]
 pub fn dispatch<K: Kernel>(k: K) -> K::Output {
-    if choice() == BASELINE {
-        k.run()
-    } else {
-        best(k)
+    match choice() {
+        BASELINE_4 => k.run::<4>(),
+        BASELINE_8 => k.run::<8>(),
+        _ => best(k),
     }
 }
 
-#[multiversion::multiversion(targets("x86_64+avx+avx2"))]
+#[multiversion(targets("x86_64+avx512f+avx2+avx", "x86_64+avx2+avx"))]
 fn best<K: Kernel>(k: K) -> K::Output {
-    k.run()
+    const WIDE: bool = selected_target!().supports_feature_str("avx512f");
+    if WIDE { k.run::<8>() } else { k.run::<4>() }
 }

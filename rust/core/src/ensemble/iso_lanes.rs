@@ -1,5 +1,6 @@
 //! The isothermal pore's hot loop: a leaf of paths simulated in groups of
-//! `LANES` paths in lock step, `WIDTH` at a time in SIMD lanes. Collapsed
+//! `LANES` paths in lock step, `W` at a time in SIMD lanes (a `Pack<W>`;
+//! `crate::simd` picks the instruction set and W, 4 or 8). Collapsed
 //! paths leave the lanes: after a step where one collapses, the open paths
 //! are packed into the first slots (in path order), so a vector of closed
 //! paths is never stepped. Every lane's arithmetic is its own, so a path's
@@ -10,28 +11,26 @@ use super::pore_run::PoreRun;
 use super::sampler::{Layout, Recorder, Sampler};
 use crate::brownian::PathBrownian;
 use crate::error::{Error, Result};
-use crate::lanes::{Lanes, WIDTH};
+use crate::lanes::Pack;
 use crate::models::SecondOrder;
 use crate::models::pore_iso::PoreIso;
 use crate::models::var::{Collapsed, Var};
 use crate::simd::{self, Kernel};
 use crate::solvers::adaptive::{self, Counts};
-use crate::solvers::{Scheme, Stages, State, Step};
+use crate::solvers::{Euler, Heun, Implicit, Platen15, Scheme, Stages, State, Step};
 use std::marker::PhantomData;
 
 const LANES: usize = 16;
 
-const VECTORS: usize = LANES / WIDTH;
-
-/// Up to `LANES` consecutive paths stepped together, `WIDTH` per SIMD vector.
+/// Up to `LANES` consecutive paths stepped together, `W` per SIMD vector.
 /// Per-path arrays are indexed by the path's place in the group; the state
-/// vectors by slot: slot s holds path `path[s]` for s < `open`, and slots
-/// past `open` hold a copy of an open path's state, masked off.
+/// by slot: slot s holds path `path[s]` for s < `open`, and slots past
+/// `open` hold a copy of an open path's state, masked off.
 struct Group {
     first: u64,
     lanes: usize,
-    a: [Lanes; VECTORS],
-    v: [Lanes; VECTORS],
+    a: [f64; LANES],
+    v: [f64; LANES],
     path: [usize; LANES],
     open: usize,
     alive: [bool; LANES],
@@ -49,11 +48,13 @@ impl Group {
         self.base_steps.min(self.stopped_at[l]) + self.counts[l].accepted
     }
 
-    /// All-ones in the lanes of vector q that hold an open path.
-    fn mask(&self, q: usize) -> Lanes {
+    /// All-ones in the lanes of the vector from slot `first` that hold an
+    /// open path.
+    #[inline(always)]
+    fn mask<const W: usize>(&self, first: usize) -> Pack<W> {
         let on = f64::from_bits(u64::MAX);
-        Lanes::new(std::array::from_fn(|i| {
-            if q * WIDTH + i < self.open { on } else { 0.0 }
+        Pack(std::array::from_fn(|i| {
+            if first + i < self.open { on } else { 0.0 }
         }))
     }
 
@@ -61,8 +62,7 @@ impl Group {
     /// slots after them copy the first open state (finite, so the masked
     /// lanes cost what a live one does).
     fn compact(&mut self) {
-        let a: Vec<f64> = self.a.iter().flat_map(|x| x.to_array()).collect();
-        let v: Vec<f64> = self.v.iter().flat_map(|x| x.to_array()).collect();
+        let (a, v) = (self.a, self.v);
         let (mut na, mut nv) = ([0.0; LANES], [0.0; LANES]);
         let mut n = 0;
         for s in 0..self.open {
@@ -76,11 +76,7 @@ impl Group {
             (na[s], nv[s]) = (na[0], nv[0]);
         }
         self.open = n;
-        for q in 0..VECTORS {
-            let lanes = q * WIDTH..(q + 1) * WIDTH;
-            self.a[q] = Lanes::new(na[lanes.clone()].try_into().expect("WIDTH lanes"));
-            self.v[q] = Lanes::new(nv[lanes].try_into().expect("WIDTH lanes"));
-        }
+        (self.a, self.v) = (na, nv);
     }
 }
 
@@ -91,7 +87,7 @@ pub struct IsoLanes<'p, S> {
     scheme: PhantomData<S>,
 }
 
-impl<'p, S: Scheme<PoreIso> + Scheme<PoreIso, Lanes>> IsoLanes<'p, S> {
+impl<'p, S: Widths> IsoLanes<'p, S> {
     pub fn new(plan: PoreRun<'p>, layout: Layout) -> Self {
         IsoLanes {
             plan,
@@ -104,7 +100,7 @@ impl<'p, S: Scheme<PoreIso> + Scheme<PoreIso, Lanes>> IsoLanes<'p, S> {
 /// Event index of collapse in the layout.
 pub const COLLAPSE: usize = 0;
 
-impl<S: Scheme<PoreIso> + Scheme<PoreIso, Lanes>> Sampler for IsoLanes<'_, S> {
+impl<S: Widths> Sampler for IsoLanes<'_, S> {
     fn layout(&self) -> &Layout {
         &self.layout
     }
@@ -145,32 +141,60 @@ struct Leaf<'a, 'p, 'r, S> {
     scheme: PhantomData<S>,
 }
 
-impl<S: Scheme<PoreIso> + Scheme<PoreIso, Lanes>> Kernel for Leaf<'_, '_, '_, S> {
+impl<S: Widths> Kernel for Leaf<'_, '_, '_, S> {
     type Output = Result<()>;
 
     #[inline(always)]
-    fn run(self) -> Result<()> {
+    fn run<const W: usize>(self) -> Result<()> {
         let (first, count) = (self.first, self.count);
         let mut p = first;
         while p < first + count {
             let lanes = (LANES as u64).min(first + count - p) as usize;
-            simulate_group::<S, _>(self.plan, self.plan.model, p, lanes, self.rec)?;
+            simulate_group::<S, W>(self.plan, p, lanes, self.rec)?;
             p += lanes as u64;
         }
         Ok(())
     }
 }
 
+/// A scheme stepping `Pack<W>` lanes for every W (each scheme is written
+/// over any `Real`; a bound cannot say "for every W", this trait does).
+pub trait Widths: Scheme<PoreIso> {
+    fn step_lanes<const W: usize>(
+        model: &PoreIso,
+        s: &State<Pack<W>>,
+        ws: &mut Stages<PoreIso, Pack<W>>,
+        k: Step<Pack<W>, Pack<W>>,
+    );
+}
+
+macro_rules! widths {
+    ($($s:ty),*) => {$(
+        impl Widths for $s {
+            #[inline(always)]
+            fn step_lanes<const W: usize>(
+                model: &PoreIso,
+                s: &State<Pack<W>>,
+                ws: &mut Stages<PoreIso, Pack<W>>,
+                k: Step<Pack<W>, Pack<W>>,
+            ) {
+                <$s as Scheme<PoreIso, Pack<W>>>::step_into(model, s, ws, k)
+            }
+        }
+    )*};
+}
+widths!(Euler, Heun, Implicit, Platen15);
+
 /// Inlined into the dispatched kernel, so compiled for its instruction set.
 #[inline(always)]
-fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
+fn simulate_group<S: Widths, const W: usize>(
     plan: &PoreRun,
-    model: &M,
     first: u64,
     lanes: usize,
     rec: &mut Recorder<'_>,
 ) -> Result<()> {
-    let a0 = plan.model.a0;
+    let model = plan.model;
+    let a0 = model.a0;
     let a_min = model.collapse_radius();
     let stochastic = !plan.model.noise.is_none();
     let source = plan.brownian;
@@ -180,12 +204,12 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
         })
         .collect();
     // The step's buffers, reused: every step overwrites what it reads.
-    let mut ws = Stages::<M, Lanes>::new(model);
+    let mut ws = Stages::<PoreIso, Pack<W>>::new(model);
     let mut g = Group {
         first,
         lanes,
-        a: [Lanes::splat(a0); VECTORS],
-        v: [Lanes::splat(0.0); VECTORS],
+        a: [a0; LANES],
+        v: [0.0; LANES],
         path: std::array::from_fn(|s| s),
         open: lanes,
         alive: std::array::from_fn(|l| l < lanes),
@@ -194,8 +218,8 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
         stopped_at: [u64::MAX; LANES],
     };
     let tol = plan.adaptive.filter(|t| t.max_level > 0);
-    let amin = Lanes::splat(a_min);
-    let thin = Lanes::splat(model.thin_cube());
+    let amin = Pack::<W>::splat(a_min);
+    let thin = Pack::<W>::splat(model.thin_cube());
     if plan.grid.record_initial {
         record(plan, model, &g, 0, rec)?;
     }
@@ -216,12 +240,13 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
             }
             let t = seg.t0 + j as f64 * seg.h;
             let mut closed = false;
-            for q in 0..g.open.div_ceil(WIDTH) {
-                let open_q = g.mask(q);
-                let (mut z, mut area) = ([0.0; WIDTH], [0.0; WIDTH]);
+            for q in 0..g.open.div_ceil(W) {
+                let s0 = q * W;
+                let open_q = g.mask::<W>(s0);
+                let (mut z, mut area) = ([0.0; W], [0.0; W]);
                 if stochastic {
                     for (i, zi) in z.iter_mut().enumerate() {
-                        let slot = q * WIDTH + i;
+                        let slot = s0 + i;
                         if slot < g.open {
                             let l = g.path[slot];
                             if S::NEEDS_AREA {
@@ -233,18 +258,18 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
                     }
                 }
                 let state = State {
-                    a: g.a[q],
-                    v: g.v[q],
+                    a: Pack::load(&g.a, s0),
+                    v: Pack::load(&g.v, s0),
                 };
                 // Without the space-time integral (schemes that ignore it),
                 // dz at its conditional mean h dw / 2.
-                let dw = Lanes::new(z);
+                let dw = Pack(z);
                 let dz = if S::NEEDS_AREA || tol.is_some() {
-                    Lanes::new(area)
+                    Pack(area)
                 } else {
-                    dw * Lanes::splat(0.5 * seg.h)
+                    dw * Pack::splat(0.5 * seg.h)
                 };
-                <S as Scheme<M, Lanes>>::step_into(
+                S::step_lanes(
                     model,
                     &state,
                     &mut ws,
@@ -260,9 +285,9 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
                 let too_coarse = match &tol {
                     Some(tol) => {
                         let lo = if S::EMBEDDED { ws.lo } else { new };
-                        tol.weighted(state, new, lo).simd_gt(Lanes::splat(1.0))
+                        tol.weighted(state, new, lo).simd_gt(Pack::splat(1.0))
                     }
-                    None => Lanes::splat(0.0),
+                    None => Pack::ZERO,
                 };
                 let exceptional = new.a.simd_le(amin)
                     | !new.a.is_finite()
@@ -270,20 +295,20 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
                     | (new.a * new.a * new.a).simd_ge(thin)
                     | too_coarse;
                 if (exceptional & open_q).none() {
-                    g.a[q] = open_q.select(new.a, g.a[q]);
-                    g.v[q] = open_q.select(new.v, g.v[q]);
+                    open_q.select(new.a, state.a).store(&mut g.a, s0);
+                    open_q.select(new.v, state.v).store(&mut g.v, s0);
                     continue;
                 }
                 // A collapse, a blow-up or (adaptive) a step too coarse in this
                 // vector: settle it lane by lane.
                 let (mut na, mut nv) = (new.a.to_array(), new.v.to_array());
                 let coarse = too_coarse.to_array();
-                let (mut a, mut v) = (g.a[q].to_array(), g.v[q].to_array());
-                for i in 0..WIDTH {
-                    if q * WIDTH + i >= g.open {
+                let (mut a, mut v) = (state.a.to_array(), state.v.to_array());
+                for i in 0..W {
+                    if s0 + i >= g.open {
                         continue;
                     }
-                    let l = g.path[q * WIDTH + i];
+                    let l = g.path[s0 + i];
                     if let Some(tol) = &tol {
                         let outside = !(na[i] > a_min && nv[i].is_finite());
                         if outside || coarse[i].to_bits() != 0 {
@@ -291,7 +316,7 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
                             let c = &mut g.counts[l];
                             c.rejected += 1;
                             let before = c.accepted;
-                            let out = adaptive::advance::<S, M>(
+                            let out = adaptive::advance::<S, PoreIso>(
                                 model,
                                 State { a: a[i], v: v[i] },
                                 t,
@@ -338,7 +363,8 @@ fn simulate_group<S: Scheme<M> + Scheme<M, Lanes>, M: SecondOrder>(
                         });
                     }
                 }
-                (g.a[q], g.v[q]) = (Lanes::new(a), Lanes::new(v));
+                Pack(a).store(&mut g.a, s0);
+                Pack(v).store(&mut g.v, s0);
             }
             if closed {
                 g.compact();
@@ -362,10 +388,7 @@ fn record<M: SecondOrder>(
     rec: &mut Recorder<'_>,
 ) -> Result<()> {
     let p = plan.grid.pressure[k];
-    let (sa, sv) = (
-        g.a.map(|x| x.to_array()).concat(),
-        g.v.map(|x| x.to_array()).concat(),
-    );
+    let (sa, sv) = (g.a, g.v);
     let mut slot = [usize::MAX; LANES];
     for s in 0..g.open {
         slot[g.path[s]] = s;

@@ -209,7 +209,7 @@ impl<const N: usize> Pack<N> {
         self.bits(|u| (u & 0x000F_FFFF_FFFF_FFFF) | 0x3FE0_0000_0000_0000)
     }
 
-    #[inline(always)]
+    #[inline]
     pub fn ln(self) -> Self {
         let c = Pack::splat;
         let half = c(0.5);
@@ -266,7 +266,7 @@ impl<const N: usize> Pack<N> {
         (!self.is_finite() & self.is_sign_negative()).select(nan, res)
     }
 
-    #[inline(always)]
+    #[inline]
     pub fn ln_1p(self) -> Self {
         let one = Pack::splat(1.0);
         let u = self + one;
@@ -276,7 +276,7 @@ impl<const N: usize> Pack<N> {
     }
 
     /// e^x - 1 before the special cases, and whether r = 0 (then z is it).
-    #[inline(always)]
+    #[inline]
     fn exp_core(self) -> (Self, Self, Self) {
         let c = Pack::splat;
         let p = [
@@ -317,7 +317,7 @@ impl<const N: usize> Pack<N> {
         (z, e, r)
     }
 
-    #[inline(always)]
+    #[inline]
     pub fn exp(self) -> Self {
         let c = Pack::splat;
         let finite = self.is_finite();
@@ -340,7 +340,7 @@ impl<const N: usize> Pack<N> {
     /// `wide`'s exp_m1 without its shortcut (-1 for a vector whose lanes are
     /// all below -37.429, where a lane's own result can be 1 ulp above -1):
     /// a lane's bits must not depend on its neighbours.
-    #[inline(always)]
+    #[inline]
     pub fn exp_m1(self) -> Self {
         let c = Pack::splat;
         let minus_one = c(-1.0);
