@@ -12,6 +12,12 @@ after the other. Each is timed ``--repeat`` times and the best time is reported.
 counted in path-steps (paths x steps); ``speed-up`` is the numpy time per path-step over
 the implementation's. stochpore also computes skewness, kurtosis, min/max and quantile
 sketches of the scene's variables, which the baselines do not: this favours them slightly.
+
+The same run then times the engine on a flow scene (``--flow-scene``, default j2-creep:
+ns per path-step) and a thermal scene (``--thermal-scene``, default hmx-hotspot, fixed
+steps of the scene's dt so the step count is known: ns per path-step and per point-step,
+a point being one of the temperature grid's nodes, ``shells`` in the plan), at each
+``--threads`` count. These rows have no baseline; they track the engine's own speed.
 """
 
 from __future__ import annotations
@@ -135,13 +141,70 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--repeat", type=int, default=3, help="timings per case; the best is kept")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--json", metavar="FILE", default=None, help="write the figures as JSON")
+    p.add_argument("--flow-scene", default="j2-creep", help="flow scene of the model rows")
+    p.add_argument("--flow-paths", type=int, default=2000, help="paths of the flow rows")
+    p.add_argument("--thermal-scene", default="hmx-hotspot",
+                   help="thermal scene of the model rows")
+    p.add_argument("--thermal-paths", type=int, default=64, help="paths of the thermal rows")
+    p.add_argument("--thermal-steps", type=int, default=1000,
+                   help="fixed steps of the thermal rows (t_end = steps * dt)")
+    p.add_argument("--no-models", action="store_true",
+                   help="leave out the flow and thermal rows")
     return p
+
+
+def _scene(name: str) -> Any:
+    return stochpore.Scene.load(name) if os.path.exists(name) else stochpore.Scene.builtin(name)
+
+
+def _model_rows(args: Any) -> list[dict[str, Any]]:
+    """The engine alone on the flow and the thermal scene, per thread count."""
+    thermal = _scene(args.thermal_scene)
+    dt = thermal.to_dict()["solver"]["dt"]
+    thermal = thermal.replace(solver={"adaptive": False},
+                              output={"t_end": args.thermal_steps * dt})
+    cases = [(args.flow_scene, _scene(args.flow_scene), args.flow_paths),
+             (args.thermal_scene, thermal, args.thermal_paths)]
+    rows = []
+    for name, scene, paths in cases:
+        stochpore.run(scene, paths=8, seed=args.seed, threads=1, progress=False)
+        for k in args.threads:
+            sec, res = _best(
+                lambda k=k, scene=scene, paths=paths: stochpore.run(
+                    scene, paths=paths, seed=args.seed, threads=k, progress=False
+                ),
+                args.repeat,
+            )
+            plan = res.plan
+            path_steps = int(plan["paths"]) * int(plan["steps"])
+            row = {"scene": name, "threads": k, "paths": int(plan["paths"]),
+                   "steps": int(plan["steps"]), "seconds": sec,
+                   "ns_per_path_step": sec / path_steps * 1e9}
+            if "shells" in plan:
+                row["points"] = int(plan["shells"])
+                row["ns_per_point_step"] = row["ns_per_path_step"] / row["points"]
+            rows.append(row)
+    return rows
+
+
+def _print_model_rows(rows: list[dict[str, Any]]) -> None:
+    print()
+    print(f"{'scene':<15}{'threads':>8}{'paths':>8}{'steps':>8}{'points':>8}{'seconds':>10}"
+          f"{'ns/path-step':>14}{'ns/point-step':>15}")
+    for r in rows:
+        points = f"{r['points']:>8}" if "points" in r else f"{'':>8}"
+        per_point = (f"{r['ns_per_point_step']:>15.2f}" if "ns_per_point_step" in r
+                     else f"{'':>15}")
+        print(f"{r['scene']:<15}{r['threads']:>8}{r['paths']:>8}{r['steps']:>8}{points}"
+              f"{r['seconds']:>10.3f}{r['ns_per_path_step']:>14.1f}{per_point}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    bad = [(f"--{name}", v) for name, v in (("paths", args.paths), ("repeat", args.repeat))
-           if v < 1] + [("--threads", k) for k in args.threads if k < 1]
+    counts = (("paths", args.paths), ("repeat", args.repeat), ("flow-paths", args.flow_paths),
+              ("thermal-paths", args.thermal_paths), ("thermal-steps", args.thermal_steps))
+    bad = [(f"--{name}", v) for name, v in counts if v < 1] + [
+        ("--threads", k) for k in args.threads if k < 1]
     if args.numpy_paths is not None and args.numpy_paths < 1:
         bad.append(("--numpy-paths", args.numpy_paths))
     if bad:
@@ -233,10 +296,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     elif not numba_rows:
         print("numba: not installed, no numba rows (pip install stochpore[bench])")
 
+    model_rows = [] if args.no_models else _model_rows(args)
+    if model_rows:
+        _print_model_rows(model_rows)
+
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump({"machine": info, "scene": args.scene, "scene_dict": scene_dict,
-                       "repeat": args.repeat, "rows": rows,
+                       "repeat": args.repeat, "rows": rows, "model_rows": model_rows,
                        "ratio_vs_numpy": {"threads": pick["threads"], "speedup": ratio},
                        "ratio_vs_numba": vs_numba},
                       f, indent=2)
