@@ -7,6 +7,11 @@
 //! `wide` gives: the scalar path (`Real for f64`) and every width agree.
 //!
 //! A mask is a `Pack` whose lanes are all ones (true) or zero, as in `wide`.
+//!
+//! `ln` and `exp_m1` (every force and noise evaluation) are
+//! `#[inline(always)]` so that they are compiled inside each dispatched copy;
+//! `exp` and `ln_1p` (rare in the kernels) are plain `#[inline]` to bound the
+//! code size of the copies (a debug build compiles them all).
 
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
@@ -209,7 +214,7 @@ impl<const N: usize> Pack<N> {
         self.bits(|u| (u & 0x000F_FFFF_FFFF_FFFF) | 0x3FE0_0000_0000_0000)
     }
 
-    #[inline]
+    #[inline(always)]
     pub fn ln(self) -> Self {
         let c = Pack::splat;
         let half = c(0.5);
@@ -276,7 +281,7 @@ impl<const N: usize> Pack<N> {
     }
 
     /// e^x - 1 before the special cases, and whether r = 0 (then z is it).
-    #[inline]
+    #[inline(always)]
     fn exp_core(self) -> (Self, Self, Self) {
         let c = Pack::splat;
         let p = [
@@ -340,7 +345,7 @@ impl<const N: usize> Pack<N> {
     /// `wide`'s exp_m1 without its shortcut (-1 for a vector whose lanes are
     /// all below -37.429, where a lane's own result can be 1 ulp above -1):
     /// a lane's bits must not depend on its neighbours.
-    #[inline]
+    #[inline(always)]
     pub fn exp_m1(self) -> Self {
         let c = Pack::splat;
         let minus_one = c(-1.0);
