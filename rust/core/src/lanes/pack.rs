@@ -103,10 +103,10 @@ impl<const N: usize> Pack<N> {
     /// Lane-wise `if self { t } else { f }` for a mask `self`.
     #[inline(always)]
     pub fn select(self, t: Self, f: Self) -> Self {
-        let mut out = [0.0; N];
-        for i in 0..N {
-            let m = self.0[i].to_bits();
-            out[i] = f64::from_bits((m & t.0[i].to_bits()) | (!m & f.0[i].to_bits()));
+        let mut out = f.0;
+        for ((o, m), t) in out.iter_mut().zip(self.0).zip(t.0) {
+            let m = m.to_bits();
+            *o = f64::from_bits((m & t.to_bits()) | (!m & o.to_bits()));
         }
         Pack(out)
     }
@@ -214,6 +214,8 @@ impl<const N: usize> Pack<N> {
         self.bits(|u| (u & 0x000F_FFFF_FFFF_FFFF) | 0x3FE0_0000_0000_0000)
     }
 
+    // wide's constants as it writes them, so the port can be checked by eye.
+    #[allow(clippy::excessive_precision)]
     #[inline(always)]
     pub fn ln(self) -> Self {
         let c = Pack::splat;
@@ -237,7 +239,7 @@ impl<const N: usize> Pack<N> {
         let (q3, q4) = (c(4.52279145837532221105E1), c(1.12873587189167450590E1));
         let ln2_hi = c(f64::from_bits(0x3FE6_2E42_FEE0_0000));
         let ln2_lo = c(f64::from_bits(0x3DEA_39EF_3579_3C76));
-        let sqrt2 = c(1.414213562373095048801);
+        let sqrt2 = c(std::f64::consts::SQRT_2);
 
         let x1 = self;
         let x = x1.fraction_2();
@@ -281,6 +283,7 @@ impl<const N: usize> Pack<N> {
     }
 
     /// e^x - 1 before the special cases, and whether r = 0 (then z is it).
+    #[allow(clippy::excessive_precision)]
     #[inline(always)]
     fn exp_core(self) -> (Self, Self, Self) {
         let c = Pack::splat;
