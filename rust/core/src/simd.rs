@@ -134,6 +134,8 @@ pub fn dispatch<K: Kernel>(k: K) -> K::Output {
     }
 }
 
+// rustc's avx512f implies fma, but LLVM fuses only explicit mul_add (the
+// kernels have none): the copies' disassembly has no vfmadd.
 #[multiversion(targets("x86_64+avx512f+avx2+avx", "x86_64+avx2+avx"))]
 fn best<K: Kernel>(k: K) -> K::Output {
     const WIDE: bool = selected_target!().supports_feature_str("avx512f");
