@@ -187,6 +187,7 @@ def test_heun_scene_is_refused():
 def test_bench_main_prints_a_row_per_implementation(capsys, tmp_path):
     out_json = tmp_path / "bench.json"
     rc = bench.main(["--paths", "256", "--t-end", "1e-10", "--repeat", "1",
+                     "--flow-paths", "64", "--thermal-paths", "8", "--thermal-steps", "20",
                      "--json", str(out_json)])
     assert rc == 0
     out = capsys.readouterr().out
@@ -206,11 +207,26 @@ def test_bench_main_prints_a_row_per_implementation(capsys, tmp_path):
     assert [r["implementation"] for r in fig["rows"]] == [r[0] for r in rows]
     assert all(r["path_steps"] == 256 * steps for r in fig["rows"])
     assert fig["ratio_vs_numpy"]["threads"] == 2
+    # The flow and thermal rows: each scene at each thread count, the thermal one at
+    # fixed steps (at least the 20 asked for, on the output grid) and per grid point.
+    models = fig["model_rows"]
+    assert [(r["scene"], r["threads"]) for r in models] == [
+        ("j2-creep", 1), ("j2-creep", 2), ("hmx-hotspot", 1), ("hmx-hotspot", 2)]
+    for r in models:
+        assert r["ns_per_path_step"] > 0
+        assert math.isclose(r["seconds"] / (r["paths"] * r["steps"]) * 1e9,
+                            r["ns_per_path_step"])
+    thermal = [r for r in models if r["scene"] == "hmx-hotspot"]
+    assert all(r["paths"] == 8 and r["steps"] >= 20 and r["points"] > 1 for r in thermal)
+    assert all(math.isclose(r["ns_per_point_step"] * r["points"], r["ns_per_path_step"])
+               for r in thermal)
+    assert all(r["paths"] == 64 and "points" not in r for r in models
+               if r["scene"] == "j2-creep")
 
 
 def test_bench_numpy_paths_and_steps_options(capsys):
     rc = bench.main(["--paths", "128", "--numpy-paths", "64", "--steps", "50",
-                     "--threads", "1", "--repeat", "1"])
+                     "--threads", "1", "--repeat", "1", "--no-models"])
     assert rc == 0
     rows = [line.split() for line in capsys.readouterr().out.splitlines()
             if line.startswith(("stochpore ", "numpy "))]
