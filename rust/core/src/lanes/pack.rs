@@ -325,7 +325,8 @@ impl<const N: usize> Pack<N> {
         (z, e, r)
     }
 
-    #[inline]
+    // Always inlined: out of line it would run the baseline copy's code.
+    #[inline(always)]
     pub fn exp(self) -> Self {
         let c = Pack::splat;
         let finite = self.is_finite();

@@ -32,9 +32,10 @@ use super::SecondOrder;
 use super::pore_iso::PoreIso;
 pub use super::shell_grid::{Cells, Discretization, PANEL};
 use super::shell_grid::{GL4, cubic};
-use crate::lanes::{Lanes, Real, WIDTH};
+use crate::lanes::{Lanes, Pack, Real, WIDTH};
 use crate::noise::Spatial;
 use crate::noise::structure;
+use crate::simd::Kernel;
 
 /// Temperature-dependent constants: Y(T) = Y1 (1 - T/Tm) clipped at 0,
 /// eta(T) = eta_m exp[B (1/T - 1/Tm)].
@@ -72,6 +73,18 @@ impl ThermalMaterial {
             0.0
         } else {
             self.eta_m * Real::exp(self.b * (1.0 / t - 1.0 / self.tm))
+        }
+    }
+
+    /// Viscosity at temperatures of any lane type (Pa s), the same bits as
+    /// `viscosity` lane by lane; inlined into each dispatched kernel copy.
+    #[inline(always)]
+    pub fn viscosity_of<R: Real>(&self, t: R) -> R {
+        if self.eta_m == 0.0 {
+            R::splat(0.0)
+        } else {
+            R::splat(self.eta_m)
+                * Real::exp(R::splat(self.b) * (R::splat(1.0) / t - R::splat(1.0 / self.tm)))
         }
     }
 
@@ -257,49 +270,12 @@ impl PoreThermal {
     /// int 2 T eta dr (K Pa s m)), heating rates into `heating`.
     fn node_sums(&self, a: f64, v: f64, temps: &[f64], heating: &mut Vec<f64>) -> (f64, f64, f64) {
         let Stage { a3, rc, a2v, draft } = self.stage(a, v);
-        let (mut fric, mut visc, mut fd) = (0.0, 0.0, 0.0);
-        heating.clear();
-        heating.reserve(temps.len());
-        let n = temps.len();
-        let (cs, ws) = (&self.cells.centres, &self.cells.dm);
-        // Every per-node product runs four nodes at a time, in the scalar
-        // code's operation order (no FMA), so each term keeps its bits; the
-        // sums then add the terms one by one, in node order, as before.
-        let (y1, tm) = (Lanes::splat(self.mat.y1), Lanes::splat(self.mat.tm));
-        let (a3l, a2vl, rcl) = (Lanes::splat(a3), Lanes::splat(a2v), Lanes::splat(rc));
-        let (one, two, twelve) = (Lanes::splat(1.0), Lanes::splat(2.0), Lanes::splat(12.0));
-        for c in (0..n).step_by(WIDTH) {
-            let k = WIDTH.min(n - c);
-            let (mut tt, mut mm, mut ww) = ([self.mat.tm; WIDTH], [0.0; WIDTH], [0.0; WIDTH]);
-            tt[..k].copy_from_slice(&temps[c..c + k]);
-            mm[..k].copy_from_slice(&cs[c..c + k]);
-            ww[..k].copy_from_slice(&ws[c..c + k]);
-            let (t, w) = (Lanes::new(tt), Lanes::new(ww));
-            let eta = self.mat.viscosity_lanes(t);
-            let q = one / (a3l + Lanes::new(mm));
-            let y = (y1 * (one - t / tm)).max(Lanes::splat(0.0));
-            let f = (y * w * q).to_array();
-            let u = (eta * w * q * q).to_array();
-            let h = ((two * y * a2vl * q + twelve * eta * a2vl * a2vl * q * q) * rcl).to_array();
-            for j in 0..k {
-                fric += f[j];
-                visc += u[j];
-            }
-            if k == WIDTH {
-                // A whole vector: fixed-size stores, not a memcpy call.
-                heating.extend_from_slice(&h);
-            } else {
-                heating.extend_from_slice(&h[..k]);
-            }
-            if draft {
-                let eta = eta.to_array();
-                for j in 0..k {
-                    // dr = dm / (3 r^2)
-                    let r = cbrt(a3 + mm[j]);
-                    fd += 2.0 * tt[j] * eta[j] * ww[j] / (3.0 * r * r);
-                }
-            }
-        }
+        let (mut fric, visc, fd) = crate::simd::dispatch(NodeTerms {
+            th: self,
+            stage: Stage { a3, rc, a2v, draft },
+            temps,
+            heating,
+        });
         // Y(T) has a kink at Tm: a panel across the melt front is split there
         // (on the panel's cubic T) so the quadrature keeps its order.
         for (p, tp) in temps[1..].chunks_exact(PANEL).enumerate() {
@@ -456,6 +432,75 @@ struct Stage {
     rc: f64,
     a2v: f64,
     draft: bool,
+}
+
+/// The nodal field's per-node terms and their sums (sum Y_j w_j, sum eta_j
+/// u_j, the draft's int 2 T eta dr), the heating rates into `heating`: W
+/// nodes per vector in the widest instruction set the CPU has
+/// (`simd::dispatch`). Each product keeps the scalar code's operation order
+/// (no FMA), so each term has the same bits at every width and level, and
+/// the sums add the terms one by one in node order.
+struct NodeTerms<'a> {
+    th: &'a PoreThermal,
+    stage: Stage,
+    temps: &'a [f64],
+    heating: &'a mut Vec<f64>,
+}
+
+impl Kernel for NodeTerms<'_> {
+    type Output = (f64, f64, f64);
+
+    #[inline(always)]
+    fn run<const W: usize>(self) -> (f64, f64, f64) {
+        let NodeTerms {
+            th,
+            stage,
+            temps,
+            heating,
+        } = self;
+        let Stage { a3, rc, a2v, draft } = stage;
+        let (mat, cs, ws) = (&th.mat, &th.cells.centres, &th.cells.dm);
+        let (mut fric, mut visc, mut fd) = (0.0, 0.0, 0.0);
+        heating.clear();
+        heating.reserve(temps.len());
+        let n = temps.len();
+        let c = Pack::<W>::splat;
+        let (y1, tm, a3l, a2vl, rcl) = (c(mat.y1), c(mat.tm), c(a3), c(a2v), c(rc));
+        let (one, two, twelve) = (c(1.0), c(2.0), c(12.0));
+        for first in (0..n).step_by(W) {
+            let k = W.min(n - first);
+            let (mut tt, mut mm, mut ww) = ([mat.tm; W], [0.0; W], [0.0; W]);
+            tt[..k].copy_from_slice(&temps[first..first + k]);
+            mm[..k].copy_from_slice(&cs[first..first + k]);
+            ww[..k].copy_from_slice(&ws[first..first + k]);
+            let (t, w) = (Pack(tt), Pack(ww));
+            let eta = mat.viscosity_of(t);
+            let q = one / (a3l + Pack(mm));
+            let y = (y1 * (one - t / tm)).max(c(0.0));
+            let f = (y * w * q).to_array();
+            let u = (eta * w * q * q).to_array();
+            let h = ((two * y * a2vl * q + twelve * eta * a2vl * a2vl * q * q) * rcl).to_array();
+            for j in 0..k {
+                fric += f[j];
+                visc += u[j];
+            }
+            if k == W {
+                // A whole vector: fixed-size stores, not a memcpy call.
+                heating.extend_from_slice(&h);
+            } else {
+                heating.extend_from_slice(&h[..k]);
+            }
+            if draft {
+                let eta = eta.to_array();
+                for j in 0..k {
+                    // dr = dm / (3 r^2)
+                    let r = cbrt(a3 + mm[j]);
+                    fd += 2.0 * tt[j] * eta[j] * ww[j] / (3.0 * r * r);
+                }
+            }
+        }
+        (fric, visc, fd)
+    }
 }
 
 /// x^(1/3) with the crate's kernel (the same bits on every machine).
