@@ -74,14 +74,12 @@ def _leaf_multiple(name: str, value: int) -> int:
     return -(-value // LEAF) * LEAF
 
 
-class Job:
-    """A distributed run in flight: its futures, in path order, and the merge.
+class _Distributed:
+    """What every distributed run holds: the scene, the client and the settings
+    that each native call on a worker is given."""
 
-    Build one with :func:`submit`; :meth:`result` waits and merges. Lost workers
-    and their results are recomputed by Dask; the merge order does not change."""
-
-    def __init__(self, scene: Scene, client: Client, paths: int | None, seed: int | None,
-                 chunk: int | None, threads: int, retries: int) -> None:
+    def __init__(self, scene: Scene, client: Client, seed: int | None, threads: int,
+                 retries: int) -> None:
         self.scene = scene
         self.native: _native.NativeScene = scene._native
         self.client = client
@@ -89,6 +87,17 @@ class Job:
         self.threads = threads
         self.retries = retries
         self.note: str | None = None
+
+
+class Job(_Distributed):
+    """A distributed run in flight: its futures, in path order, and the merge.
+
+    Build one with :func:`submit`; :meth:`result` waits and merges. Lost workers
+    and their results are recomputed by Dask; the merge order does not change."""
+
+    def __init__(self, scene: Scene, client: Client, paths: int | None, seed: int | None,
+                 chunk: int | None, threads: int, retries: int) -> None:
+        super().__init__(scene, client, seed, threads, retries)
         plan = scene.plan(paths=paths, seed=seed)
         # What every native call is given, as a local run would be...
         self.requested = paths
@@ -169,7 +178,7 @@ class Job:
         return Result(raw, scene=self.scene.name)
 
 
-class MlmcJob:
+class MlmcJob(_Distributed):
     """A distributed MLMC run: the driver here, each round's level batches on Dask.
 
     Build one with :func:`submit`; :meth:`result` runs the rounds. Each round is
@@ -178,14 +187,8 @@ class MlmcJob:
 
     def __init__(self, scene: Scene, client: Client, seed: int | None, threads: int,
                  retries: int, tasks_per_worker: int = 4) -> None:
-        self.scene = scene
-        self.native: _native.NativeScene = scene._native
-        self.client = client
-        self.seed = seed
-        self.threads = threads
-        self.retries = retries
+        super().__init__(scene, client, seed, threads, retries)
         self.tasks_per_worker = tasks_per_worker
-        self.note: str | None = None
         self.toml = scene.to_toml()
         self.rounds = 0
         self.tasks = 0

@@ -102,13 +102,18 @@ fn io(path: &Path, source: std::io::Error) -> Error {
 /// Write `acc` to `path` atomically: into a temporary file beside it, synced,
 /// then renamed over `path`. An interrupted write leaves the old file whole.
 pub fn save(path: &Path, fingerprint: u64, acc: &RunAcc) -> Result<()> {
-    let bytes = seal(&encode(Kind::Run, fingerprint, acc));
+    write_atomic(path, &seal(&encode(Kind::Run, fingerprint, acc)))
+}
+
+/// Write `bytes` to `path` atomically (temporary file beside it, synced,
+/// renamed), so that an interrupted write leaves the old file whole.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(format!(".tmp{}", std::process::id()));
     let tmp = PathBuf::from(tmp);
     let write = || -> std::io::Result<()> {
         let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(&bytes)?;
+        f.write_all(bytes)?;
         f.sync_all()?;
         std::fs::rename(&tmp, path)
     };

@@ -54,8 +54,15 @@ pub trait Job: Sync {
         None
     }
 
+    /// The sampler of this plan's model and solver. Not generic, so that the
+    /// samplers' kernels are compiled once, in this crate, and not again in
+    /// every crate that runs a plan.
+    fn sampler(&self) -> Result<Box<dyn Sampler + '_>>;
+
     /// Call `f` with the sampler of this plan's model and solver.
-    fn with_sampler<T>(&self, f: impl FnOnce(&dyn Sampler) -> Result<T>) -> Result<T>;
+    fn with_sampler<T>(&self, f: impl FnOnce(&dyn Sampler) -> Result<T>) -> Result<T> {
+        f(&*self.sampler()?)
+    }
 
     /// The plan's tables from the sampler's (per-model rearrangements).
     fn finish_tables(&self, tables: Tables) -> Tables {

@@ -80,8 +80,8 @@ impl Job for FlowPlan {
         self.richardson.then(|| FlowPlan::richardson_pair(self))
     }
 
-    fn with_sampler<T>(&self, f: impl FnOnce(&dyn Sampler) -> Result<T>) -> Result<T> {
-        f(&FlowSampler::new(self)?)
+    fn sampler(&self) -> Result<Box<dyn Sampler + '_>> {
+        Ok(Box::new(FlowSampler::new(self)?))
     }
 
     /// The histograms the scene asked for, and the work table.

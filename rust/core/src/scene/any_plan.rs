@@ -130,10 +130,10 @@ impl Job for AnyPlan {
         }
     }
 
-    fn with_sampler<T>(&self, f: impl FnOnce(&dyn Sampler) -> Result<T>) -> Result<T> {
+    fn sampler(&self) -> Result<Box<dyn Sampler + '_>> {
         match self {
-            AnyPlan::Pore(p) => Job::with_sampler(p, f),
-            AnyPlan::Flow(p) => Job::with_sampler(p, f),
+            AnyPlan::Pore(p) => Job::sampler(p),
+            AnyPlan::Flow(p) => Job::sampler(p),
         }
     }
 

@@ -12,7 +12,6 @@ use super::super::monitor::Control;
 use super::Spec;
 use super::driver::{State, run_with};
 use crate::error::{Error, Result};
-use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
@@ -47,20 +46,7 @@ pub fn from_bytes<J: Job>(bytes: &[u8], job: &J, what: &str) -> Result<State> {
 
 /// Write the state atomically (temporary file beside it, synced, renamed).
 pub fn save(path: &Path, fingerprint: u64, st: &State) -> Result<()> {
-    let bytes = to_bytes(fingerprint, st);
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(format!(".tmp{}", std::process::id()));
-    let tmp = std::path::PathBuf::from(tmp);
-    let write = || -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(&bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    };
-    write().map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io(path, e)
-    })
+    crate::ensemble::checkpoint::write_atomic(path, &to_bytes(fingerprint, st))
 }
 
 /// The state saved at `path` for `job`.

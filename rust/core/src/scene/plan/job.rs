@@ -79,18 +79,18 @@ impl Job for Plan {
         self.richardson.then(|| Plan::richardson_pair(self))
     }
 
-    fn with_sampler<T>(&self, f: impl FnOnce(&dyn Sampler) -> Result<T>) -> Result<T> {
+    fn sampler(&self) -> Result<Box<dyn Sampler + '_>> {
         let layout = Plan::layout(self);
         if let Some(pm) = &self.path_model {
-            return f(&PorePath::new(self.pore_run(), pm, layout));
+            return Ok(Box::new(PorePath::new(self.pore_run(), pm, layout)));
         }
-        match self.method {
-            Method::Euler => f(&IsoLanes::<Euler>::new(self.pore_run(), layout)),
-            Method::Heun => f(&IsoLanes::<Heun>::new(self.pore_run(), layout)),
-            Method::Implicit => f(&IsoLanes::<Implicit>::new(self.pore_run(), layout)),
-            Method::Platen15 => f(&IsoLanes::<Platen15>::new(self.pore_run(), layout)),
+        Ok(match self.method {
+            Method::Euler => Box::new(IsoLanes::<Euler>::new(self.pore_run(), layout)),
+            Method::Heun => Box::new(IsoLanes::<Heun>::new(self.pore_run(), layout)),
+            Method::Implicit => Box::new(IsoLanes::<Implicit>::new(self.pore_run(), layout)),
+            Method::Platen15 => Box::new(IsoLanes::<Platen15>::new(self.pore_run(), layout)),
             Method::Auto => unreachable!("the plan resolves method = \"auto\""),
-        }
+        })
     }
 
     fn finish_tables(&self, tables: Tables) -> Tables {
