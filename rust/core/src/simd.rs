@@ -128,10 +128,18 @@ fn detected(_: &str) -> bool {
 #[inline]
 pub fn dispatch<K: Kernel>(k: K) -> K::Output {
     match choice() {
-        BASELINE_4 => k.run::<4>(),
-        BASELINE_8 => k.run::<8>(),
+        BASELINE_4 => baseline::<K, 4>(k),
+        BASELINE_8 => baseline::<K, 8>(k),
         _ => best(k),
     }
+}
+
+/// The baseline copy with W lanes: out of line, so that a forced baseline
+/// and `best` on a CPU without AVX2 share one copy instead of compiling it
+/// twice.
+#[inline(never)]
+fn baseline<K: Kernel, const W: usize>(k: K) -> K::Output {
+    k.run::<W>()
 }
 
 // rustc's avx512f implies fma, but LLVM fuses only explicit mul_add (the
@@ -139,5 +147,12 @@ pub fn dispatch<K: Kernel>(k: K) -> K::Output {
 #[multiversion(targets("x86_64+avx512f+avx2+avx", "x86_64+avx2+avx"))]
 fn best<K: Kernel>(k: K) -> K::Output {
     const WIDE: bool = selected_target!().supports_feature_str("avx512f");
-    if WIDE { k.run::<8>() } else { k.run::<4>() }
+    const AVX2: bool = selected_target!().supports_feature_str("avx2");
+    if WIDE {
+        k.run::<8>()
+    } else if AVX2 {
+        k.run::<4>()
+    } else {
+        baseline::<K, 4>(k)
+    }
 }

@@ -7,6 +7,7 @@
 //! bits do not depend on the slot it sits in, and events and values are
 //! recorded in the same order as without packing.
 
+use super::grid::Segment;
 use super::pore_run::PoreRun;
 use super::sampler::{Layout, Recorder, Sampler};
 use crate::brownian::PathBrownian;
@@ -16,7 +17,7 @@ use crate::models::SecondOrder;
 use crate::models::pore_iso::PoreIso;
 use crate::models::var::{Collapsed, Var};
 use crate::simd::{self, Kernel};
-use crate::solvers::adaptive::{self, Counts};
+use crate::solvers::adaptive::{self, Counts, Tolerance};
 use crate::solvers::{Euler, Heun, Implicit, Platen15, Scheme, Stages, State, Step};
 use std::marker::PhantomData;
 
@@ -243,20 +244,11 @@ fn simulate_group<S: Widths, const W: usize>(
             for q in 0..g.open.div_ceil(W) {
                 let s0 = q * W;
                 let open_q = g.mask::<W>(s0);
-                let (mut z, mut area) = ([0.0; W], [0.0; W]);
-                if stochastic {
-                    for (i, zi) in z.iter_mut().enumerate() {
-                        let slot = s0 + i;
-                        if slot < g.open {
-                            let l = g.path[slot];
-                            if S::NEEDS_AREA {
-                                (*zi, area[i]) = noise[l].increment_area(seg.h, seg.sqrt_h);
-                            } else {
-                                *zi = noise[l].increment(seg.h, seg.sqrt_h);
-                            }
-                        }
-                    }
-                }
+                let (z, area) = if stochastic {
+                    draw::<W>(&g, &mut noise, s0, seg, S::NEEDS_AREA)
+                } else {
+                    ([0.0; W], [0.0; W])
+                };
                 let state = State {
                     a: Pack::load(&g.a, s0),
                     v: Pack::load(&g.v, s0),
@@ -304,65 +296,13 @@ fn simulate_group<S: Widths, const W: usize>(
                 let (mut na, mut nv) = (new.a.to_array(), new.v.to_array());
                 let coarse = too_coarse.to_array();
                 let (mut a, mut v) = (state.a.to_array(), state.v.to_array());
-                for i in 0..W {
-                    if s0 + i >= g.open {
-                        continue;
-                    }
-                    let l = g.path[s0 + i];
-                    if let Some(tol) = &tol {
-                        let outside = !(na[i] > a_min && nv[i].is_finite());
-                        if outside || coarse[i].to_bits() != 0 {
-                            // Retry on the halves of the same Brownian step.
-                            let c = &mut g.counts[l];
-                            c.rejected += 1;
-                            let before = c.accepted;
-                            let out = adaptive::advance::<S, PoreIso>(
-                                model,
-                                State { a: a[i], v: v[i] },
-                                t,
-                                seg.h,
-                                seg.load,
-                                tol,
-                                &mut noise[l].refiner(seg.h),
-                                1,
-                                c,
-                            );
-                            // The base step counts once below.
-                            c.accepted -= 1;
-                            debug_assert!(c.accepted >= before);
-                            if let Some(tc) = out.collapse {
-                                closed = true;
-                                g.alive[l] = false;
-                                g.stopped_at[l] = g.base_steps + 1;
-                                rec.event(first + l as u64, COLLAPSE, tc);
-                                (a[i], v[i]) = (a_min, 0.0);
-                                continue;
-                            }
-                            (na[i], nv[i]) = (out.state.a, out.state.v);
-                        }
-                    }
-                    if na[i] <= a_min {
-                        closed = true;
-                        g.stopped_at[l] = g.base_steps + 1;
-                        g.alive[l] = false;
-                        // The crossing time, linear in a over the step.
-                        let frac = ((a[i] - a_min) / (a[i] - na[i])).clamp(0.0, 1.0);
-                        rec.event(first + l as u64, COLLAPSE, t + frac * seg.h);
-                        (a[i], v[i]) = (a_min, 0.0);
-                    } else if na[i].is_finite()
-                        && nv[i].is_finite()
-                        && na[i] * na[i] * na[i] < model.thin_cube()
-                    {
-                        (a[i], v[i]) = (na[i], nv[i]);
-                    } else {
-                        return Err(Error::NonFinite {
-                            path: first + l as u64,
-                            t: t + seg.h,
-                            what: unbounded(na[i], nv[i], model.thin_cube()),
-                            limit: plan.dt_limit,
-                        });
-                    }
-                }
+                let lanes = Lanes {
+                    s0,
+                    new: (&mut na, &mut nv),
+                    coarse: &coarse,
+                    old: (&mut a, &mut v),
+                };
+                closed |= settle::<S>(plan, tol.as_ref(), &mut g, &mut noise, t, seg, lanes, rec)?;
                 Pack(a).store(&mut g.a, s0);
                 Pack(v).store(&mut g.v, s0);
             }
@@ -376,6 +316,127 @@ fn simulate_group<S: Widths, const W: usize>(
         }
     }
     Ok(())
+}
+
+/// The Brownian increments (and with `with_area` the areas) of the open
+/// lanes of the vector from slot `s0` over a step of `seg`. Inlined: out of
+/// line it cost iso-bench 2-4% per path-step.
+#[inline(always)]
+fn draw<const W: usize>(
+    g: &Group,
+    noise: &mut [PathBrownian],
+    s0: usize,
+    seg: &Segment,
+    with_area: bool,
+) -> ([f64; W], [f64; W]) {
+    let (mut z, mut area) = ([0.0; W], [0.0; W]);
+    for (i, zi) in z.iter_mut().enumerate() {
+        let slot = s0 + i;
+        if slot < g.open {
+            let l = g.path[slot];
+            if with_area {
+                (*zi, area[i]) = noise[l].increment_area(seg.h, seg.sqrt_h);
+            } else {
+                *zi = noise[l].increment(seg.h, seg.sqrt_h);
+            }
+        }
+    }
+    (z, area)
+}
+
+/// One vector's lanes after a step: the new state (a, v), which lanes the
+/// controller found too coarse (all-ones bits), and the state before it,
+/// which `settle` overwrites with each lane's settled state.
+struct Lanes<'a> {
+    s0: usize,
+    new: (&'a mut [f64], &'a mut [f64]),
+    coarse: &'a [f64],
+    old: (&'a mut [f64], &'a mut [f64]),
+}
+
+/// Settle a vector lane by lane: retry the lanes too coarse on the halves of
+/// their Brownian step, record collapses, refuse states that left the model.
+/// Cold and scalar, so it stays out of line: compiled once per scheme, not
+/// once per lane in every SIMD copy of the kernel (which made the release
+/// build several times slower). True if a lane closed.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn settle<S: Widths>(
+    plan: &PoreRun,
+    tol: Option<&Tolerance>,
+    g: &mut Group,
+    noise: &mut [PathBrownian],
+    t: f64,
+    seg: &Segment,
+    lanes: Lanes<'_>,
+    rec: &mut Recorder<'_>,
+) -> Result<bool> {
+    let model = plan.model;
+    let (a_min, first, s0) = (model.collapse_radius(), g.first, lanes.s0);
+    let (na, nv) = lanes.new;
+    let (a, v) = lanes.old;
+    let coarse = lanes.coarse;
+    let mut closed = false;
+    for i in 0..na.len() {
+        if s0 + i >= g.open {
+            continue;
+        }
+        let l = g.path[s0 + i];
+        if let Some(tol) = tol {
+            let outside = !(na[i] > a_min && nv[i].is_finite());
+            if outside || coarse[i].to_bits() != 0 {
+                // Retry on the halves of the same Brownian step.
+                let c = &mut g.counts[l];
+                c.rejected += 1;
+                let before = c.accepted;
+                let out = adaptive::advance::<S, PoreIso>(
+                    model,
+                    State { a: a[i], v: v[i] },
+                    t,
+                    seg.h,
+                    seg.load,
+                    tol,
+                    &mut noise[l].refiner(seg.h),
+                    1,
+                    c,
+                );
+                // The base step counts once below.
+                c.accepted -= 1;
+                debug_assert!(c.accepted >= before);
+                if let Some(tc) = out.collapse {
+                    closed = true;
+                    g.alive[l] = false;
+                    g.stopped_at[l] = g.base_steps + 1;
+                    rec.event(first + l as u64, COLLAPSE, tc);
+                    (a[i], v[i]) = (a_min, 0.0);
+                    continue;
+                }
+                (na[i], nv[i]) = (out.state.a, out.state.v);
+            }
+        }
+        if na[i] <= a_min {
+            closed = true;
+            g.stopped_at[l] = g.base_steps + 1;
+            g.alive[l] = false;
+            // The crossing time, linear in a over the step.
+            let frac = ((a[i] - a_min) / (a[i] - na[i])).clamp(0.0, 1.0);
+            rec.event(first + l as u64, COLLAPSE, t + frac * seg.h);
+            (a[i], v[i]) = (a_min, 0.0);
+        } else if na[i].is_finite()
+            && nv[i].is_finite()
+            && na[i] * na[i] * na[i] < model.thin_cube()
+        {
+            (a[i], v[i]) = (na[i], nv[i]);
+        } else {
+            return Err(Error::NonFinite {
+                path: first + l as u64,
+                t: t + seg.h,
+                what: unbounded(na[i], nv[i], model.thin_cube()),
+                limit: plan.dt_limit,
+            });
+        }
+    }
+    Ok(closed)
 }
 
 /// Add the group's values at output k. A value that overflowed (a pore under
