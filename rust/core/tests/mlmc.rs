@@ -253,6 +253,58 @@ fn plan_shows_the_starting_levels() {
     assert_eq!(lp.start[0].steps_per_sample, 40);
     assert_eq!(lp.start[2].steps_per_sample, 240);
     assert!(lp.omitted.contains("quantiles"));
+    // Euler under dry friction: weak order 1 caps the bias test's alpha.
+    assert_eq!(lp.weak_order, 1.0);
+    assert!(lp.describe().contains("weak order 1"), "{}", lp.describe());
+}
+
+#[test]
+fn diagnostics_cap_alpha_and_check_the_levels() {
+    let t = run_any(&plan_of(&iso(MLMC)), 2);
+    let d = &t.mlmc;
+    let (fit, used, order) = (
+        f64s(d, "alpha"),
+        f64s(d, "alpha_bias"),
+        f64s(d, "weak_order"),
+    );
+    let notes = strs(d, "notes");
+    for i in 0..2 {
+        assert_eq!(order[i], 1.0);
+        assert!(used[i] <= 1.0 && used[i] >= 0.5, "alpha used {}", used[i]);
+        // The fit is reported as fitted, with a note where it was capped.
+        if fit[i] > 1.0 {
+            assert_eq!(used[i], 1.0);
+            assert!(
+                notes[i].contains("exceeds the scheme's weak order"),
+                "{}",
+                notes[i]
+            );
+        } else {
+            assert_eq!(used[i], fit[i].max(0.5));
+        }
+    }
+    // Per level of a: no kurtosis or check at level 0; a kurtosis >= 1; the
+    // coupled levels of one model pass Giles's consistency check. (An event
+    // whose indicators never disagree has Var Y_l = 0: no kurtosis.)
+    let var = strs(&t.levels, "variable");
+    let (lv, k, c) = (
+        u64s(&t.levels, "level"),
+        f64s(&t.levels, "kurt_y"),
+        f64s(&t.levels, "consistency"),
+    );
+    for i in (0..lv.len()).filter(|&i| var[i] == "a") {
+        if lv[i] == 0 {
+            assert!(k[i].is_nan() && c[i].is_nan());
+        } else {
+            assert!(
+                k[i] >= 1.0 && c[i] <= 1.0,
+                "level {}: kurt {} check {}",
+                lv[i],
+                k[i],
+                c[i]
+            );
+        }
+    }
 }
 
 fn assert_mlmc_bitwise(a: &Tables, b: &Tables, what: &str) {

@@ -56,6 +56,7 @@ impl Job for FlowPlan {
                 .ensemble
                 .level0_dt
                 .unwrap_or(self.scene.solver.dt),
+            self.method.weak_order(),
         )
     }
 

@@ -152,7 +152,8 @@ pub fn check<V: PartialEq>(
 
 /// The scene's MLMC estimator against the run's output `times` (s) and
 /// recorded `vars`; `stride`: variables per output time in the layout;
-/// `dt0`: the step of level 0 (s). None for estimator = "mc".
+/// `dt0`: the step of level 0 (s); `weak_order`: the plan's scheme's (the
+/// cap on the bias test's alpha). None for estimator = "mc".
 pub fn resolve<V: PartialEq>(
     e: &Ensemble<V>,
     t_end: f64,
@@ -160,6 +161,7 @@ pub fn resolve<V: PartialEq>(
     vars: &[V],
     stride: usize,
     dt0: f64,
+    weak_order: f64,
 ) -> Result<Option<Spec>> {
     if e.estimator == Estimator::Mc {
         return Ok(None);
@@ -186,6 +188,7 @@ pub fn resolve<V: PartialEq>(
         levels_max: e.levels_max.unwrap_or(DEFAULT_LEVELS_MAX),
         pilot,
         dt0,
+        weak_order,
     }))
 }
 

@@ -2,9 +2,11 @@
 //! levels 0..2; the optimal samples N_l = (2 / eps^2) sqrt(V_l / C_l)
 //! sum_k sqrt(V_k C_k) (so the variance sum_l V_l / N_l <= eps^2 / 2); once
 //! no level needs more than 1% more samples, the bias beyond the finest
-//! level is estimated from its last mean corrections and fitted weak rate,
-//! and a level is added while it exceeds eps / sqrt 2. Every quantity of the
-//! target must meet its eps: a level takes the largest N_l any asks for.
+//! level is estimated from its last mean corrections (at least two: levels
+//! start at 0..=2) and the fitted weak rate, capped at the scheme's weak
+//! order, and a level is added while it exceeds eps / sqrt 2. Every
+//! quantity of the target must meet its eps: a level takes the largest N_l
+//! any asks for.
 
 use super::super::job::Job;
 use super::super::monitor::Control;
@@ -13,7 +15,7 @@ use super::super::sampler::{Capture, Recorder};
 use super::super::target::SemBound;
 use super::super::{LEAF, Outcome};
 use super::estimate::{Levels, Quantity, bias, regularised};
-use super::fit::{decay, planning};
+use super::fit::{decay, planning, weak_rate};
 use super::level::{BLOCK, LevelSums, cells};
 use super::rounds::{level_jobs, sample};
 use super::{Spec, tables};
@@ -192,8 +194,11 @@ pub(super) struct Status {
     pub se: f64,
     pub bias: f64,
     pub eps: f64,
+    /// The fitted rates.
     pub alpha: Option<f64>,
     pub beta: Option<f64>,
+    /// The weak rate the bias and the planning used (`fit::weak_rate`).
+    pub alpha_bias: f64,
 }
 
 fn eps_of(spec: &Spec, estimate: f64) -> f64 {
@@ -209,17 +214,19 @@ fn status(levels: &Levels, spec: &Spec, q: Quantity) -> (Status, Vec<(f64, f64)>
     let abs: Vec<f64> = corr.iter().map(|c| c.0.abs()).collect();
     let var: Vec<f64> = corr.iter().map(|c| c.1).collect();
     let (alpha, beta) = (decay(&abs), decay(&var));
-    let reg = regularised(&corr, planning(alpha), planning(beta));
+    let alpha_bias = weak_rate(alpha, spec.weak_order);
+    let reg = regularised(&corr, alpha_bias, planning(beta));
     let means: Vec<f64> = reg.iter().map(|r| r.0).collect();
     let estimate = levels.estimate(q);
     let st = Status {
         q,
         estimate,
         se: levels.se(q),
-        bias: bias(&means, planning(alpha)),
+        bias: bias(&means, alpha_bias),
         eps: eps_of(spec, estimate),
         alpha,
         beta,
+        alpha_bias,
     };
     (st, reg)
 }
@@ -343,10 +350,7 @@ pub fn advance<J: Job>(job: &J, spec: &Spec, st: &mut State) -> Result<Option<Ou
         .map(|(st, mut r)| {
             let last = r[r.len() - 1];
             let b = planning(st.beta);
-            r.push((
-                last.0 / 2f64.powf(planning(st.alpha)),
-                last.1 / 2f64.powf(b),
-            ));
+            r.push((last.0 / 2f64.powf(st.alpha_bias), last.1 / 2f64.powf(b)));
             (st, r)
         })
         .collect();

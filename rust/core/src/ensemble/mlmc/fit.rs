@@ -30,6 +30,16 @@ pub fn planning(fit: Option<f64>) -> f64 {
     fit.map_or(0.5, |r| r.max(0.5))
 }
 
+/// The weak rate the bias test and the level planning use: the planning
+/// rate of the fit, never above the scheme's weak order `order`. Coarse
+/// levels before the asymptotic regime can decay much faster than the
+/// scheme allows (Euler levels of a thermal pore fitted alpha 3 on three
+/// levels, project issue 13); extrapolating the bias with that rate
+/// underestimates it several times over.
+pub fn weak_rate(fit: Option<f64>, order: f64) -> f64 {
+    planning(fit).min(order)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -48,5 +58,12 @@ mod tests {
         assert_eq!(decay(&[1.0, 0.0, 0.0, 0.25]), None);
         assert_eq!(planning(None), 0.5);
         assert_eq!(planning(Some(0.1)), 0.5);
+    }
+
+    #[test]
+    fn weak_rate_is_capped_at_the_order() {
+        assert_eq!(weak_rate(Some(3.04), 1.0), 1.0);
+        assert_eq!(weak_rate(Some(0.8), 1.0), 0.8);
+        assert_eq!(weak_rate(None, 2.0), 0.5);
     }
 }

@@ -17,9 +17,9 @@ pub const BLOCK: u64 = 4 * LEAF;
 
 /// Sums kept per cell, with p = P_l - shift and q = P_{l-1} - shift:
 /// p, p^2, y, y^2, z, z^2, y z for y = p - q and z = p^2 - q^2 (at level 0
-/// y = p, z = p^2). The shift (a pilot mean) keeps the squares well
-/// conditioned.
-pub const SUMS: usize = 7;
+/// y = p, z = p^2), and y^3, y^4 for the kurtosis of Y_l. The shift (a
+/// pilot mean) keeps the squares well conditioned.
+pub const SUMS: usize = 9;
 const P: usize = 0;
 const P2: usize = 1;
 const Y: usize = 2;
@@ -27,6 +27,8 @@ const Y2: usize = 3;
 const Z: usize = 4;
 const Z2: usize = 5;
 const YZ: usize = 6;
+const Y3: usize = 7;
+const Y4: usize = 8;
 
 /// One level's sums over paths [0, n).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -97,6 +99,25 @@ impl LevelSums {
     /// Mean and variance of the second-moment correction z.
     pub fn z(&self, c: usize) -> (f64, f64) {
         self.mv(c, Z, Z2)
+    }
+
+    /// The kurtosis E(y - E y)^4 / Var(y)^2 of Y_l in cell c (NaN without
+    /// spread). Giles (2015, sec. 3.3): a large one means a few rare paths
+    /// carry Var Y_l, and its estimate from N_l samples is unreliable.
+    pub fn kurt_y(&self, c: usize) -> f64 {
+        let s = &self.s[c];
+        if self.is_undefined(c) || self.n < 2 {
+            return f64::NAN;
+        }
+        let nf = self.n as f64;
+        let (m1, m2, m3, m4) = (s[Y] / nf, s[Y2] / nf, s[Y3] / nf, s[Y4] / nf);
+        let var = m2 - m1 * m1;
+        let c4 = m4 - 4.0 * m1 * m3 + 6.0 * m1 * m1 * m2 - 3.0 * m1 * m1 * m1 * m1;
+        if var > 0.0 {
+            c4 / (var * var)
+        } else {
+            f64::NAN
+        }
     }
 
     /// Sample covariance of y and z.
@@ -207,6 +228,9 @@ fn accumulate(s: &mut [f64; SUMS], p: f64, q: Option<f64>) {
     s[Z] += z;
     s[Z2] += z * z;
     s[YZ] += y * z;
+    let y2 = y * y;
+    s[Y3] += y2 * y;
+    s[Y4] += y2 * y2;
 }
 
 /// Paths [first, first + count) of `s`, kept path by path.

@@ -6,7 +6,8 @@
 //!
 //! Files: `level` (the coupled sampler and its sums), `estimate` (the
 //! telescoping sums and the target quantities), `fit` (the rates alpha,
-//! beta, gamma), `driver` (the adaptive algorithm, round by round on a
+//! beta, gamma, and the cap on alpha), `checks` (consistency, kurtosis and
+//! the notes on them), `driver` (the adaptive algorithm, round by round on a
 //! `State`), `rounds` (a round's samples, here or as batches run elsewhere),
 //! `resume` (checkpoints of the state), `tables` (output).
 //!
@@ -18,6 +19,7 @@
 //! `level_seed(seed, l)` keyed by path; samples come in whole blocks of
 //! `BLOCK` paths summed in path order, so the tables depend on the seed alone.
 
+mod checks;
 mod driver;
 mod estimate;
 mod fit;
@@ -64,6 +66,11 @@ pub struct Spec {
     pub pilot: u64,
     /// Step of level 0 (s), for the tables.
     pub dt0: f64,
+    /// The weak order the plan's scheme is known to reach (the solvers'
+    /// `SchemeInfo::WEAK_ORDER`, lowered by the plan where dry friction or
+    /// multiplicative noise limit it): the bias test extrapolates with the
+    /// fitted alpha, but never faster than this.
+    pub weak_order: f64,
 }
 
 impl Spec {
@@ -79,7 +86,8 @@ impl Spec {
             .collect()
     }
 
-    /// Levels sampled before the first check: 0, 1, 2 (Giles's start).
+    /// Levels sampled before the first check: 0, 1, 2 (Giles's start), so
+    /// the bias test always sees two corrections Y_L, Y_(L-1).
     pub fn first_levels(&self) -> u32 {
         self.levels_max.min(2)
     }
@@ -126,6 +134,8 @@ pub struct LevelPlan {
     pub levels_max: u32,
     /// Step of the finest level allowed (s).
     pub dt_min: f64,
+    /// The cap on the alpha of the bias test.
+    pub weak_order: f64,
     /// What the tables omit, and why.
     pub omitted: String,
 }
@@ -168,6 +178,7 @@ pub fn level_plan(spec: &Spec, layout: &super::Layout, steps: u64, omitted: &str
         start,
         levels_max: spec.levels_max,
         dt_min: spec.dt0 / 2f64.powi(spec.levels_max as i32),
+        weak_order: spec.weak_order,
         omitted: omitted.to_string(),
     }
 }
@@ -202,6 +213,14 @@ impl LevelPlan {
             format!(
                 "{} (dt {:.4e} s); levels are added while the bias estimate exceeds eps/sqrt 2",
                 self.levels_max, self.dt_min
+            ),
+        );
+        line(
+            "mlmc bias test",
+            format!(
+                "max(|Y_L|, |Y_(L-1)| / 2^alpha, |Y_(L-2)| / 4^alpha) / (2^alpha - 1), alpha \
+                 the fitted weak rate capped at the scheme's weak order {}",
+                self.weak_order
             ),
         );
         line("mlmc omits", self.omitted.clone());

@@ -1,8 +1,10 @@
 //! The tables of an MLMC run: moments (mean, std and their MLMC standard
 //! errors per cell), event fractions, the level table (samples, cost, and
-//! the mean and variance of P_l and Y_l per target cell and event), and the
-//! estimator's diagnostics (per target quantity: estimate, SE, bias, eps and
-//! the fitted rates alpha, beta, gamma).
+//! the mean and variance of P_l and Y_l, the kurtosis of Y_l and Giles's
+//! consistency check per target cell and event), and the estimator's
+//! diagnostics (per target quantity: estimate, SE, bias, eps, the fitted
+//! rates alpha, beta, gamma, the alpha the bias used, the worst check and
+//! kurtosis, and notes).
 
 use super::super::Outcome;
 use super::super::accum::{CellSetup, RunAcc};
@@ -11,6 +13,7 @@ use super::super::sampler::Layout;
 use super::super::table::{ColumnData, Table, Tables};
 use super::super::target::Stop;
 use super::Spec;
+use super::checks::{consistency, kurtosis, notes, worst};
 use super::driver::{Status, cell_name};
 use super::estimate::{Levels, Quantity};
 use super::fit::decay;
@@ -131,33 +134,53 @@ fn level_table(layout: &Layout, spec: &Spec, lv: &Levels) -> Table {
         col(&|l, c| lv.sums[l].y(c).0 + if l == 0 { lv.shift[c] } else { 0.0 }),
     );
     t.push("var_y", col(&|l, c| lv.sums[l].y(c).1));
+    t.push("kurt_y", col(&|l, c| kurtosis(lv, c)[l]));
+    t.push("consistency", col(&|l, c| consistency(lv, c)[l]));
     t
 }
 
-/// A diagnostics row: quantity, moment, estimate, se, bias, eps, alpha,
-/// beta, met.
-type Row<'a> = (String, &'a str, f64, f64, f64, f64, f64, f64, u64);
+/// A diagnostics row.
+struct Row {
+    quantity: String,
+    moment: &'static str,
+    estimate: f64,
+    se: f64,
+    bias: f64,
+    eps: f64,
+    alpha: f64,
+    beta: f64,
+    alpha_bias: f64,
+    cell: usize,
+    met: u64,
+    notes: String,
+}
 
 /// One row per target quantity, then per event its fraction at the last
-/// output: estimate, se, bias, eps, rmse, the fitted rates and whether met.
-fn diagnostics(layout: &Layout, lv: &Levels, status: &[Status]) -> Table {
+/// output: estimate, se, bias, eps, rmse, the fitted rates, the alpha the
+/// bias used, the worst consistency check and kurtosis over the levels,
+/// whether met, and notes.
+fn diagnostics(layout: &Layout, spec: &Spec, lv: &Levels, status: &[Status]) -> Table {
     let gamma = decay(&lv.cost).map_or(f64::NAN, |g| -g);
     let nan = f64::NAN;
+    let order = spec.weak_order;
     let mut rows: Vec<Row> = status
         .iter()
         .map(|s| {
-            let met = (s.se * s.se + s.bias * s.bias).sqrt() <= s.eps;
-            (
-                cell_name(layout, s.q.cell()),
-                s.q.name(),
-                s.estimate,
-                s.se,
-                s.bias,
-                s.eps,
-                s.alpha.unwrap_or(nan),
-                s.beta.unwrap_or(nan),
-                u64::from(met),
-            )
+            let c = s.q.cell();
+            Row {
+                quantity: cell_name(layout, c),
+                moment: s.q.name(),
+                estimate: s.estimate,
+                se: s.se,
+                bias: s.bias,
+                eps: s.eps,
+                alpha: s.alpha.unwrap_or(nan),
+                beta: s.beta.unwrap_or(nan),
+                alpha_bias: s.alpha_bias,
+                cell: c,
+                met: u64::from((s.se * s.se + s.bias * s.bias).sqrt() <= s.eps),
+                notes: notes(lv, c, s.alpha, order, true),
+            }
         })
         .collect();
     let nt = layout.times.len();
@@ -166,44 +189,53 @@ fn diagnostics(layout: &Layout, lv: &Levels, status: &[Status]) -> Table {
         let corr = lv.corrections(Quantity::Mean(c));
         let a = decay(&corr.iter().map(|x| x.0.abs()).collect::<Vec<_>>());
         let b = decay(&corr.iter().map(|x| x.1).collect::<Vec<_>>());
-        rows.push((
-            format!("{name} at t = {:e} s", layout.times[nt - 1]),
-            "fraction",
-            lv.mean(c),
-            lv.sem(c),
-            nan,
-            nan,
-            a.unwrap_or(nan),
-            b.unwrap_or(nan),
-            0,
-        ));
+        rows.push(Row {
+            quantity: format!("{name} at t = {:e} s", layout.times[nt - 1]),
+            moment: "fraction",
+            estimate: lv.mean(c),
+            se: lv.sem(c),
+            bias: nan,
+            eps: nan,
+            alpha: a.unwrap_or(nan),
+            beta: b.unwrap_or(nan),
+            alpha_bias: nan,
+            cell: c,
+            met: 0,
+            notes: notes(lv, c, None, order, false),
+        });
     }
+    let f = |g: &dyn Fn(&Row) -> f64| f64s(rows.iter().map(g).collect());
+    let worst_of = |v: Vec<f64>| worst(&v).map_or(nan, |w| w.1);
     let mut t = Table::default();
-    t.push("quantity", strs(rows.iter().map(|r| r.0.clone()).collect()));
+    t.push(
+        "quantity",
+        strs(rows.iter().map(|r| r.quantity.clone()).collect()),
+    );
     t.push(
         "moment",
-        strs(rows.iter().map(|r| r.1.to_string()).collect()),
+        strs(rows.iter().map(|r| r.moment.to_string()).collect()),
     );
-    t.push("estimate", f64s(rows.iter().map(|r| r.2).collect()));
-    t.push("se", f64s(rows.iter().map(|r| r.3).collect()));
-    t.push("bias", f64s(rows.iter().map(|r| r.4).collect()));
-    t.push("eps", f64s(rows.iter().map(|r| r.5).collect()));
-    t.push(
-        "rmse",
-        f64s(
-            rows.iter()
-                .map(|r| (r.3 * r.3 + r.4 * r.4).sqrt())
-                .collect(),
-        ),
-    );
-    t.push("alpha", f64s(rows.iter().map(|r| r.6).collect()));
-    t.push("beta", f64s(rows.iter().map(|r| r.7).collect()));
+    t.push("estimate", f(&|r| r.estimate));
+    t.push("se", f(&|r| r.se));
+    t.push("bias", f(&|r| r.bias));
+    t.push("eps", f(&|r| r.eps));
+    t.push("rmse", f(&|r| (r.se * r.se + r.bias * r.bias).sqrt()));
+    t.push("alpha", f(&|r| r.alpha));
+    t.push("beta", f(&|r| r.beta));
     t.push("gamma", f64s(vec![gamma; rows.len()]));
+    t.push("alpha_bias", f(&|r| r.alpha_bias));
+    t.push("weak_order", f64s(vec![order; rows.len()]));
+    t.push("consistency", f(&|r| worst_of(consistency(lv, r.cell))));
+    t.push("kurtosis", f(&|r| worst_of(kurtosis(lv, r.cell))));
     t.push(
         "levels",
         ColumnData::U64(vec![lv.sums.len() as u64; rows.len()]),
     );
-    t.push("met", ColumnData::U64(rows.iter().map(|r| r.8).collect()));
+    t.push("met", ColumnData::U64(rows.iter().map(|r| r.met).collect()));
+    t.push(
+        "notes",
+        strs(rows.iter().map(|r| r.notes.clone()).collect()),
+    );
     t
 }
 
@@ -225,7 +257,7 @@ pub(super) fn outcome<J: Job>(
         moments: moments(layout, lv),
         events: events(layout, lv),
         levels: level_table(layout, spec, lv),
-        mlmc: diagnostics(layout, lv, &status),
+        mlmc: diagnostics(layout, spec, lv, &status),
         ..Tables::default()
     };
     let tables = Tables {
@@ -301,10 +333,11 @@ pub fn summary(t: &Tables) -> String {
         f(d, "eps"),
     );
     let (alpha, beta, gamma, met) = (f(d, "alpha"), f(d, "beta"), f(d, "gamma"), u(d, "met"));
+    let (used, notes) = (f(d, "alpha_bias"), s_(d, "notes"));
     for i in 0..q.len() {
         s.push_str(&format!(
             "{} of {}: {:.6e} (se {:.2e}, bias {:.2e}, eps {:.2e}{}); alpha {:.2}, beta {:.2}, \
-             gamma {:.2}\n",
+             gamma {:.2}{}\n",
             m[i],
             q[i],
             est[i],
@@ -320,8 +353,17 @@ pub fn summary(t: &Tables) -> String {
             },
             alpha[i],
             beta[i],
-            gamma[i]
+            gamma[i],
+            match used.get(i) {
+                Some(a) if a.is_finite() && Some(a) != alpha.get(i) => {
+                    format!(" (bias with alpha {a:.2})")
+                }
+                _ => String::new(),
+            }
         ));
+        if let Some(n) = notes.get(i).filter(|n| !n.is_empty()) {
+            s.push_str(&format!("  note: {n}\n"));
+        }
     }
     s
 }

@@ -426,6 +426,7 @@ impl Plan {
             &self.vars,
             self.layout().vars.len(),
             self.scene.solver.base_dt(),
+            self.orders().1,
         )
     }
 
