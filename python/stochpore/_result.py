@@ -134,7 +134,9 @@ class Result:
         and output time) ``level``, ``dt`` (s), ``n`` (samples), ``cost`` (model steps
         per sample, fine and coarse), ``t`` (s), ``variable``, and ``mean_p``,
         ``var_p``, ``mean_y``, ``var_y``: mean and variance of P_l and of the
-        correction Y_l = P_l - P_{l-1} (Y_0 = P_0) in the variable's unit. Empty for
+        correction Y_l = P_l - P_{l-1} (Y_0 = P_0) in the variable's unit, ``kurt_y``
+        (the kurtosis of Y_l) and ``consistency`` (Giles's check |E P_l - E P_{l-1} -
+        E Y_l| over 3 standard errors; above 1 the levels disagree). Empty for
         plain Monte Carlo. Under MLMC ``moments`` holds ``n`` (level-0 samples),
         ``mean``, ``std`` and their MLMC standard errors ``sem`` and ``std_sem``;
         ``events`` the fractions with their MLMC ``sem``. Quantiles, histograms and
@@ -145,7 +147,10 @@ class Result:
         ``quantity``, ``moment``, ``estimate``, ``se``, ``bias`` (estimated from the
         finest levels), ``eps`` (the RMSE bound), ``rmse``, the fitted rates
         ``alpha`` (|E Y_l| ~ 2^-alpha l), ``beta`` (Var Y_l ~ 2^-beta l), ``gamma``
-        (cost ~ 2^gamma l), ``levels`` and ``met``. Empty otherwise.
+        (cost ~ 2^gamma l), ``alpha_bias`` (the rate the bias test used: the fit capped
+        at the scheme's ``weak_order``), the worst ``consistency`` and ``kurtosis`` over
+        the levels, ``levels``, ``met`` and ``notes`` (a capped alpha, a failed check, a
+        kurtosis above 100). Empty otherwise.
     """
 
     def __init__(self, raw: dict[str, Any], scene: str | None = None) -> None:
@@ -237,7 +242,8 @@ class Result:
 
     def _mlmc(self) -> dict[str, Any] | None:
         """MLMC runs: levels used, total samples and model steps, the fitted rates
-        alpha, beta, gamma of the first target quantity, and every row of ``mlmc``."""
+        alpha, beta, gamma of the first target quantity with the alpha its bias test
+        used and its notes, and every row of ``mlmc``."""
         if self.mlmc.height == 0:
             return None
         # The first target quantity whose rates could be fitted (a deterministic
@@ -250,6 +256,7 @@ class Result:
             "samples": int(per_level["n"].sum()),
             "path_steps": float((per_level["n"].cast(pl.Float64) * per_level["cost"]).sum()),
             "alpha": first["alpha"], "beta": first["beta"], "gamma": first["gamma"],
+            "alpha_bias": first["alpha_bias"], "notes": first["notes"],
             "quantities": self.mlmc.to_dicts(),
         }
 

@@ -165,7 +165,8 @@ def mlmc_bench(
         rows.append({"eps": e, "method": "mlmc", "dt": level0_dt / 2 ** (d["levels"] - 1),
                      "paths": d["samples"], "steps": d["path_steps"] / d["samples"],
                      "wall_s": wall, "extrapolated": False, "levels": d["levels"],
-                     "alpha": d["alpha"], "beta": d["beta"], "gamma": d["gamma"]})
+                     "alpha": d["alpha"], "alpha_bias": d["alpha_bias"], "beta": d["beta"],
+                     "gamma": d["gamma"]})
     ref = ml_runs[eps[-1]]
     m_ref, s_ref = _cell(ref, variable, t, "mean"), _cell(ref, variable, t, "std")
     # Kurtosis and the engine's cost per path-step from a plain Euler pilot.
@@ -304,8 +305,8 @@ def main(argv: Sequence[str] | None = None) -> int:
           ", ".join(f"{k} {v:.2f}" for k, v in slopes(table, "path_steps").items()))
     row = table.row(0, named=True)
     for r in table.filter(pl.col("method") == "mlmc").iter_rows(named=True):
-        print(f"mlmc at eps {r['eps']:g}: {r['levels']} levels, fitted alpha {r['alpha']:.2f}, "
-              f"beta {r['beta']:.2f}, gamma {r['gamma']:.2f}")
+        print(f"mlmc at eps {r['eps']:g}: {r['levels']} levels, fitted alpha {r['alpha']:.2f} "
+              f"(bias test {r['alpha_bias']:.2f}), beta {r['beta']:.2f}, gamma {r['gamma']:.2f}")
     print(f"euler bias at t/32: {row['euler_bias_at_t_32']:.2e} relative, fitted order "
           f"{row['euler_order']:.2f}; heun+richardson step: {a.rh_dt:g} s at 1e-3, "
           f"scaled as eps^(1/2)")

@@ -10,11 +10,11 @@ use super::estimate::Levels;
 /// carry Var Y_l, so its estimate from N_l samples (and N_l itself) is poor.
 pub const KURTOSIS_LIMIT: f64 = 100.0;
 
-/// Per level of cell c: |E P_l - E P_(l-1) - E Y_l| over 3 sqrt(V^P_l / N_l
-/// + V^P_(l-1) / N_(l-1) + V^Y_l / N_l), all sample means; the identity
-/// E Y_l = E P_l - E P_(l-1) holds for a coupling whose coarse side has the
-/// law of level l-1's fine side, so above 1 the levels disagree (NaN at
-/// level 0 and where a level has no samples).
+/// Per level of cell c: the gap |E P_l - E P_(l-1) - E Y_l| of the sample
+/// means over 3 sqrt(V^P_l / N_l + V^P_(l-1) / N_(l-1) + V^Y_l / N_l). The
+/// identity holds for a coupling whose coarse side has the law of level
+/// l-1's fine side, so above 1 the levels disagree (NaN at level 0 and
+/// where a level has no samples).
 pub fn consistency(lv: &Levels, c: usize) -> Vec<f64> {
     let s = &lv.sums;
     (0..s.len())
