@@ -71,6 +71,10 @@ def test_euler_levels_meet_the_rmse_against_the_bias_oracle() -> None:
         f"+- {bias_se:.1e}) > eps {eps:.3e} at {levels} levels"
     # And the oracle resolves the bias it checks: its error is well below eps.
     assert bias_se < 0.1 * eps, bias_se
+    # The stop the fitted alpha gave (3 levels, t/32) misses the target by the
+    # same measure, even granting the oracle 4 standard errors.
+    old, old_se = bias_oracle(3.75e-10 / 4, paths=4096)
+    assert math.hypot(q["se"], abs(old) - 4 * old_se) > eps, (old, old_se)
 
 
 def test_diagnostics_report_consistency_and_kurtosis() -> None:
