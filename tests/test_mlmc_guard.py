@@ -84,10 +84,10 @@ def test_diagnostics_report_consistency_and_kurtosis() -> None:
     res = stochpore.run(sc, threads=2, progress=False)
     lv = res.levels.filter(pl.col("variable") == "T_surface")
     # Level 0 has no correction: no kurtosis and no check.
-    assert lv["kurt_y"][0] is None and lv["consistency"][0] is None
-    k = lv["kurt_y"].drop_nulls().to_numpy()
-    c = lv["consistency"].drop_nulls().to_numpy()
-    assert len(k) == len(c) == lv.height - 1
+    k, c = lv["kurt_y"].to_numpy(), lv["consistency"].to_numpy()
+    assert math.isnan(k[0]) and math.isnan(c[0])
+    k, c = k[1:], c[1:]
+    assert np.isfinite(k).all() and np.isfinite(c).all(), (k, c)
     # A kurtosis is at least 1 (Jensen); the levels of one coupled model pass
     # Giles's check (|E P_l - E P_(l-1) - E Y_l| within 3 standard errors).
     assert (k >= 1.0).all() and (c <= 1.0).all(), (k, c)
