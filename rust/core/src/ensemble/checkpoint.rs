@@ -26,9 +26,11 @@ pub fn fingerprint<J: Job>(job: &J) -> u64 {
 /// length (u64 LE), the XXH64 (seed 0) of everything after the checksum
 /// field (u64 LE), then the payload: the run accumulators in the binary form
 /// of `accum::encode`. Resuming verifies the checksum first, so any changed
-/// bit past the magic is refused as corrupt.
+/// bit past the magic is refused as corrupt. Version 3: an MLMC state's
+/// level sums hold the third and fourth powers of Y_l too (its kurtosis), so
+/// a version-2 file is refused by version, not misread.
 pub const MAGIC: &[u8; 8] = b"STOCHCKP";
-pub const FORMAT_VERSION: u16 = 2;
+pub const FORMAT_VERSION: u16 = 3;
 const HEADER: usize = 8 + 2 + 8 + 8;
 
 fn checksum(version: u16, payload: &[u8]) -> u64 {
