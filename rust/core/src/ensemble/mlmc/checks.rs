@@ -10,35 +10,43 @@ use super::estimate::Levels;
 /// carry Var Y_l, so its estimate from N_l samples (and N_l itself) is poor.
 pub const KURTOSIS_LIMIT: f64 = 100.0;
 
-/// Per level of cell c: the gap |E P_l - E P_(l-1) - E Y_l| of the sample
+/// Level l of cell c: the gap |E P_l - E P_(l-1) - E Y_l| of the sample
 /// means over 3 sqrt(V^P_l / N_l + V^P_(l-1) / N_(l-1) + V^Y_l / N_l). The
 /// identity holds for a coupling whose coarse side has the law of level
 /// l-1's fine side, so above 1 the levels disagree (NaN at level 0 and
 /// where a level has no samples).
-pub fn consistency(lv: &Levels, c: usize) -> Vec<f64> {
+pub fn consistency_at(lv: &Levels, l: usize, c: usize) -> f64 {
     let s = &lv.sums;
-    (0..s.len())
-        .map(|l| {
-            if l == 0 || s[l].n == 0 || s[l - 1].n == 0 {
-                return f64::NAN;
-            }
-            let ((mp, vp), (mq, vq), (my, vy)) = (s[l].p(c), s[l - 1].p(c), s[l].y(c));
-            let (n, m) = (s[l].n as f64, s[l - 1].n as f64);
-            let scale = 3.0 * (vp / n + vq / m + vy / n).sqrt();
-            let gap = (mp - mq - my).abs();
-            if gap == 0.0 { 0.0 } else { gap / scale }
-        })
+    if l == 0 || s[l].n == 0 || s[l - 1].n == 0 {
+        return f64::NAN;
+    }
+    let ((mp, vp), (mq, vq), (my, vy)) = (s[l].p(c), s[l - 1].p(c), s[l].y(c));
+    let (n, m) = (s[l].n as f64, s[l - 1].n as f64);
+    let scale = 3.0 * (vp / n + vq / m + vy / n).sqrt();
+    let gap = (mp - mq - my).abs();
+    if gap == 0.0 { 0.0 } else { gap / scale }
+}
+
+/// Level l of cell c: the kurtosis of Y_l (NaN at level 0, where Y_0 = P_0
+/// is no correction).
+pub fn kurtosis_at(lv: &Levels, l: usize, c: usize) -> f64 {
+    if l == 0 {
+        f64::NAN
+    } else {
+        lv.sums[l].kurt_y(c)
+    }
+}
+
+/// `consistency_at` for every level of cell c.
+pub fn consistency(lv: &Levels, c: usize) -> Vec<f64> {
+    (0..lv.sums.len())
+        .map(|l| consistency_at(lv, l, c))
         .collect()
 }
 
-/// Per level of cell c: the kurtosis of Y_l (NaN at level 0, where Y_0 =
-/// P_0 is no correction).
+/// `kurtosis_at` for every level of cell c.
 pub fn kurtosis(lv: &Levels, c: usize) -> Vec<f64> {
-    lv.sums
-        .iter()
-        .enumerate()
-        .map(|(l, s)| if l == 0 { f64::NAN } else { s.kurt_y(c) })
-        .collect()
+    (0..lv.sums.len()).map(|l| kurtosis_at(lv, l, c)).collect()
 }
 
 /// The largest finite entry and its level.

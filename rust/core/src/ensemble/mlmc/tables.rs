@@ -13,7 +13,7 @@ use super::super::sampler::Layout;
 use super::super::table::{ColumnData, Table, Tables};
 use super::super::target::Stop;
 use super::Spec;
-use super::checks::{consistency, kurtosis, notes, worst};
+use super::checks::{consistency, consistency_at, kurtosis, kurtosis_at, notes, worst};
 use super::driver::{Status, cell_name};
 use super::estimate::{Levels, Quantity};
 use super::fit::decay;
@@ -134,8 +134,8 @@ fn level_table(layout: &Layout, spec: &Spec, lv: &Levels) -> Table {
         col(&|l, c| lv.sums[l].y(c).0 + if l == 0 { lv.shift[c] } else { 0.0 }),
     );
     t.push("var_y", col(&|l, c| lv.sums[l].y(c).1));
-    t.push("kurt_y", col(&|l, c| kurtosis(lv, c)[l]));
-    t.push("consistency", col(&|l, c| consistency(lv, c)[l]));
+    t.push("kurt_y", col(&|l, c| kurtosis_at(lv, l, c)));
+    t.push("consistency", col(&|l, c| consistency_at(lv, l, c)));
     t
 }
 
