@@ -19,8 +19,8 @@
 //! `STOCHPORE_SIMD=baseline` (read once) or [`force_baseline`] makes
 //! [`dispatch`] run the baseline copy, to compare the copies on one machine.
 
-use multiversion::multiversion;
-use multiversion::target::selected_target;
+#[cfg(not(test))]
+use multiversion::{multiversion, target::selected_target};
 use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU8, Ordering};
 
@@ -63,6 +63,14 @@ const BASELINE_8: u8 = 8;
 static CHOICE: AtomicU8 = AtomicU8::new(UNSET);
 
 fn choice() -> u8 {
+    // The core's unit-test harness has only the baseline copies (see `best`):
+    // its tests check models and schemes; the integration tests the dispatch.
+    if cfg!(test) {
+        return match CHOICE.load(Ordering::Relaxed) {
+            BASELINE_8 => BASELINE_8,
+            _ => BASELINE_4,
+        };
+    }
     match CHOICE.load(Ordering::Relaxed) {
         UNSET => {
             static ENV: OnceLock<u8> = OnceLock::new();
@@ -130,7 +138,10 @@ pub fn dispatch<K: Kernel>(k: K) -> K::Output {
     match choice() {
         BASELINE_4 => baseline::<K, 4>(k),
         BASELINE_8 => baseline::<K, 8>(k),
+        #[cfg(not(test))]
         _ => best(k),
+        #[cfg(test)]
+        _ => baseline::<K, 4>(k),
     }
 }
 
@@ -144,7 +155,18 @@ fn baseline<K: Kernel, const W: usize>(k: K) -> K::Output {
 
 // rustc's avx512f implies fma, but LLVM fuses only explicit mul_add (the
 // kernels have none): the copies' disassembly has no vfmadd.
-#[multiversion(targets("x86_64+avx512f+avx2+avx", "x86_64+avx2+avx"))]
+//
+// Each copy of each kernel costs minutes of LLVM time, so the debug profile
+// (the Rust test suites) compiles no AVX-512 copy: there an AVX-512 CPU runs
+// the AVX2 one. Release builds (the CLI, the wheel and so the Python tests)
+// keep every copy. The core's own unit-test harness compiles none (see
+// `choice`). All copies give the same bits: this changes speed, not tables.
+#[cfg(not(test))]
+#[cfg_attr(
+    not(debug_assertions),
+    multiversion(targets("x86_64+avx512f+avx2+avx", "x86_64+avx2+avx"))
+)]
+#[cfg_attr(debug_assertions, multiversion(targets("x86_64+avx2+avx")))]
 fn best<K: Kernel>(k: K) -> K::Output {
     const WIDE: bool = selected_target!().supports_feature_str("avx512f");
     const AVX2: bool = selected_target!().supports_feature_str("avx2");

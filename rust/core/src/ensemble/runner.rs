@@ -175,6 +175,7 @@ pub fn simulate_chunk<S: Sampler + ?Sized>(
         let leaf_len = LEAF.min(first + count - leaf_start);
         let mut rec = Recorder::new(layout, setup, control, &mut acc);
         s.simulate(leaf_start, leaf_len, &mut rec)?;
+        rec.finish();
         let moments = std::mem::take(&mut rec.moments);
         acc.leaves.push(moments);
         acc.count += leaf_len;

@@ -3,6 +3,7 @@
 //! (pilot leaf, chunks, threads, ordered merges, tables), the same for every
 //! model.
 
+use super::LEAF;
 use super::accum::{CellSetup, ChunkAcc, Sample};
 use super::monitor::Control;
 use crate::error::{Error, Result};
@@ -80,6 +81,7 @@ enum Sink<'a> {
     Acc {
         setup: &'a CellSetup,
         acc: &'a mut ChunkAcc,
+        pending: Pending,
     },
     Capture(&'a mut Capture),
 }
@@ -106,6 +108,19 @@ impl Capture {
     }
 }
 
+/// A leaf's values per cell, in path order, for the cell's quantile sketch
+/// and histogram. Fed cell by cell at the leaf's end ([`Recorder::finish`])
+/// rather than value by value as they come (cell after cell for each lane
+/// group), each cell's sketch stays in cache while it takes its values:
+/// the scattered sketch updates were a fifth of an isothermal run. Sketch
+/// and histogram counts do not depend on the order of their values, so the
+/// tables keep their bits.
+struct Pending {
+    /// Cell c's n-th value at `c * LEAF + n`.
+    values: Vec<f64>,
+    filled: Vec<u32>,
+}
+
 impl<'a> Recorder<'a> {
     pub(super) fn new(
         layout: &'a Layout,
@@ -117,7 +132,39 @@ impl<'a> Recorder<'a> {
             layout,
             control,
             moments: vec![Moments::default(); layout.cells()],
-            sink: Sink::Acc { setup, acc },
+            sink: Sink::Acc {
+                setup,
+                acc,
+                pending: Pending {
+                    values: vec![0.0; layout.value_cells() * LEAF as usize],
+                    filled: vec![0; layout.value_cells()],
+                },
+            },
+        }
+    }
+
+    /// The leaf's end: its values into the cells' sketches and histograms.
+    /// A leaf's values that were recorded but not finished never reach them.
+    pub(super) fn finish(&mut self) {
+        if let Sink::Acc {
+            setup,
+            acc,
+            pending,
+        } = &mut self.sink
+        {
+            for (c, n) in pending.filled.iter_mut().enumerate() {
+                let leaf = &pending.values[c * LEAF as usize..][..*n as usize];
+                let (sketch, spec) = (&mut acc.sketches[c], &setup.specs[c]);
+                for &x in leaf {
+                    sketch.push(x, spec);
+                }
+                if let Some(h) = acc.hists.get_mut(c) {
+                    for &x in leaf {
+                        h.push(x);
+                    }
+                }
+                *n = 0;
+            }
         }
     }
 
@@ -154,19 +201,23 @@ impl<'a> Recorder<'a> {
     #[inline]
     pub fn value(&mut self, path: u64, k: usize, var: usize, x: f64) {
         let cell = k * self.layout.vars.len() + var;
-        let (setup, acc) = match &mut self.sink {
+        let acc = match &mut self.sink {
             Sink::Capture(c) => {
                 let i = (path - c.first) as usize * self.layout.value_cells() + cell;
                 c.values[i] = x;
                 return;
             }
-            Sink::Acc { setup, acc } => (setup, acc),
+            Sink::Acc { acc, pending, .. } => {
+                let n = &mut pending.filled[cell];
+                // The contract: a leaf has at most LEAF paths, and each path
+                // gives a cell one value.
+                assert!(u64::from(*n) < LEAF, "more than LEAF values in a cell");
+                pending.values[cell * LEAF as usize + *n as usize] = x;
+                *n += 1;
+                acc
+            }
         };
         self.moments[cell].push(x);
-        acc.sketches[cell].push(x, &setup.specs[cell]);
-        if let Some(h) = acc.hists.get_mut(cell) {
-            h.push(x);
-        }
         if path < self.layout.sample_paths {
             let s: Sample = (path, k as u32, var as u16, x);
             acc.samples.push(s);

@@ -94,18 +94,25 @@ pub fn phi(x: f64) -> f64 {
 }
 
 fn erfc(x: f64) -> f64 {
-    // Numerical Recipes' erfc via Chebyshev fit (fractional error < 1.2e-7).
+    // Numerical Recipes' Chebyshev fit (fractional error < 1.2e-7):
+    // erfc z = t exp(-z^2 + P(t)), t = 1 / (1 + z/2), P's coefficients from
+    // the constant up. A flat Horner loop, not the nested expression, which
+    // took rustfmt over 10 s.
+    const P: [f64; 10] = [
+        -1.26551223,
+        1.00002368,
+        0.37409196,
+        0.09678418,
+        -0.18628806,
+        0.27886807,
+        -1.13520398,
+        1.48851587,
+        -0.82215223,
+        0.17087277,
+    ];
     let z = x.abs();
     let t = 1.0 / (1.0 + 0.5 * z);
-    let r = t
-        * (-z * z - 1.26551223
-            + t * (1.00002368
-                + t * (0.37409196
-                    + t * (0.09678418
-                        + t * (-0.18628806
-                            + t * (0.27886807
-                                + t * (-1.13520398
-                                    + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
-            .exp();
+    let p = P.iter().rev().fold(0.0, |acc, &c| acc * t + c);
+    let r = t * (-z * z + p).exp();
     if x >= 0.0 { r } else { 2.0 - r }
 }
