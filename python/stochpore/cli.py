@@ -114,7 +114,7 @@ def _ensemble(p: argparse.ArgumentParser) -> None:
                    help="Worker threads (a whole number >= 1) [default: all cores].")
     p.add_argument("--chunk", metavar="<N>", type=_flag("a number of paths per work item", 0, 1),
                    help="Most paths per parallel work item (>= 1; smaller runs split finer "
-                   "so every thread has work) [default: the scene's ensemble.chunk, 256].")
+                   "so every thread has work) [default: the scene's ensemble.chunk, 1024].")
 
 
 def parser() -> argparse.ArgumentParser:

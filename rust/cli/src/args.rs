@@ -68,7 +68,7 @@ pub struct Ensemble {
     /// Worker threads (a whole number >= 1) [default: all cores].
     #[arg(long, value_name = "N", value_parser = threads_arg, allow_hyphen_values = true)]
     pub threads: Option<u64>,
-    /// Most paths per parallel work item (>= 1; smaller runs split finer so every thread has work) [default: the scene's ensemble.chunk, 256].
+    /// Most paths per parallel work item (>= 1; smaller runs split finer so every thread has work) [default: the scene's ensemble.chunk, 1024].
     #[arg(long, value_name = "N", value_parser = chunk_arg, allow_hyphen_values = true)]
     pub chunk: Option<u64>,
 }

@@ -133,8 +133,11 @@ fn default_paths() -> u64 {
 fn default_seed() -> u64 {
     1
 }
+// Fewer, larger items amortise each chunk's fresh quantile sketches (their
+// stores grow and merge per chunk): iso-bench runs about 5% faster at 1024
+// than at 256. Small runs still split finer (runner::work_chunk).
 fn default_chunk() -> u64 {
-    256
+    1024
 }
 
 impl<V> Ensemble<V> {
