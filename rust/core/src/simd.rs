@@ -3,8 +3,8 @@
 //! The crate builds for a baseline CPU (x86-64: SSE2; a wheel runs
 //! anywhere). A hot kernel is a [`Kernel`]; [`dispatch`] runs it through
 //! `multiversion`, which compiles it again for AVX2 and for AVX-512F,
-//! detects the CPU once and calls the best copy, with 4 lanes (8 on
-//! AVX-512) per [`crate::lanes::Pack`]. `Kernel::run` and everything hot it
+//! detects the CPU once and calls the best copy, with 8 lanes per
+//! [`crate::lanes::Pack`] on AVX2 and AVX-512 (4 in the baseline copy). `Kernel::run` and everything hot it
 //! calls must be `#[inline(always)]` (or small `#[inline]`) so that it is
 //! compiled inside each copy: a function left out of line runs the
 //! baseline code. `wide`'s types keep the width the build was configured
@@ -38,7 +38,11 @@ pub trait Kernel {
 pub enum Level {
     /// The build's own target (x86-64: SSE2 unless RUSTFLAGS raise it).
     Baseline,
-    /// x86-64 with AVX and AVX2 (no FMA): 4 lanes of f64.
+    /// x86-64 with AVX and AVX2 (no FMA): 8 lanes of f64, two 256-bit
+    /// vectors per `Pack`, so that every long chain of dependent operations
+    /// (the cube root's iterations, the log's division) runs twice side by
+    /// side: measured about 6 % faster than 4 lanes on iso-bench and
+    /// hmx-hotspot, the same bits.
     Avx2,
     /// x86-64 with AVX-512F as well: 8 lanes.
     Avx512,
@@ -113,7 +117,7 @@ pub fn level() -> Level {
 /// Paths per vector at [`level`].
 pub fn width() -> usize {
     match (choice(), level()) {
-        (BASELINE_8, _) | (_, Level::Avx512) => 8,
+        (BASELINE_8, _) | (_, Level::Avx512 | Level::Avx2) => 8,
         _ => 4,
     }
 }
@@ -173,7 +177,7 @@ fn best<K: Kernel>(k: K) -> K::Output {
     if WIDE {
         k.run::<8>()
     } else if AVX2 {
-        k.run::<4>()
+        k.run::<8>()
     } else {
         baseline::<K, 4>(k)
     }

@@ -241,23 +241,27 @@ fn simulate_group<S: Widths, const W: usize>(
             }
             let t = seg.t0 + j as f64 * seg.h;
             let mut closed = false;
+            // Every open lane's draw before any arithmetic: the branchy scalar
+            // generator runs apart from the vector steps, and a vector of
+            // increments is loaded long after its lanes were stored (loaded
+            // at once, fresh scalar stores stall store forwarding).
+            let (z, area) = if stochastic {
+                draw(&g, &mut noise, seg, S::NEEDS_AREA)
+            } else {
+                ([0.0; LANES], [0.0; LANES])
+            };
             for q in 0..g.open.div_ceil(W) {
                 let s0 = q * W;
                 let open_q = g.mask::<W>(s0);
-                let (z, area) = if stochastic {
-                    draw::<W>(&g, &mut noise, s0, seg, S::NEEDS_AREA)
-                } else {
-                    ([0.0; W], [0.0; W])
-                };
                 let state = State {
                     a: Pack::load(&g.a, s0),
                     v: Pack::load(&g.v, s0),
                 };
                 // Without the space-time integral (schemes that ignore it),
                 // dz at its conditional mean h dw / 2.
-                let dw = Pack(z);
+                let dw = Pack::load(&z, s0);
                 let dz = if S::NEEDS_AREA || tol.is_some() {
-                    Pack(area)
+                    Pack::load(&area, s0)
                 } else {
                     dw * Pack::splat(0.5 * seg.h)
                 };
@@ -318,27 +322,23 @@ fn simulate_group<S: Widths, const W: usize>(
     Ok(())
 }
 
-/// The Brownian increments (and with `with_area` the areas) of the open
-/// lanes of the vector from slot `s0` over a step of `seg`. Inlined: out of
-/// line it cost iso-bench 2-4% per path-step.
+/// The Brownian increments (and with `with_area` the areas) of the group's
+/// open slots over a step of `seg`; closed slots get 0. Inlined: out of line
+/// it cost iso-bench 2-4% per path-step.
 #[inline(always)]
-fn draw<const W: usize>(
+fn draw(
     g: &Group,
     noise: &mut [PathBrownian],
-    s0: usize,
     seg: &Segment,
     with_area: bool,
-) -> ([f64; W], [f64; W]) {
-    let (mut z, mut area) = ([0.0; W], [0.0; W]);
-    for (i, zi) in z.iter_mut().enumerate() {
-        let slot = s0 + i;
-        if slot < g.open {
-            let l = g.path[slot];
-            if with_area {
-                (*zi, area[i]) = noise[l].increment_area(seg.h, seg.sqrt_h);
-            } else {
-                *zi = noise[l].increment(seg.h, seg.sqrt_h);
-            }
+) -> ([f64; LANES], [f64; LANES]) {
+    let (mut z, mut area) = ([0.0; LANES], [0.0; LANES]);
+    for slot in 0..g.open {
+        let l = g.path[slot];
+        if with_area {
+            (z[slot], area[slot]) = noise[l].increment_area(seg.h, seg.sqrt_h);
+        } else {
+            z[slot] = noise[l].increment(seg.h, seg.sqrt_h);
         }
     }
     (z, area)
@@ -441,6 +441,10 @@ fn settle<S: Widths>(
 
 /// Add the group's values at output k. A value that overflowed (a pore under
 /// tension expands without bound in finite time) is an error, not a statistic.
+/// Variable by variable, so that each variable's formula runs alone over the
+/// lanes (inside one loop over all of them the compiler evaluated every
+/// variable's formula for every value and selected one); each cell still gets
+/// its values in path order.
 fn record<M: SecondOrder>(
     plan: &PoreRun,
     model: &M,
@@ -449,40 +453,38 @@ fn record<M: SecondOrder>(
     rec: &mut Recorder<'_>,
 ) -> Result<()> {
     let p = plan.grid.pressure[k];
-    let (sa, sv) = (g.a, g.v);
-    let mut slot = [usize::MAX; LANES];
+    // A collapsed pore is frozen at (a_min, 0).
+    let (mut a, mut v) = ([model.collapse_radius(); LANES], [0.0; LANES]);
     for s in 0..g.open {
-        slot[g.path[s]] = s;
+        (a[g.path[s]], v[g.path[s]]) = (g.a[s], g.v[s]);
     }
-    for l in 0..g.lanes {
-        let path = g.first + l as u64;
-        if !g.alive[l] && plan.collapsed == Collapsed::Drop {
-            continue;
-        }
-        // A collapsed pore is frozen at (a_min, 0).
-        let (a, v) = if g.alive[l] {
-            (sa[slot[l]], sv[slot[l]])
-        } else {
-            (model.collapse_radius(), 0.0)
-        };
-        for (vi, &var) in plan.vars.iter().enumerate() {
-            let x = match var {
+    let kept = |l: usize| g.alive[l] || plan.collapsed != Collapsed::Drop;
+    for (vi, &var) in plan.vars.iter().enumerate() {
+        let mut x = [0.0; LANES];
+        for (l, x) in x.iter_mut().enumerate().take(g.lanes) {
+            *x = match var {
                 Var::Steps => g.steps(l) as f64,
                 Var::Rejected => g.counts[l].rejected as f64,
-                _ => model.observe(a, v, p, var),
+                _ => model.observe(a[l], v[l], p, var),
             };
-            if !x.is_finite() {
+        }
+        for l in (0..g.lanes).filter(|&l| kept(l)) {
+            let path = g.first + l as u64;
+            if !x[l].is_finite() {
                 return Err(Error::NonFinite {
                     path,
                     t: plan.grid.times[k],
                     what: format!(
-                        "{} = {x} at a = {a:e} m, v = {v:e} m/s: the pore grew without bound",
-                        var.name()
+                        "{} = {} at a = {:e} m, v = {:e} m/s: the pore grew without bound",
+                        var.name(),
+                        x[l],
+                        a[l],
+                        v[l]
                     ),
                     limit: plan.dt_limit,
                 });
             }
-            rec.value(path, k, vi, x);
+            rec.value(path, k, vi, x[l]);
         }
     }
     Ok(())

@@ -121,6 +121,35 @@ struct Pending {
     filled: Vec<u32>,
 }
 
+/// Each value cell's leaf values into its moments at the leaf's end, in path
+/// order as before, so the same bits: four cells whose counts agree at a time,
+/// interleaved, so that their four chains of dependent divisions overlap
+/// (value by value as they came, one cell's chain stalled the next).
+fn push_moments(moments: &mut [Moments], pending: &Pending) {
+    let leaf = LEAF as usize;
+    let cells = pending.filled.len();
+    let mut c = 0;
+    while c < cells {
+        let n = pending.filled[c] as usize;
+        let agree = c + 4 <= cells && pending.filled[c..c + 4].iter().all(|&m| m as usize == n);
+        if let (true, [m0, m1, m2, m3]) = (agree, &mut moments[c..(c + 4).min(cells)]) {
+            let v = &pending.values[c * leaf..(c + 4) * leaf];
+            for i in 0..n {
+                m0.push(v[i]);
+                m1.push(v[leaf + i]);
+                m2.push(v[2 * leaf + i]);
+                m3.push(v[3 * leaf + i]);
+            }
+            c += 4;
+        } else {
+            for &x in &pending.values[c * leaf..][..n] {
+                moments[c].push(x);
+            }
+            c += 1;
+        }
+    }
+}
+
 impl<'a> Recorder<'a> {
     pub(super) fn new(
         layout: &'a Layout,
@@ -152,6 +181,7 @@ impl<'a> Recorder<'a> {
             pending,
         } = &mut self.sink
         {
+            push_moments(&mut self.moments, pending);
             for (c, n) in pending.filled.iter_mut().enumerate() {
                 let leaf = &pending.values[c * LEAF as usize..][..*n as usize];
                 let (sketch, spec) = (&mut acc.sketches[c], &setup.specs[c]);
@@ -217,7 +247,6 @@ impl<'a> Recorder<'a> {
                 acc
             }
         };
-        self.moments[cell].push(x);
         if path < self.layout.sample_paths {
             let s: Sample = (path, k as u32, var as u16, x);
             acc.samples.push(s);

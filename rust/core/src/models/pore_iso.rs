@@ -86,6 +86,9 @@ impl PoreIso {
         }
     }
 
+    /// Out of line: inlined into a recorder's variable match, its cube root
+    /// was computed for every recorded value, whatever the variable.
+    #[inline(never)]
     pub fn outer_radius(&self, a: f64) -> f64 {
         a / self.shell(a).x
     }
@@ -108,10 +111,11 @@ impl PoreIso {
     }
 }
 
-impl SecondOrder for PoreIso {
+impl PoreIso {
+    /// The forces at (a, v, p) from a's shell factors `s` (`self.shell(a)`),
+    /// for a caller that needs the shell too.
     #[inline(always)]
-    fn forces<R: Real>(&self, a: R, v: R, p: R) -> Forces<R> {
-        let s = self.shell(a);
+    pub fn forces_at<R: Real>(&self, s: &Shell<R>, a: R, v: R, p: R) -> Forces<R> {
         let (x, one) = (s.x, R::splat(1.0));
         // Divided by rho a (1 - x): the viscous term -4 eta (v/a)(1 - x^3) gives
         // -lambda v with lambda = 4 eta (1 + x + x^2) / (rho a^2), returned apart
@@ -124,6 +128,13 @@ impl SecondOrder for PoreIso {
             friction: R::splat(2.0 * self.y) * s.ln_ba * s.inv_m,
             noise: -(self.noise.gain(a, s.ln_ba) * s.inv_m),
         }
+    }
+}
+
+impl SecondOrder for PoreIso {
+    #[inline(always)]
+    fn forces<R: Real>(&self, a: R, v: R, p: R) -> Forces<R> {
+        self.forces_at(&self.shell(a), a, v, p)
     }
 
     fn collapse_radius(&self) -> f64 {

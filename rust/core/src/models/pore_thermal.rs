@@ -28,7 +28,6 @@
 //! weight 0): T_surface is its temperature, not an extrapolation.
 
 use super::Forces;
-use super::SecondOrder;
 use super::pore_iso::PoreIso;
 pub use super::shell_grid::{Cells, Discretization, PANEL};
 use super::shell_grid::{GL4, cubic};
@@ -229,7 +228,7 @@ impl PoreThermal {
             Discretization::Nodes => self.node_sums(a, v, temps, heating),
         };
         let shell = self.bare.shell(a);
-        let base = self.bare.forces(a, v, p);
+        let base = self.bare.forces_at(&shell, a, v, p);
         let gain = match self.noise {
             FieldNoise::None => 0.0,
             FieldNoise::Constant { sigma, white } => structure(white, sigma, a, shell.ln_ba),
@@ -519,6 +518,7 @@ pub fn kinetic_energy(m: &PoreIso, a: f64, v: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::models::SecondOrder;
 
     fn hmx() -> ThermalMaterial {
         ThermalMaterial {
