@@ -174,9 +174,7 @@ fn baseline<K: Kernel, const W: usize>(k: K) -> K::Output {
 fn best<K: Kernel>(k: K) -> K::Output {
     const WIDE: bool = selected_target!().supports_feature_str("avx512f");
     const AVX2: bool = selected_target!().supports_feature_str("avx2");
-    if WIDE {
-        k.run::<8>()
-    } else if AVX2 {
+    if WIDE || AVX2 {
         k.run::<8>()
     } else {
         baseline::<K, 4>(k)

@@ -1,12 +1,51 @@
-//! The dispatched lane kernels give the same tables, bit for bit, whatever
-//! instruction set and lane width run them: the best copy this CPU offers
-//! (AVX2 or AVX-512 in a portable build), and the baseline copy with 4 and
-//! with 8 paths per vector. One test: the setting is process-wide.
+//! The dispatched lane kernels (the isothermal pore's and the flow rule's)
+//! give the same tables, bit for bit, whatever instruction set and lane
+//! width run them: the best copy this CPU offers (AVX2 or AVX-512 in a
+//! portable build, 8 paths per vector), and the baseline copy with 4 and
+//! with 8. One test: the setting is process-wide.
 
 mod common;
+#[path = "flow_util/mod.rs"]
+mod flow_util;
 use common::*;
+use stochpore_core::ensemble::Control;
+use stochpore_core::flow::lanes::eligible;
+use stochpore_core::flow::sampler::{finish, run as run_flow};
 use stochpore_core::scene::Method;
 use stochpore_core::simd;
+
+/// Deviatoric noise on von Mises creep with hardening, 13 paths (a partial
+/// lane group at either width), every path kept.
+const FLOW: &str = r#"
+[yield]
+kind = "von_mises"
+sigma_y = 1.0e8
+H = 2.0e9
+[viscosity]
+law = "perzyna"
+eta_v = 10.0
+m = 1.0
+f_ref = 1.0e8
+[loading]
+control = "stress"
+kind = "constant"
+value = [0.0, 0.0, 0.0, 0.0, 0.0, 6.928203230275509e7]
+[noise]
+structure = "deviatoric"
+gating = "always"
+sigma = 0.02
+[solver]
+method = "euler"
+dt = 0.01
+[ensemble]
+paths = 13
+seed = 5
+[output]
+t_end = 2.0
+times = 5
+variables = ["eps_p_xy", "eps_p_eq", "kappa", "q", "f", "W_p", "angle"]
+sample_paths = 13
+"#;
 
 #[test]
 fn every_level_and_width_gives_the_same_tables() {
@@ -32,4 +71,19 @@ fn every_level_and_width_gives_the_same_tables() {
         }
         simd::force_baseline(None);
     }
+    let flow = flow_util::plan(FLOW);
+    assert!(eligible(&flow));
+    let tables = || finish(&flow, run_flow(&flow, 1, &Control::default()).expect("run")).0;
+    let level = simd::level();
+    let best = tables();
+    for width in [4, 8] {
+        simd::force_baseline(Some(width));
+        let t = tables();
+        let what = format!("flow: baseline x{width} against {level:?}");
+        assert_tables_bitwise(&best.moments, &t.moments, &what);
+        assert_tables_bitwise(&best.events, &t.events, &what);
+        assert_tables_bitwise(&best.paths, &t.paths, &what);
+        assert!(best.paths.rows() > 0, "{what}: paths kept");
+    }
+    simd::force_baseline(None);
 }

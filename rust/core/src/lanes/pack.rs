@@ -382,6 +382,18 @@ macro_rules! binary {
 }
 binary!(Add add +, Sub sub -, Mul mul *, Div div /);
 
+macro_rules! assign {
+    ($($tr:ident $f:ident $op:tt),*) => {$(
+        impl<const N: usize> std::ops::$tr for Pack<N> {
+            #[inline(always)]
+            fn $f(&mut self, o: Self) {
+                *self = *self $op o;
+            }
+        }
+    )*};
+}
+assign!(AddAssign add_assign +, SubAssign sub_assign -, DivAssign div_assign /);
+
 impl<const N: usize> Neg for Pack<N> {
     type Output = Self;
     #[inline(always)]
