@@ -192,8 +192,10 @@ impl<const N: usize> Real for Pack<N> {
     }
 }
 
-/// One path: the lane kernels on a splatted value, so that a scalar
-/// evaluation is bitwise the same as that path inside a lane group.
+/// One path: the lane kernels on a one-lane `Pack` (bitwise wide's, see the
+/// tests), so that a scalar evaluation is bitwise the same as that path
+/// inside a lane group; inlined, where wide's f64x4 kernels were left out of
+/// line (4 % of a thermal run) and ran the baseline code.
 impl Real for f64 {
     #[inline(always)]
     fn splat(x: f64) -> Self {
@@ -201,15 +203,15 @@ impl Real for f64 {
     }
     #[inline(always)]
     fn ln(self) -> Self {
-        f64x4::splat(self).ln().to_array()[0]
+        Pack([self]).ln().0[0]
     }
     #[inline(always)]
     fn ln_1p(self) -> Self {
-        f64x4::splat(self).ln_1p().to_array()[0]
+        Pack([self]).ln_1p().0[0]
     }
     #[inline(always)]
     fn exp(self) -> Self {
-        f64x4::splat(self).exp().to_array()[0]
+        Pack([self]).exp().0[0]
     }
     #[inline(always)]
     fn exp_m1(self) -> Self {
@@ -229,7 +231,7 @@ impl Real for f64 {
     }
     #[inline(always)]
     fn ln_one_plus(self) -> Self {
-        f64x4::splat(self).ln_one_plus().to_array()[0]
+        Real::ln_one_plus(Pack([self])).0[0]
     }
     #[inline(always)]
     fn coulomb(self, cap: Self) -> Self {

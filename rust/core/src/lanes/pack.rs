@@ -273,7 +273,7 @@ impl<const N: usize> Pack<N> {
         (!self.is_finite() & self.is_sign_negative()).select(nan, res)
     }
 
-    #[inline]
+    #[inline(always)]
     pub fn ln_1p(self) -> Self {
         let one = Pack::splat(1.0);
         let u = self + one;
