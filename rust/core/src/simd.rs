@@ -4,10 +4,10 @@
 //! anywhere). A hot kernel is a [`Kernel`]; [`dispatch`] runs it through
 //! `multiversion`, which compiles it again for AVX2 and for AVX-512F,
 //! detects the CPU once and calls the best copy, with 8 lanes per
-//! [`crate::lanes::Pack`] on AVX2 and AVX-512 (4 in the baseline copy). `Kernel::run` and everything hot it
-//! calls must be `#[inline(always)]` (or small `#[inline]`) so that it is
-//! compiled inside each copy: a function left out of line runs the
-//! baseline code. `wide`'s types keep the width the build was configured
+//! [`crate::lanes::Pack`] on AVX2 and AVX-512 (4 in the baseline copy).
+//! `Kernel::run` and everything hot it calls must be `#[inline(always)]`
+//! (or small `#[inline]`) so that it is compiled inside each copy: a
+//! function left out of line runs the baseline code. `wide`'s types keep the width the build was configured
 //! with whatever the copy (two SSE2 halves per f64x4 in a baseline build),
 //! which is why the dispatched kernels use `Pack`. FMA is never enabled, so
 //! every copy rounds the same way: the level changes speed, never bits.
