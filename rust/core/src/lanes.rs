@@ -13,6 +13,16 @@ pub use pack::Pack;
 pub type Lanes = f64x4;
 pub const WIDTH: usize = 4;
 
+/// The lane groups of paths [first, first + count), in path order: (first
+/// path, paths) of at most `size` consecutive paths each, the last cut short.
+#[inline(always)]
+pub fn groups(first: u64, count: u64, size: usize) -> impl Iterator<Item = (u64, usize)> {
+    let end = first + count;
+    (first..end)
+        .step_by(size)
+        .map(move |p| (p, (size as u64).min(end - p) as usize))
+}
+
 pub trait Real:
     Copy
     + Add<Output = Self>

@@ -12,7 +12,7 @@ use super::pore_run::PoreRun;
 use super::sampler::{Layout, Recorder, Sampler};
 use crate::brownian::PathBrownian;
 use crate::error::{Error, Result};
-use crate::lanes::Pack;
+use crate::lanes::{Pack, groups};
 use crate::models::SecondOrder;
 use crate::models::pore_iso::PoreIso;
 use crate::models::var::{Collapsed, Var};
@@ -147,12 +147,8 @@ impl<S: Widths> Kernel for Leaf<'_, '_, '_, S> {
 
     #[inline(always)]
     fn run<const W: usize>(self) -> Result<()> {
-        let (first, count) = (self.first, self.count);
-        let mut p = first;
-        while p < first + count {
-            let lanes = (LANES as u64).min(first + count - p) as usize;
+        for (p, lanes) in groups(self.first, self.count, LANES) {
             simulate_group::<S, W>(self.plan, p, lanes, self.rec)?;
-            p += lanes as u64;
         }
         Ok(())
     }

@@ -22,7 +22,7 @@ use super::tensor::{Sym, from_voigt};
 use crate::brownian::{BrownianKind, PathBrownian, PathNoise, component_seed};
 use crate::ensemble::Recorder;
 use crate::error::{Error, Result};
-use crate::lanes::Pack;
+use crate::lanes::{Pack, groups};
 use crate::models::flow::loading::{Control, Elastic};
 use crate::models::flow::noise::{FlowNoise, Gating, Strength, Structure};
 use crate::models::flow::potential::Potential;
@@ -464,12 +464,8 @@ impl simd::Kernel for Leaf<'_, '_> {
 
     #[inline(always)]
     fn run<const W: usize>(self) -> Result<()> {
-        let (first, count) = (self.first, self.count);
-        let mut p = first;
-        while p < first + count {
-            let n = (W as u64).min(first + count - p) as usize;
+        for (p, n) in groups(self.first, self.count, W) {
             simulate_group::<W>(self.plan, p, n, self.rec)?;
-            p += n as u64;
         }
         Ok(())
     }
