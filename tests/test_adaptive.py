@@ -66,7 +66,7 @@ def test_adaptive_runs_count_their_steps() -> None:
     assert {"steps", "rejected"} <= set(res.variables)
     d = res.diagnostics["steps"]
     # 20 base steps to 0.4 ns; refinement only adds steps.
-    assert d["accepted_min"] >= T / 2e-11
+    assert d["accepted_min"] >= round(T / 2e-11)
     assert d["accepted_total"] == pytest.approx(d["accepted_mean"] * 256)
     fixed = stochpore.run(iso(), paths=256, threads=2, progress=False)
     assert fixed.diagnostics["steps"] is None

@@ -8,8 +8,10 @@
 //! Rewritten since: j2-creep and dp-triaxial, when the flow rule moved onto
 //! the engine's one Brownian source (its six Wiener components from
 //! `PathBrownian`, component c keyed by `component_seed(seed, c)`, instead of
-//! six normals per step from one stream): the same law, other draws. The
-//! pore scenes' files are unchanged.
+//! six normals per step from one stream): the same law, other draws. Then
+//! all five, when the sequential stream's words moved from ChaCha8 to
+//! PCG64-DXSM keyed by ChaCha8 (`brownian::PathNoise`, issue 14's generator
+//! cost): the same law, other draws; no model or solver code changed.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;

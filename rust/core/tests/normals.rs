@@ -1,4 +1,4 @@
-//! The stream's normals (rand_distr's ziggurat on ChaCha8, one stream per
+//! The stream's normals (rand_distr's ziggurat on PCG64-DXSM, one stream per
 //! (seed, path)) have the standard normal law: raw moments to the fourth, the
 //! Kolmogorov-Smirnov distance, the tail frequency beyond 4 sigma and the
 //! lag-1 correlation, each within 5 standard errors (fixed seeds).

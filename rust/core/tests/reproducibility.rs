@@ -59,7 +59,9 @@ fn tables_are_bitwise_identical_across_threads_and_chunks() {
 
 #[test]
 fn a_different_seed_gives_different_tables() {
-    let scene = bench(3);
+    // Eight sampled paths: with three, the open radii left after either
+    // seed's collapses depend on which paths collapse early.
+    let scene = bench(8);
     let one = run(&plan(&scene, Some(PATHS), Some(1), Some(256)), 2);
     let two = run(&plan(&scene, Some(PATHS), Some(2), Some(256)), 2);
     assert_ne!(one.moments, two.moments);

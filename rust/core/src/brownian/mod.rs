@@ -1,14 +1,18 @@
 //! Brownian increments of one path. The stream of path `i` under seed `s` is
-//! ChaCha8 keyed by `s` on stream `i`, read in step order: the increments are a
-//! function of (seed, path index, step time) alone, whatever thread or chunk
-//! simulates the path.
+//! a PCG64-DXSM generator (O'Neill's permuted LCG with the "double xorshift
+//! multiply" output, numpy's PCG64DXSM) whose 128-bit state and
+//! stream constant are four words of ChaCha8 keyed by `s` on stream `i`,
+//! read in step order: the increments are a function of (seed, path index,
+//! step time) alone, whatever thread or chunk simulates the path. ChaCha8
+//! only keys the stream (one block per path); the per-step words come from
+//! the PCG (see `PathNoise` for why).
 
 mod kind;
 pub mod tree;
 
 pub use kind::BrownianKind;
 
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
@@ -24,8 +28,15 @@ pub fn component_seed(seed: u64, c: usize) -> u64 {
     }
 }
 
+/// The sequential stream of one path. The words come from PCG64-DXSM, not
+/// from ChaCha8 itself: ChaCha8's block function took 2.4 ns per 64-bit
+/// word here, PCG's multiply 1.5 ns (16 paths interleaved), so the flow
+/// rule's six normals per step ran 20 % faster. A distinct 128-bit state
+/// and stream constant per (seed, path), both from the ChaCha8 key, keep
+/// two paths' streams apart (streams that differ only in the constant are
+/// known to be correlated).
 pub struct PathNoise {
-    rng: ChaCha8Rng,
+    rng: rand_pcg::Pcg64Dxsm,
 }
 
 /// The Wiener increments of one path on the plan's grid, from the scene's
@@ -215,9 +226,13 @@ impl PathBrownian {
 
 impl PathNoise {
     pub fn new(seed: u64, path: u64) -> Self {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(path);
-        PathNoise { rng }
+        let mut key = ChaCha8Rng::seed_from_u64(seed);
+        key.set_stream(path);
+        let mut word = || u128::from(key.next_u64()) | u128::from(key.next_u64()) << 64;
+        let (state, stream) = (word(), word());
+        PathNoise {
+            rng: rand_pcg::Pcg64Dxsm::new(state, stream),
+        }
     }
 
     /// A standard normal variate (the increment over a step of 1 s).
