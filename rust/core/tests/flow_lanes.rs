@@ -28,18 +28,6 @@ fn case(body: &str) -> FlowPlan {
     p
 }
 
-const J2: &str = r#"
-[yield]
-kind = "von_mises"
-sigma_y = 1.0e8
-H = 0.0
-[viscosity]
-law = "perzyna"
-eta_v = 10.0
-m = 1.0
-f_ref = 1.0e8
-"#;
-
 fn output(vars: &str, windows: &str) -> String {
     format!("[output]\nt_end = 2.0\ntimes = 5\nvariables = [{vars}]\nwork_windows = [{windows}]\n")
 }
@@ -49,19 +37,9 @@ const STRAIN_VARS: &str = r#""eps_p_xy", "eps_p_zz", "eps_xy", "sigma_xy", "sigm
 
 fn cases() -> Vec<(&'static str, FlowPlan)> {
     let j2_creep = format!(
-        r#"{J2}
-[loading]
-control = "stress"
-kind = "constant"
-value = [0.0, 0.0, 0.0, 0.0, 0.0, 6.928203230275509e7]
-[noise]
-structure = "deviatoric"
-gating = "always"
-sigma = 0.02
-[solver]
-method = "euler"
-dt = 0.01
-{}"#,
+        "{}{}{}",
+        flow_util::von_mises_perzyna(0.0),
+        flow_util::SHEAR_CREEP,
         output(STRESS_VARS, "0.5, 1.0")
     );
     // A stress ramp from below yield (the yield event mid-run), hardening,
@@ -256,9 +234,10 @@ fn every_path_in_lanes_equals_the_path_alone() {
 #[test]
 fn implicit_and_adaptive_plans_keep_the_scalar_step() {
     let p = flow_util::plan(&format!(
-        "{J2}\n[loading]\ncontrol = \"stress\"\nkind = \"constant\"\n\
+        "{}[loading]\ncontrol = \"stress\"\nkind = \"constant\"\n\
          value = [0.0, 0.0, 0.0, 0.0, 0.0, 7.0e7]\n[solver]\nmethod = \"implicit\"\n\
          dt = 0.1\n{}",
+        flow_util::von_mises_perzyna(0.0),
         output("\"kappa\"", "")
     ));
     assert!(!eligible(&p));

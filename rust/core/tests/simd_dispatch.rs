@@ -16,36 +16,15 @@ use stochpore_core::simd;
 
 /// Deviatoric noise on von Mises creep with hardening, 13 paths (a partial
 /// lane group at either width), every path kept.
-const FLOW: &str = r#"
-[yield]
-kind = "von_mises"
-sigma_y = 1.0e8
-H = 2.0e9
-[viscosity]
-law = "perzyna"
-eta_v = 10.0
-m = 1.0
-f_ref = 1.0e8
-[loading]
-control = "stress"
-kind = "constant"
-value = [0.0, 0.0, 0.0, 0.0, 0.0, 6.928203230275509e7]
-[noise]
-structure = "deviatoric"
-gating = "always"
-sigma = 0.02
-[solver]
-method = "euler"
-dt = 0.01
-[ensemble]
-paths = 13
-seed = 5
-[output]
-t_end = 2.0
-times = 5
-variables = ["eps_p_xy", "eps_p_eq", "kappa", "q", "f", "W_p", "angle"]
-sample_paths = 13
-"#;
+fn flow_scene() -> String {
+    format!(
+        "{}{}[ensemble]\npaths = 13\nseed = 5\n[output]\nt_end = 2.0\ntimes = 5\n\
+         variables = [\"eps_p_xy\", \"eps_p_eq\", \"kappa\", \"q\", \"f\", \"W_p\", \"angle\"]\n\
+         sample_paths = 13\n",
+        flow_util::von_mises_perzyna(2.0e9),
+        flow_util::SHEAR_CREEP
+    )
+}
 
 #[test]
 fn every_level_and_width_gives_the_same_tables() {
@@ -71,7 +50,7 @@ fn every_level_and_width_gives_the_same_tables() {
         }
         simd::force_baseline(None);
     }
-    let flow = flow_util::plan(FLOW);
+    let flow = flow_util::plan(&flow_scene());
     assert!(eligible(&flow));
     let tables = || finish(&flow, run_flow(&flow, 1, &Control::default()).expect("run")).0;
     let level = simd::level();

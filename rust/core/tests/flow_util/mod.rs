@@ -7,6 +7,33 @@ use stochpore_core::flow::plan::FlowPlan;
 use stochpore_core::flow::sampler::simulate_path;
 use stochpore_core::flow::scene::FlowScene;
 
+/// Von Mises yield at 100 MPa with hardening modulus `h` (Pa) and Perzyna
+/// overstress creep (eta_v 10 s, m = 1, f_ref 100 MPa): the sections
+/// `[yield]` and `[viscosity]` of the J2 creep tests.
+pub fn von_mises_perzyna(h: f64) -> String {
+    format!(
+        "[yield]\nkind = \"von_mises\"\nsigma_y = 1.0e8\nH = {h:e}\n\
+         [viscosity]\nlaw = \"perzyna\"\neta_v = 10.0\nm = 1.0\nf_ref = 1.0e8\n"
+    )
+}
+
+/// A constant shear stress of q = 120 MPa (sigma_xy = 69.3 MPa) with
+/// deviatoric noise of strength 0.02 at all times, Euler at dt 0.01 s: the
+/// `[loading]`, `[noise]` and `[solver]` of j2-creep.
+pub const SHEAR_CREEP: &str = r#"
+[loading]
+control = "stress"
+kind = "constant"
+value = [0.0, 0.0, 0.0, 0.0, 0.0, 6.928203230275509e7]
+[noise]
+structure = "deviatoric"
+gating = "always"
+sigma = 0.02
+[solver]
+method = "euler"
+dt = 0.01
+"#;
+
 /// A flow scene from its sections (TOML text after `model = "flow"`).
 pub fn plan(body: &str) -> FlowPlan {
     let text = format!("model = \"flow\"\n{body}");
