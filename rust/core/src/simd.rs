@@ -7,10 +7,11 @@
 //! [`crate::lanes::Pack`] on AVX2 and AVX-512 (4 in the baseline copy).
 //! `Kernel::run` and everything hot it calls must be `#[inline(always)]`
 //! (or small `#[inline]`) so that it is compiled inside each copy: a
-//! function left out of line runs the baseline code. `wide`'s types keep the width the build was configured
-//! with whatever the copy (two SSE2 halves per f64x4 in a baseline build),
-//! which is why the dispatched kernels use `Pack`. FMA is never enabled, so
-//! every copy rounds the same way: the level changes speed, never bits.
+//! function left out of line runs the baseline code. `wide`'s types keep
+//! the width the build was configured with whatever the copy (two SSE2
+//! halves per f64x4 in a baseline build), which is why the dispatched
+//! kernels use `Pack`. FMA is never enabled, so every copy rounds the same
+//! way: the level changes speed, never bits.
 //!
 //! To put another kernel on it: a struct holding the call's arguments,
 //! `impl Kernel` with `#[inline(always)] fn run<const W: usize>(self)`
@@ -172,9 +173,9 @@ fn baseline<K: Kernel, const W: usize>(k: K) -> K::Output {
 )]
 #[cfg_attr(debug_assertions, multiversion(targets("x86_64+avx2+avx")))]
 fn best<K: Kernel>(k: K) -> K::Output {
-    const WIDE: bool = selected_target!().supports_feature_str("avx512f");
+    // The AVX-512 copy has AVX2 too: both copies run 8 lanes.
     const AVX2: bool = selected_target!().supports_feature_str("avx2");
-    if WIDE || AVX2 {
+    if AVX2 {
         k.run::<8>()
     } else {
         baseline::<K, 4>(k)

@@ -51,40 +51,45 @@ fn zero6<const W: usize>() -> T6<W> {
     [splat(0.0); 6]
 }
 
+/// f of each component. An explicit loop: `array::map` and `from_fn` of a
+/// `[Pack<8>; 6]` were left out of line, so they ran the baseline code.
 #[inline(always)]
-fn add<const W: usize>(a: &T6<W>, b: &T6<W>) -> T6<W> {
+fn map6<const W: usize>(a: &T6<W>, f: impl Fn(Pack<W>) -> Pack<W>) -> T6<W> {
     let mut o = *a;
-    for (x, y) in o.iter_mut().zip(b) {
-        *x += *y;
+    for x in &mut o {
+        *x = f(*x);
     }
     o
+}
+
+/// f of each pair of components (an explicit loop, as `map6`).
+#[inline(always)]
+fn zip6<const W: usize>(a: &T6<W>, b: &T6<W>, f: impl Fn(Pack<W>, Pack<W>) -> Pack<W>) -> T6<W> {
+    let mut o = *a;
+    for (x, y) in o.iter_mut().zip(b) {
+        *x = f(*x, *y);
+    }
+    o
+}
+
+#[inline(always)]
+fn add<const W: usize>(a: &T6<W>, b: &T6<W>) -> T6<W> {
+    zip6(a, b, |x, y| x + y)
 }
 
 #[inline(always)]
 fn sub<const W: usize>(a: &T6<W>, b: &T6<W>) -> T6<W> {
-    let mut o = *a;
-    for (x, y) in o.iter_mut().zip(b) {
-        *x -= *y;
-    }
-    o
+    zip6(a, b, |x, y| x - y)
 }
 
 #[inline(always)]
 fn scale<const W: usize>(c: Pack<W>, a: &T6<W>) -> T6<W> {
-    let mut o = *a;
-    for x in &mut o {
-        *x = c * *x;
-    }
-    o
+    map6(a, |x| c * x)
 }
 
 #[inline(always)]
 fn select<const W: usize>(mask: Pack<W>, a: &T6<W>, b: &T6<W>) -> T6<W> {
-    let mut o = *a;
-    for (x, y) in o.iter_mut().zip(b) {
-        *x = mask.select(*x, *y);
-    }
-    o
+    zip6(a, b, |x, y| mask.select(x, y))
 }
 
 /// tr(a), as `tensor::trace`.
@@ -227,11 +232,7 @@ impl Kernel<'_> {
         let apex =
             j2.simd_le(splat(APEX_TOL * APEX_TOL) * norm_sq(tau)) | sqrt_j2.simd_eq(splat(0.0));
         let two = splat(2.0) * sqrt_j2;
-        let mut unit = s;
-        for x in &mut unit {
-            *x /= two;
-        }
-        let d = select(apex, &zero6(), &unit);
+        let d = select(apex, &zero6(), &map6(&s, |x| x / two));
         let sqrt3 = splat(3.0_f64.sqrt());
         let (f, grad) = match self.m.yield_surface {
             YieldSurface::VonMises { sigma_y, h } => (
