@@ -2,9 +2,13 @@
 //!
 //! The crate builds for a baseline CPU (x86-64: SSE2; a wheel runs
 //! anywhere). A hot kernel is a [`Kernel`]; [`dispatch`] runs it through
-//! `multiversion`, which compiles it again for AVX2 and for AVX-512F,
-//! detects the CPU once and calls the best copy, with 8 lanes per
-//! [`crate::lanes::Pack`] on AVX2 and AVX-512 (4 in the baseline copy).
+//! `multiversion`, which compiles it again for AVX2, detects the CPU once
+//! and calls the best copy, with 8 lanes per [`crate::lanes::Pack`] on AVX2
+//! (4 in the baseline copy). An AVX-512 CPU runs the AVX2 copy: an AVX-512F
+//! copy of every kernel cost 220 s of the release build's 630 s on the
+//! 2-core machine (one codegen unit holds all the copies), and no CPU here
+//! has AVX-512 to show it faster. A native build (`target-cpu=native`, see
+//! `.cargo/config.toml`) compiles every copy for the CPU it runs on.
 //! `Kernel::run` and everything hot it calls must be `#[inline(always)]`
 //! (or small `#[inline]`) so that it is compiled inside each copy: a
 //! function left out of line runs the baseline code. `wide`'s types keep
@@ -45,8 +49,6 @@ pub enum Level {
     /// side: measured about 6 % faster than 4 lanes on iso-bench and
     /// hmx-hotspot, the same bits.
     Avx2,
-    /// x86-64 with AVX-512F as well: 8 lanes.
-    Avx512,
 }
 
 impl Level {
@@ -54,7 +56,6 @@ impl Level {
         match self {
             Level::Baseline => "baseline",
             Level::Avx2 => "avx2",
-            Level::Avx512 => "avx512f",
         }
     }
 }
@@ -106,9 +107,7 @@ pub fn force_baseline(width: Option<usize>) {
 pub fn level() -> Level {
     if choice() >= BASELINE_4 {
         Level::Baseline
-    } else if detected("avx512f") {
-        Level::Avx512
-    } else if detected("avx2") {
+    } else if avx2() {
         Level::Avx2
     } else {
         Level::Baseline
@@ -118,21 +117,18 @@ pub fn level() -> Level {
 /// Paths per vector at [`level`].
 pub fn width() -> usize {
     match (choice(), level()) {
-        (BASELINE_8, _) | (_, Level::Avx512 | Level::Avx2) => 8,
+        (BASELINE_8, _) | (_, Level::Avx2) => 8,
         _ => 4,
     }
 }
 
 #[cfg(target_arch = "x86_64")]
-fn detected(feature: &str) -> bool {
-    match feature {
-        "avx512f" => std::is_x86_feature_detected!("avx512f") && detected("avx2"),
-        _ => std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("avx"),
-    }
+fn avx2() -> bool {
+    std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("avx")
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-fn detected(_: &str) -> bool {
+fn avx2() -> bool {
     false
 }
 
@@ -158,22 +154,11 @@ fn baseline<K: Kernel, const W: usize>(k: K) -> K::Output {
     k.run::<W>()
 }
 
-// rustc's avx512f implies fma, but LLVM fuses only explicit mul_add (the
-// kernels have none): the copies' disassembly has no vfmadd.
-//
-// Each copy of each kernel costs minutes of LLVM time, so the debug profile
-// (the Rust test suites) compiles no AVX-512 copy: there an AVX-512 CPU runs
-// the AVX2 one. Release builds (the CLI, the wheel and so the Python tests)
-// keep every copy. The core's own unit-test harness compiles none (see
-// `choice`). All copies give the same bits: this changes speed, not tables.
+// The core's own unit-test harness compiles no copy (see `choice`). All
+// copies give the same bits: the copy changes speed, not tables.
 #[cfg(not(test))]
-#[cfg_attr(
-    not(debug_assertions),
-    multiversion(targets("x86_64+avx512f+avx2+avx", "x86_64+avx2+avx"))
-)]
-#[cfg_attr(debug_assertions, multiversion(targets("x86_64+avx2+avx")))]
+#[multiversion(targets("x86_64+avx2+avx"))]
 fn best<K: Kernel>(k: K) -> K::Output {
-    // The AVX-512 copy has AVX2 too: both copies run 8 lanes.
     const AVX2: bool = selected_target!().supports_feature_str("avx2");
     if AVX2 {
         k.run::<8>()

@@ -18,8 +18,8 @@ use stochpore_core::flow::lanes::eligible;
 use stochpore_core::flow::plan::FlowPlan;
 use stochpore_core::flow::sampler::{finish, run};
 
-/// 13 paths: a group cut short at either lane width (8 + 5 on AVX2 and
-/// AVX-512, 4 + 4 + 4 + 1 in the baseline copy).
+/// 13 paths: a group cut short at either lane width (8 + 5 on AVX2, 4 + 4 +
+/// 4 + 1 in the baseline copy).
 const PATHS: u64 = 13;
 
 fn case(body: &str) -> FlowPlan {

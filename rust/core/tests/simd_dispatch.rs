@@ -1,7 +1,7 @@
 //! The dispatched lane kernels (the isothermal pore's and the flow rule's)
 //! give the same tables, bit for bit, whatever instruction set and lane
-//! width run them: the best copy this CPU offers (AVX2 or AVX-512 in a
-//! portable build, 8 paths per vector), and the baseline copy with 4 and
+//! width run them: the best copy this CPU offers (AVX2 in a portable
+//! build, 8 paths per vector), and the baseline copy with 4 and
 //! with 8. One test: the setting is process-wide.
 
 mod common;

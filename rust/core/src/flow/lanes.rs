@@ -2,7 +2,7 @@
 //! stepped in lock step by Euler-Maruyama on fixed steps, one path per lane,
 //! the symmetric tensors as their six Voigt components. A leaf is one
 //! `simd::dispatch` kernel, so the lanes are `Pack<W>` compiled for the
-//! CPU's instruction set (W = 8 on AVX2 and AVX-512): measured about 16 %
+//! CPU's instruction set (W = 8 on AVX2): measured about 16 %
 //! less time per path-step on j2-creep than `wide`'s f64x4 in the baseline
 //! build. Loops over the six components, not `array::map` or `from_fn`,
 //! which were left out of line and so ran the baseline code.

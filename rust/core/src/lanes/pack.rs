@@ -1,7 +1,7 @@
 //! `Pack<N>`: N paths' values as a plain array, each operation a loop over
 //! the lanes. Inlined into a dispatched kernel (`crate::simd`), LLVM turns
 //! the loops into vectors as wide as that copy's instruction set allows
-//! (SSE2, AVX2, AVX-512), whereas `wide`'s types keep the width the crate was
+//! (SSE2, AVX2; AVX-512 in a native build), whereas `wide`'s types keep the width the crate was
 //! configured with. The log and exp are `wide`'s algorithms (its f64x4 code,
 //! constants and operation order, without FMA) so a lane gives the bits
 //! `wide` gives: the scalar path (`Real for f64`) and every width agree.
