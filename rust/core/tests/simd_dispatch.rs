@@ -50,6 +50,26 @@ fn every_level_and_width_gives_the_same_tables() {
         }
         simd::force_baseline(None);
     }
+    // The thermal field in lanes: 20 paths (a group of 16 and one of 4)
+    // that melt, ignite and collapse, on adaptive steps.
+    let mut hot = builtin("hmx-hotspot");
+    hot.output.t_end = 1.4e-8;
+    hot.output.times = stochpore_core::scene::Times::Count(4);
+    let hot = plan(&hot, Some(20), None, None);
+    assert!(hot.thermal_lanes());
+    simd::force_baseline(None);
+    let level = simd::level();
+    let best = run(&hot, 1);
+    for width in [4, 8] {
+        simd::force_baseline(Some(width));
+        let t = run(&hot, 1);
+        let what = format!("hmx-hotspot: baseline x{width} against {level:?}");
+        assert_tables_bitwise(&best.moments, &t.moments, &what);
+        assert_tables_bitwise(&best.events, &t.events, &what);
+        assert_tables_bitwise(&best.paths, &t.paths, &what);
+        assert_tables_bitwise(&best.profiles, &t.profiles, &what);
+    }
+    simd::force_baseline(None);
     let flow = flow_util::plan(&flow_scene());
     assert!(eligible(&flow));
     let tables = || finish(&flow, run_flow(&flow, 1, &Control::default()).expect("run")).0;

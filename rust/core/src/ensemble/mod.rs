@@ -22,6 +22,7 @@ pub mod sampler;
 mod summary;
 pub mod table;
 pub mod target;
+pub mod thermal_lanes;
 
 pub use job::Job;
 pub use monitor::{Control, RunHandle};

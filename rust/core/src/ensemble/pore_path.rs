@@ -25,8 +25,8 @@ pub const MELTING: usize = 1;
 pub const IGNITION: usize = 2;
 
 pub struct PorePath<'p> {
-    plan: PoreRun<'p>,
-    model: PoreEnergy<'p>,
+    pub(super) plan: PoreRun<'p>,
+    pub(super) model: PoreEnergy<'p>,
     layout: Layout,
     /// Output variables, then (with profiles) T and r per cell.
     profile_cells: usize,
@@ -34,17 +34,17 @@ pub struct PorePath<'p> {
 
 /// A path on its way: the model's state, the step's buffers and what the
 /// sampler tracks besides (events, the collapse, step counts).
-struct PathState<'p> {
-    s: PoreState,
+pub(super) struct PathState<'p> {
+    pub(super) s: PoreState,
     ws: Stages<PoreEnergy<'p>>,
-    alive: bool,
+    pub(super) alive: bool,
     /// Kinetic energy the pore closed with (J): a collapsed path keeps it, so
     /// the balance still closes.
     impact: f64,
     /// T_surface (K) at the end of the last step, for event crossings.
-    t_surface: f64,
-    reached: [bool; 3],
-    counts: Counts,
+    pub(super) t_surface: f64,
+    pub(super) reached: [bool; 3],
+    pub(super) counts: Counts,
 }
 
 /// How `PorePath::walk` steps a base step from time `t` (s): from `level`,
@@ -193,7 +193,13 @@ impl<'p> PorePath<'p> {
         }
     }
 
-    fn record(&self, path: u64, st: &PathState, k: usize, rec: &mut Recorder<'_>) -> Result<()> {
+    pub(super) fn record(
+        &self,
+        path: u64,
+        st: &PathState,
+        k: usize,
+        rec: &mut Recorder<'_>,
+    ) -> Result<()> {
         if !st.alive && self.plan.collapsed == Collapsed::Drop {
             return Ok(());
         }
@@ -334,6 +340,90 @@ impl<'p> PorePath<'p> {
         failure.map_or(Ok(()), Err)
     }
 
+    /// A path at rest at a0 with the field at the plan's T0 (K).
+    pub(super) fn start(&self) -> PathState<'p> {
+        let t0 = self.plan.t0;
+        PathState {
+            s: self.model.initial(t0),
+            ws: Stages::new(&self.model),
+            alive: true,
+            impact: 0.0,
+            t_surface: t0,
+            reached: [false; 3],
+            counts: Counts::default(),
+        }
+    }
+
+    /// The plan's step control for this model (none for the quasi-static SDE).
+    pub(super) fn tolerance(&self) -> Option<Tolerance> {
+        self.plan
+            .adaptive
+            .filter(|_| !matches!(self.model.kind, PathModel::Quasi(_)))
+    }
+
+    /// Base step [t, t + seg.h] of an open path from `st.s`, whose Brownian
+    /// increment `dw` (s^0.5) `noise` drew last: adaptive steps under `tol`,
+    /// or one step, halved on the same Brownian path where it crosses an
+    /// event. `committed` is scratch (the state a rejected step restarts from).
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn base_step<S: Scheme<PoreEnergy<'p>>>(
+        &self,
+        path: u64,
+        st: &mut PathState<'p>,
+        committed: &mut PoreState,
+        seg: &Segment,
+        noise: &PathBrownian,
+        (t, dw): (f64, f64),
+        tol: Option<Tolerance>,
+        rec: &mut Recorder<'_>,
+    ) -> Result<()> {
+        committed.clone_from(&st.s);
+        if let Some(mut tol) = tol {
+            tol.locate_level = noise.refine_levels().max(tol.max_level);
+            let walk = Walk {
+                t,
+                tol,
+                level: 0,
+                locate: false,
+            };
+            return self.walk::<S>(path, st, committed, seg, noise, walk, rec);
+        }
+        S::step_into(
+            &self.model,
+            committed,
+            &mut st.ws,
+            Step {
+                t,
+                h: seg.h,
+                dw,
+                dz: 0.0,
+                load: seg.load,
+            },
+        );
+        std::mem::swap(&mut st.s, &mut st.ws.hi);
+        if !self.crosses_event(st) {
+            st.counts.accepted += 1;
+            self.settle(path, st, committed, t, seg.h, rec)?;
+            return Ok(());
+        }
+        // An event inside the step: halve it on the same Brownian path
+        // until the crossing step is 2^-levels of it.
+        let tol = Tolerance {
+            rtol: 1.0,
+            atol: 1.0,
+            tau: seg.h,
+            max_level: 0,
+            locate_level: noise.refine_levels(),
+        };
+        let walk = Walk {
+            t,
+            tol,
+            level: 1,
+            locate: true,
+        };
+        self.walk::<S>(path, st, committed, seg, noise, walk, rec)
+    }
+
     fn simulate_path<S: Scheme<PoreEnergy<'p>>>(
         &self,
         path: u64,
@@ -343,19 +433,8 @@ impl<'p> PorePath<'p> {
         let stochastic = plan.paths > 1 || !plan.noise_free;
         let mut noise =
             PathBrownian::new(plan.brownian, plan.seed, path).with_substeps(plan.substeps);
-        let t0 = plan.t0;
-        let mut st = PathState {
-            s: self.model.initial(t0),
-            ws: Stages::new(&self.model),
-            alive: true,
-            impact: 0.0,
-            t_surface: t0,
-            reached: [false; 3],
-            counts: Counts::default(),
-        };
-        let tol = plan
-            .adaptive
-            .filter(|_| !matches!(self.model.kind, PathModel::Quasi(_)));
+        let mut st = self.start();
+        let tol = self.tolerance();
         let mut committed = st.s.clone();
         if plan.grid.record_initial {
             self.record(path, &st, 0, rec)?;
@@ -375,52 +454,8 @@ impl<'p> PorePath<'p> {
                 } else {
                     0.0
                 };
-                committed.clone_from(&st.s);
-                if let Some(mut tol) = tol {
-                    tol.locate_level = noise.refine_levels().max(tol.max_level);
-                    let walk = Walk {
-                        t,
-                        tol,
-                        level: 0,
-                        locate: false,
-                    };
-                    self.walk::<S>(path, &mut st, &mut committed, seg, &noise, walk, rec)?;
-                    continue;
-                }
-                S::step_into(
-                    &self.model,
-                    &committed,
-                    &mut st.ws,
-                    Step {
-                        t,
-                        h: seg.h,
-                        dw,
-                        dz: 0.0,
-                        load: seg.load,
-                    },
-                );
-                std::mem::swap(&mut st.s, &mut st.ws.hi);
-                if !self.crosses_event(&st) {
-                    st.counts.accepted += 1;
-                    self.settle(path, &mut st, &committed, t, seg.h, rec)?;
-                    continue;
-                }
-                // An event inside the step: halve it on the same Brownian
-                // path until the crossing step is 2^-levels of it.
-                let tol = Tolerance {
-                    rtol: 1.0,
-                    atol: 1.0,
-                    tau: seg.h,
-                    max_level: 0,
-                    locate_level: noise.refine_levels(),
-                };
-                let walk = Walk {
-                    t,
-                    tol,
-                    level: 1,
-                    locate: true,
-                };
-                self.walk::<S>(path, &mut st, &mut committed, seg, &noise, walk, rec)?;
+                let step = (t, dw);
+                self.base_step::<S>(path, &mut st, &mut committed, seg, &noise, step, tol, rec)?;
             }
             if let Some(k) = seg.record {
                 self.record(path, &st, k, rec)?;

@@ -73,6 +73,9 @@ pub struct Recorder<'a> {
     control: &'a Control,
     pub(super) moments: Vec<Moments>,
     sink: Sink<'a>,
+    /// Hitting times held back until `flush_events`, for a sampler whose
+    /// paths reach their events out of path order (paths in lanes).
+    deferred: Option<Vec<(u64, usize, f64)>>,
 }
 
 /// A leaf's values go into the run's accumulators, or are kept path by path
@@ -161,6 +164,7 @@ impl<'a> Recorder<'a> {
             layout,
             control,
             moments: vec![Moments::default(); layout.cells()],
+            deferred: None,
             sink: Sink::Acc {
                 setup,
                 acc,
@@ -206,6 +210,7 @@ impl<'a> Recorder<'a> {
             control,
             moments: Vec::new(),
             sink: Sink::Capture(capture),
+            deferred: None,
         }
     }
 
@@ -253,9 +258,30 @@ impl<'a> Recorder<'a> {
         }
     }
 
+    /// Hold events back from now on until [`Recorder::flush_events`].
+    pub fn defer_events(&mut self) {
+        self.deferred.get_or_insert_with(Vec::new);
+    }
+
+    /// The held events, in path order (each path's in the order they came),
+    /// as if every path had been simulated to its end before the next; then
+    /// events go straight in again.
+    pub fn flush_events(&mut self) {
+        if let Some(mut held) = self.deferred.take() {
+            held.sort_by_key(|e| e.0);
+            for (path, event, t) in held {
+                self.event(path, event, t);
+            }
+        }
+    }
+
     /// Path `path` first reached event `event` at time t (s). Call once per
     /// path and event, in path order; hits after the last output are ignored.
     pub fn event(&mut self, path: u64, event: usize, t: f64) {
+        if let Some(held) = &mut self.deferred {
+            held.push((path, event, t));
+            return;
+        }
         if let Some(k) = self.layout.interval(t) {
             let acc = match &mut self.sink {
                 Sink::Capture(c) => {

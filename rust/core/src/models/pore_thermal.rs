@@ -284,16 +284,26 @@ impl PoreThermal {
             if hot + ends == 0 || hot + ends == PANEL + 2 {
                 continue;
             }
-            let first = 1 + p * PANEL;
-            let nodal: f64 = (0..PANEL)
-                .map(|k| {
-                    let (m, w) = (self.cells.centres[first + k], self.cells.dm[first + k]);
-                    self.mat.yield_stress(tp[k]) * w / (a3 + m)
-                })
-                .sum();
-            fric += self.split_panel(p, tp, a3) - nodal;
+            fric += self.melt_front_correction(p, tp, a3);
         }
         (fric, visc, fd)
+    }
+
+    /// What splitting panel `p` (nodal temperatures `tp`, K) at the melt
+    /// front changes in sum Y_j w_j at a^3 = `a3` (m^3): the split integral
+    /// minus the nodes' quadrature. Cold and scalar (a panel holds the front
+    /// for a few steps of a path), so out of line: not compiled into each
+    /// SIMD copy of the lane kernels.
+    #[inline(never)]
+    pub fn melt_front_correction(&self, p: usize, tp: &[f64], a3: f64) -> f64 {
+        let first = 1 + p * PANEL;
+        let nodal: f64 = (0..PANEL)
+            .map(|k| {
+                let (m, w) = (self.cells.centres[first + k], self.cells.dm[first + k]);
+                self.mat.yield_stress(tp[k]) * w / (a3 + m)
+            })
+            .sum();
+        self.split_panel(p, tp, a3) - nodal
     }
 
     /// int Y(T) dm / (a^3 + m) over panel `p` with the nodes' temperatures
@@ -464,8 +474,7 @@ impl Kernel for NodeTerms<'_> {
         heating.reserve(temps.len());
         let n = temps.len();
         let c = Pack::<W>::splat;
-        let (y1, tm, a3l, a2vl, rcl) = (c(mat.y1), c(mat.tm), c(a3), c(a2v), c(rc));
-        let (one, two, twelve) = (c(1.0), c(2.0), c(12.0));
+        let (a3l, a2vl, rcl) = (c(a3), c(a2v), c(rc));
         for first in (0..n).step_by(W) {
             let k = W.min(n - first);
             let (mut tt, mut mm, mut ww) = ([mat.tm; W], [0.0; W], [0.0; W]);
@@ -474,11 +483,8 @@ impl Kernel for NodeTerms<'_> {
             ww[..k].copy_from_slice(&ws[first..first + k]);
             let (t, w) = (Pack(tt), Pack(ww));
             let eta = mat.viscosity_of(t);
-            let q = one / (a3l + Pack(mm));
-            let y = (y1 * (one - t / tm)).max(c(0.0));
-            let f = (y * w * q).to_array();
-            let u = (eta * w * q * q).to_array();
-            let h = ((two * y * a2vl * q + twelve * eta * a2vl * a2vl * q * q) * rcl).to_array();
+            let (f, u, h) = node_terms(mat, t, eta, Pack(mm), w, a3l, a2vl, rcl);
+            let (f, u, h) = (f.to_array(), u.to_array(), h.to_array());
             for j in 0..k {
                 fric += f[j];
                 visc += u[j];
@@ -500,6 +506,33 @@ impl Kernel for NodeTerms<'_> {
         }
         (fric, visc, fd)
     }
+}
+
+/// One point's terms at temperature t (K), viscosity `eta` = eta(t) (Pa s),
+/// mass coordinate m (m^3) and weight w (m^3), a^3 = `a3` (m^3), a^2 |a'| =
+/// `a2v` (m^3/s), 1/(rho Cv) = `rc`: (Y w / (a^3 + m), eta w / (a^3 + m)^2,
+/// the heating rate (K/s)), lane by lane. The one formula of the nodal field:
+/// the points of one path in lanes, or one point of many paths.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn node_terms<const W: usize>(
+    mat: &ThermalMaterial,
+    t: Pack<W>,
+    eta: Pack<W>,
+    m: Pack<W>,
+    w: Pack<W>,
+    a3: Pack<W>,
+    a2v: Pack<W>,
+    rc: Pack<W>,
+) -> (Pack<W>, Pack<W>, Pack<W>) {
+    let c = Pack::<W>::splat;
+    let (one, two, twelve) = (c(1.0), c(2.0), c(12.0));
+    let q = one / (a3 + m);
+    let y = (c(mat.y1) * (one - t / c(mat.tm))).max(c(0.0));
+    let f = y * w * q;
+    let u = eta * w * q * q;
+    let h = (two * y * a2v * q + twelve * eta * a2v * a2v * q * q) * rc;
+    (f, u, h)
 }
 
 /// x^(1/3) with the crate's kernel (the same bits on every machine).

@@ -148,7 +148,7 @@ const fn basis(x: f64) -> [f64; PANEL] {
 }
 
 /// The basis at the panel ends, where every stage checks for the melt front.
-const ENDS: [[f64; PANEL]; 2] = [basis(-1.0), basis(1.0)];
+pub(crate) const ENDS: [[f64; PANEL]; 2] = [basis(-1.0), basis(1.0)];
 
 /// The cubic through a panel's 4 nodal values `tp` at GL abscissa x in [-1, 1].
 pub(crate) fn cubic(tp: &[f64], x: f64) -> f64 {

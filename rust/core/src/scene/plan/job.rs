@@ -8,6 +8,7 @@ use crate::ensemble::job::{Job, fnv1a};
 use crate::ensemble::pore_path::{PathModel, PorePath};
 use crate::ensemble::pore_run::PoreRun;
 use crate::ensemble::table::{Column, ColumnData, Table, Tables};
+use crate::ensemble::thermal_lanes::ThermalLanes;
 use crate::ensemble::{Layout, Sampler};
 use crate::error::Result;
 use crate::solvers::{Euler, Heun, Implicit, Method, Platen15};
@@ -38,6 +39,23 @@ impl Plan {
             },
             hotspot_t: self.hotspot_t,
         }
+    }
+}
+
+impl Plan {
+    /// Whether the paths run in SIMD lanes across paths with the thermal
+    /// field (`ensemble::thermal_lanes`).
+    pub fn thermal_lanes(&self) -> bool {
+        self.path_model
+            .as_ref()
+            .is_some_and(|pm| ThermalLanes::covers(&self.pore_run(), pm))
+    }
+
+    /// The one-path-at-a-time sampler of a per-path variant (None for the
+    /// isothermal lanes): what the thermal lanes are held to, bit for bit.
+    pub fn path_sampler(&self) -> Option<PorePath<'_>> {
+        let pm = self.path_model.as_ref()?;
+        Some(PorePath::new(self.pore_run(), pm, Plan::layout(self)))
     }
 }
 
@@ -82,7 +100,11 @@ impl Job for Plan {
     fn sampler(&self) -> Result<Box<dyn Sampler + '_>> {
         let layout = Plan::layout(self);
         if let Some(pm) = &self.path_model {
-            return Ok(Box::new(PorePath::new(self.pore_run(), pm, layout)));
+            let run = self.pore_run();
+            if ThermalLanes::covers(&run, pm) {
+                return Ok(Box::new(ThermalLanes::new(run, pm, layout)));
+            }
+            return Ok(Box::new(PorePath::new(run, pm, layout)));
         }
         Ok(match self.method {
             Method::Euler => Box::new(IsoLanes::<Euler>::new(self.pore_run(), layout)),
