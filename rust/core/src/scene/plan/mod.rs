@@ -336,6 +336,14 @@ impl Plan {
             noise: plan_noise,
             scene,
         };
+        if plan.thermal_lanes() {
+            plan.reasons.push(
+                "lanes: the field's points in SIMD vectors across paths (groups of 16); a step \
+                 that crosses an event or that the controller refines is taken by its path \
+                 alone, with the same bits"
+                    .into(),
+            );
+        }
         let why = plan.orders_reason();
         plan.reasons.push(why);
         Ok(plan)
