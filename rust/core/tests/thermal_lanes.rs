@@ -29,7 +29,11 @@ fn assert_same(scene: &Scene, paths: u64, what: &str) -> Tables {
     assert_tables_bitwise(&lanes.moments, &alone.moments, &format!("{what} moments"));
     assert_tables_bitwise(&lanes.events, &alone.events, &format!("{what} events"));
     assert_tables_bitwise(&lanes.paths, &alone.paths, &format!("{what} paths"));
-    assert_tables_bitwise(&lanes.histograms, &alone.histograms, &format!("{what} hist"));
+    assert_tables_bitwise(
+        &lanes.histograms,
+        &alone.histograms,
+        &format!("{what} hist"),
+    );
     lanes
 }
 
