@@ -46,7 +46,7 @@ fn reached(t: &Tables, event: &str) -> f64 {
         .zip(count)
         .filter(|(n, _)| *n == event)
         .map(|(_, c)| *c)
-        .last()
+        .next_back()
         .unwrap_or_else(|| panic!("no {event} rows"))
 }
 
