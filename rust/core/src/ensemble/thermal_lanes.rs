@@ -24,7 +24,6 @@ use crate::models::SecondOrder;
 use crate::models::pore_energy::{PathModel, PoreState};
 use crate::models::pore_thermal::{FieldNoise, PoreThermal, node_terms};
 use crate::models::shell_grid::{Discretization, ENDS, PANEL};
-use crate::noise::structure;
 use crate::simd::{self, Kernel};
 use crate::solvers::adaptive::Tolerance;
 use crate::solvers::{Euler, Heun, Method, State};
@@ -99,7 +98,8 @@ impl Sampler for ThermalLanes<'_> {
 /// Up to `LANES` consecutive paths. Slot s < `open` holds path `path[s]`
 /// (in path order); `st[l]` is path `first + l` as the scalar code keeps
 /// it, up to date for a collapsed path and, for an open one, at the
-/// slot's last `load`.
+/// slot's last `load`. No heat per slot: with a temperature field the
+/// pore books no dissipated heat (`PoreState::heat` stays 0; the field holds it).
 struct Group<'p> {
     first: u64,
     lanes: usize,
@@ -109,7 +109,6 @@ struct Group<'p> {
     v: [f64; LANES],
     work: [f64; LANES],
     noise_work: [f64; LANES],
-    heat: [f64; LANES],
     /// Point i of slot s at `i * LANES + s` (K).
     temps: Vec<f64>,
     st: Vec<PathState<'p>>,
@@ -123,7 +122,7 @@ impl Group<'_> {
     fn load(&mut self, s: usize) {
         let st = &mut self.st[self.path[s]];
         (st.s.a, st.s.v, st.s.work) = (self.a[s], self.v[s], self.work[s]);
-        (st.s.noise_work, st.s.heat) = (self.noise_work[s], self.heat[s]);
+        st.s.noise_work = self.noise_work[s];
         for (i, t) in st.s.temps.iter_mut().enumerate() {
             *t = self.temps[i * LANES + s];
         }
@@ -135,7 +134,7 @@ impl Group<'_> {
     fn store(&mut self, s: usize, l: usize) {
         let st = &self.st[l];
         (self.a[s], self.v[s], self.work[s]) = (st.s.a, st.s.v, st.s.work);
-        (self.noise_work[s], self.heat[s]) = (st.s.noise_work, st.s.heat);
+        self.noise_work[s] = st.s.noise_work;
         for (i, t) in st.s.temps.iter().enumerate() {
             self.temps[i * LANES + s] = *t;
         }
@@ -148,7 +147,6 @@ impl Group<'_> {
         self.v[to] = self.v[from];
         self.work[to] = self.work[from];
         self.noise_work[to] = self.noise_work[from];
-        self.heat[to] = self.heat[from];
         for i in 0..self.temps.len() / LANES {
             self.temps[i * LANES + to] = self.temps[i * LANES + from];
         }
@@ -264,7 +262,6 @@ impl<'p> ThermalLanes<'p> {
             v: [0.0; LANES],
             work: [0.0; LANES],
             noise_work: [0.0; LANES],
-            heat: [0.0; LANES],
             temps: vec![0.0; n * LANES],
             st,
             noise,
@@ -387,27 +384,16 @@ impl<'p> ThermalLanes<'p> {
             }
         }
         let pv = c(p);
-        let shell = th.bare.shell(a);
-        let base = th.bare.forces_at(&shell, a, v, pv);
-        let gain = match th.noise {
-            FieldNoise::None => Pack::ZERO,
-            FieldNoise::Constant { sigma, white } => structure(white, c(sigma), a, shell.ln_ba),
-            FieldNoise::Fdt { theta } => (c(2.0 * theta) * visc / c(PI)).sqrt(),
-            // `covers` leaves the draft's field-dependent strength to PorePath.
-            FieldNoise::DraftFd { .. } => Pack::splat(f64::NAN),
-        };
-        let inv_m = shell.inv_m;
-        let damping = c(4.0) * a * a * visc * inv_m;
-        let noise = -gain * inv_m;
-        let mass = c(4.0 * PI) * a * a / inv_m;
+        // The draft's int 2 T eta dr is not summed: `covers` leaves its noise to PorePath.
+        let (f, mass) = th.field_forces(a, v, pv, (fric, visc, Pack::ZERO));
         Rates {
-            drift: base.accel - damping * v,
-            noise,
-            friction: c(2.0 / 3.0) * fric * inv_m,
+            drift: f.drift(v),
+            noise: f.noise,
+            friction: f.friction,
             v,
             a2vp: a * a * v * pv,
             power: c(-4.0 * PI) * a * a * v * pv,
-            gain: mass * noise,
+            gain: mass * f.noise,
         }
     }
 

@@ -223,36 +223,49 @@ impl PoreThermal {
         temps: &[f64],
         heating: &mut Vec<f64>,
     ) -> (Forces<f64>, f64) {
-        let (fric, visc, fd) = match self.cells.kind {
+        let sums = match self.cells.kind {
             Discretization::Cells => self.cell_sums(a, v, temps, heating),
             Discretization::Nodes => self.node_sums(a, v, temps, heating),
         };
+        self.field_forces(a, v, p, sums)
+    }
+
+    /// The forces on (a, v) under p (Pa) from the field's sums (sum Y_j w_j,
+    /// sum eta_j u_j, the draft's int 2 T eta dr), and the wall mass
+    /// 4 pi a^2 / inv_m (kg): for one path, or lane by lane for paths in
+    /// SIMD lanes (`ensemble::thermal_lanes`).
+    #[inline(always)]
+    pub fn field_forces<R: Real>(&self, a: R, v: R, p: R, sums: (R, R, R)) -> (Forces<R>, R) {
+        let (fric, visc, fd) = sums;
+        let c = R::splat;
         let shell = self.bare.shell(a);
         let base = self.bare.forces_at(&shell, a, v, p);
         let gain = match self.noise {
-            FieldNoise::None => 0.0,
-            FieldNoise::Constant { sigma, white } => structure(white, sigma, a, shell.ln_ba),
+            FieldNoise::None => c(0.0),
+            FieldNoise::Constant { sigma, white } => structure(white, c(sigma), a, shell.ln_ba),
             FieldNoise::DraftFd {
                 c_fd,
                 sigma_m,
                 white,
             } => structure(
                 white,
-                Real::sqrt(c_fd * fd + sigma_m * sigma_m),
+                Real::sqrt(c(c_fd) * fd + c(sigma_m * sigma_m)),
                 a,
                 shell.ln_ba,
             ),
             // gamma / (16 pi a^4) = sum eta_i u_i
-            FieldNoise::Fdt { theta } => Real::sqrt(2.0 * theta * visc / std::f64::consts::PI),
+            FieldNoise::Fdt { theta } => {
+                Real::sqrt(c(2.0 * theta) * visc / c(std::f64::consts::PI))
+            }
         };
         let forces = Forces {
             accel: base.accel,
             // 4 a^2 v sum eta_i u_i over rho a (1 - a/b)
-            damping: 4.0 * a * a * visc * shell.inv_m,
-            friction: (2.0 / 3.0) * fric * shell.inv_m,
+            damping: c(4.0) * a * a * visc * shell.inv_m,
+            friction: c(2.0 / 3.0) * fric * shell.inv_m,
             noise: -gain * shell.inv_m,
         };
-        (forces, 4.0 * std::f64::consts::PI * a * a / shell.inv_m)
+        (forces, c(4.0 * std::f64::consts::PI) * a * a / shell.inv_m)
     }
 
     /// What both fields' sums need at (a, v).
