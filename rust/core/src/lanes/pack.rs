@@ -110,22 +110,20 @@ impl<const N: usize> Pack<N> {
         }
         Pack(out)
     }
-    /// Mask lanes' sign bits, one bit per lane.
-    #[inline(always)]
-    fn signs(self) -> u64 {
-        let mut s = 0;
-        for (i, x) in self.0.iter().enumerate() {
-            s |= (x.to_bits() >> 63) << i;
-        }
-        s
-    }
     #[inline(always)]
     pub fn any(self) -> bool {
-        self.signs() != 0
+        // The OR of the lanes' bits has the OR of their signs: one vector OR
+        // chain and a test, where collecting the signs one by one into an
+        // integer cost a dozen shuffles per vector.
+        self.0.iter().fold(0, |acc, x| acc | x.to_bits()) & SIGN != 0
     }
     #[inline(always)]
     pub fn all(self) -> bool {
-        self.signs() == (u64::MAX >> (64 - N))
+        let mut s = 0u64;
+        for (i, x) in self.0.iter().enumerate() {
+            s |= (x.to_bits() >> 63) << i;
+        }
+        s == (u64::MAX >> (64 - N))
     }
     #[inline(always)]
     pub fn none(self) -> bool {
