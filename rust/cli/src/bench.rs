@@ -8,11 +8,12 @@ use clap::Args;
 use rayon::prelude::*;
 use std::hint::black_box;
 use std::time::Instant;
-use stochpore_core::brownian::PathNoise;
+use stochpore_core::brownian::{PathNoise, StreamLanes};
 use stochpore_core::ensemble::Control;
 use stochpore_core::ensemble::Job as _;
 use stochpore_core::error::{Error, Result};
 use stochpore_core::scene::AnyScene;
+use stochpore_core::simd::{self, Kernel};
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
@@ -101,7 +102,7 @@ pub fn bench(a: BenchArgs) -> Result<()> {
     }
     // One normal per path-step, as an Euler run draws them, and nothing else.
     let (paths, steps, seed) = (job.paths(), job.steps() as u64, job.layout()?.seed);
-    outln!("generator only (the stream's normals, one per path-step)");
+    outln!("generator only (the stream's normals, one per path-step, drawn by lane groups of 16)");
     outln!(
         "{:>8} {:>12} {:>18}",
         "threads",
@@ -127,13 +128,48 @@ pub fn bench(a: BenchArgs) -> Result<()> {
     Ok(())
 }
 
-/// The sum of `steps` normals of each of `paths` streams, in parallel.
+/// The sum of `steps` normals of each of `paths` streams, in parallel, drawn
+/// as the kernels draw them: 16 paths' streams stepped together.
 fn draw(seed: u64, paths: u64, steps: u64) -> f64 {
-    (0..paths)
+    (0..paths.div_ceil(GROUP as u64))
         .into_par_iter()
-        .map(|p| {
-            let mut n = PathNoise::new(seed, p);
-            (0..steps).map(|_| n.normal()).sum::<f64>()
+        .map(|g| {
+            let first = g * GROUP as u64;
+            simd::dispatch(Draw {
+                seed,
+                first,
+                n: (paths - first).min(GROUP as u64) as usize,
+                steps,
+            })
         })
         .sum()
+}
+
+const GROUP: usize = 16;
+
+/// One lane group's draws, compiled for the CPU's instruction set.
+struct Draw {
+    seed: u64,
+    first: u64,
+    n: usize,
+    steps: u64,
+}
+
+impl Kernel for Draw {
+    type Output = f64;
+
+    #[inline(always)]
+    fn run<const W: usize>(self) -> f64 {
+        let streams: Vec<PathNoise> = (0..self.n as u64)
+            .map(|l| PathNoise::new(self.seed, self.first + l))
+            .collect();
+        let mut lanes = StreamLanes::<GROUP>::new(streams.iter());
+        let mut sum = [0.0; GROUP];
+        for _ in 0..self.steps {
+            for (s, z) in sum.iter_mut().zip(lanes.normals(self.n)) {
+                *s += z;
+            }
+        }
+        sum[..self.n].iter().sum()
+    }
 }

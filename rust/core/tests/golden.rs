@@ -11,7 +11,10 @@
 //! six normals per step from one stream): the same law, other draws. Then
 //! all five, when the sequential stream's words moved from ChaCha8 to
 //! PCG64-DXSM keyed by ChaCha8 (`brownian::PathNoise`, issue 14's generator
-//! cost): the same law, other draws; no model or solver code changed.
+//! cost): the same law, other draws; no model or solver code changed. Then
+//! all five again, when the words moved from PCG64-DXSM to xoshiro256++
+//! keyed by ChaCha8, so that a lane group steps its paths' streams in SIMD
+//! (`brownian::StreamLanes`): the same law, other draws.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;

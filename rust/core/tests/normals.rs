@@ -1,4 +1,4 @@
-//! The stream's normals (rand_distr's ziggurat on PCG64-DXSM, one stream per
+//! The stream's normals (rand_distr's ziggurat on xoshiro256++, one stream per
 //! (seed, path)) have the standard normal law: raw moments to the fourth, the
 //! Kolmogorov-Smirnov distance, the tail frequency beyond 4 sigma and the
 //! lag-1 correlation, each within 5 standard errors (fixed seeds).
@@ -92,4 +92,32 @@ fn successive_normals_are_uncorrelated() {
     let z = draws(9, 8, n);
     let c: f64 = z.windows(2).map(|w| w[0] * w[1]).sum::<f64>() / (n - 1) as f64;
     assert!(c.abs() < 5.0 / (n as f64).sqrt(), "lag-1 correlation {c}");
+}
+
+#[test]
+fn lane_draws_tail_beyond_five_sigma() {
+    // The lane groups' draws (`StreamLanes`, the kernels' source; each lane
+    // its path's `PathNoise` bit for bit): 2^27 normals put about 77 beyond
+    // 5 sigma, counted against 1 - Phi(5) = 2.87e-7 per side, within 5
+    // Poisson standard errors.
+    use stochpore_core::brownian::StreamLanes;
+    let (paths, rows) = (16usize, 1usize << 23);
+    let streams: Vec<PathNoise> = (0..paths as u64).map(|p| PathNoise::new(21, p)).collect();
+    let mut lanes = StreamLanes::<16>::new(streams.iter());
+    let (mut upper, mut lower) = (0usize, 0usize);
+    for _ in 0..rows {
+        for z in lanes.normals(paths) {
+            upper += usize::from(z > 5.0);
+            lower += usize::from(z < -5.0);
+        }
+    }
+    let n = (paths * rows) as f64;
+    let p = 0.5 * libm::erfc(5.0 / std::f64::consts::SQRT_2);
+    for (side, count) in [("upper", upper), ("lower", lower)] {
+        let (mean, se) = (p * n, (p * n).sqrt());
+        assert!(
+            (count as f64 - mean).abs() < 5.0 * se,
+            "{side} tail: {count} beyond 5 sigma, expected {mean:.1} +- 5 x {se:.1}"
+        );
+    }
 }

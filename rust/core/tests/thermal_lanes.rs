@@ -63,8 +63,9 @@ fn hotspot(t_end: f64) -> Scene {
 fn adaptive_heun_with_every_event_matches_one_path_at_a_time() {
     // 40 paths: groups of 16, 16 and 8; within a group the pores melt,
     // ignite and close at different steps, and the controller refines
-    // some lanes' final approach while the others go on in lanes.
-    let s = hotspot(2e-8);
+    // some lanes' final approach while the others go on in lanes. By 16 ns
+    // about three quarters of them have closed (the scene's seed, 11).
+    let s = hotspot(1.6e-8);
     let t = assert_same(&s, 40, "adaptive heun");
     let closed = reached(&t, "collapse");
     assert!(

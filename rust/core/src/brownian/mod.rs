@@ -1,20 +1,25 @@
 //! Brownian increments of one path. The stream of path `i` under seed `s` is
-//! a PCG64-DXSM generator (O'Neill's permuted LCG with the "double xorshift
-//! multiply" output, numpy's PCG64DXSM) whose 128-bit state and
-//! stream constant are four words of ChaCha8 keyed by `s` on stream `i`,
-//! read in step order: the increments are a function of (seed, path index,
-//! step time) alone, whatever thread or chunk simulates the path. ChaCha8
-//! only keys the stream (one block per path); the per-step words come from
-//! the PCG (see `PathNoise` for why).
+//! a xoshiro256++ generator (Blackman and Vigna; crate `rand_xoshiro`) whose
+//! 256-bit state is four words of ChaCha8 keyed by `s` on stream `i`, read in
+//! step order: the increments are a function of (seed, path index, step time)
+//! alone, whatever thread or chunk simulates the path. ChaCha8 only keys the
+//! stream (one block per path); the per-step words come from xoshiro (see
+//! `PathNoise` for why), and a lane group steps its paths' xoshiro states
+//! together in SIMD (`StreamLanes`), with the same bits.
 
 mod kind;
+mod stream_lanes;
 pub mod tree;
+pub mod ziggurat;
+mod ziggurat_tables;
 
 pub use kind::BrownianKind;
+pub use stream_lanes::{Drawn, StreamLanes};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use rand_xoshiro::Xoshiro256PlusPlus;
 
 /// The seed of Wiener component c of a model with several: component 0 is
 /// the run's seed itself, the others keys far from it (ChaCha8 hashes the
@@ -28,23 +33,34 @@ pub fn component_seed(seed: u64, c: usize) -> u64 {
     }
 }
 
-/// The sequential stream of one path. The words come from PCG64-DXSM, not
-/// from ChaCha8 itself: ChaCha8's block function took 2.4 ns per 64-bit
-/// word here, PCG's multiply 1.5 ns (16 paths interleaved), so the flow
-/// rule's six normals per step ran 20 % faster. A distinct 128-bit state
-/// and stream constant per (seed, path), both from the ChaCha8 key, keep
-/// two paths' streams apart (streams that differ only in the constant are
-/// known to be correlated).
+/// The sequential stream of one path. The words come from xoshiro256++, not
+/// from ChaCha8 itself: ChaCha8's block function cost 2.4 ns per 64-bit word
+/// here and PCG64's multiplies 1.5 ns, while xoshiro's shifts and xors step
+/// four paths per AVX2 instruction (`StreamLanes`). Its 256-bit state, drawn
+/// from the ChaCha8 key of (seed, path), keeps two paths' streams apart (the
+/// period is 2^256 - 1, and `jump_n` seeks within it).
+#[derive(Clone)]
 pub struct PathNoise {
-    rng: rand_pcg::Pcg64Dxsm,
+    rng: Xoshiro256PlusPlus,
+}
+
+/// The next standard normals of a path's stream, wherever they are drawn: by
+/// the path's own `PathNoise`, or by its lane group for it (`StreamLanes`).
+pub trait Normals {
+    fn normal(&mut self) -> f64;
 }
 
 /// The Wiener increments of one path on the plan's grid, from the scene's
 /// source: the sequential stream, or the segment trees.
 pub struct PathBrownian {
+    stream: PathNoise,
+    walk: Walk,
+}
+
+/// Where a path is on the grid, apart from its stream.
+struct Walk {
     seed: u64,
     path: u64,
-    stream: PathNoise,
     tree: Option<tree::SegmentTree>,
     kind: BrownianKind,
     /// The segment and the index of the next step in it.
@@ -61,16 +77,18 @@ pub struct PathBrownian {
 impl PathBrownian {
     pub fn new(kind: BrownianKind, seed: u64, path: u64) -> Self {
         PathBrownian {
-            seed,
-            path,
             stream: PathNoise::new(seed, path),
-            tree: None,
-            kind,
-            segment: 0,
-            step: 0,
-            last: tree::Increment { dw: 0.0, area: 0.0 },
-            substeps: 1,
-            halves: [tree::Increment { dw: 0.0, area: 0.0 }; 2],
+            walk: Walk {
+                seed,
+                path,
+                tree: None,
+                kind,
+                segment: 0,
+                step: 0,
+                last: tree::Increment { dw: 0.0, area: 0.0 },
+                substeps: 1,
+                halves: [tree::Increment { dw: 0.0, area: 0.0 }; 2],
+            },
         }
     }
 
@@ -79,8 +97,23 @@ impl PathBrownian {
     /// the two runs follow the same Brownian path (Richardson pairs).
     pub fn with_substeps(mut self, substeps: u32) -> Self {
         debug_assert!(substeps == 1 || substeps == 2);
-        self.substeps = substeps;
+        self.walk.substeps = substeps;
         self
+    }
+
+    /// This path's stream, for a lane group to draw from (`StreamLanes`).
+    pub fn stream(&self) -> &PathNoise {
+        &self.stream
+    }
+
+    /// Stream normals one step reads: one per substep, two with the area;
+    /// none from a segment tree.
+    pub fn stream_normals(&self, with_area: bool) -> usize {
+        if self.walk.kind == BrownianKind::Tree {
+            0
+        } else {
+            self.walk.substeps as usize * if with_area { 2 } else { 1 }
+        }
     }
 
     /// The Brownian path below the step drawn last (of length h, s): its
@@ -89,36 +122,26 @@ impl PathBrownian {
     /// for a step drawn as two halves, those halves and their own bridges (so
     /// a located event follows the path of the run at half the step).
     pub fn refiner(&self, h: f64) -> tree::Refiner {
-        let Some(step) = self.step.checked_sub(1) else {
+        let w = &self.walk;
+        let Some(step) = w.step.checked_sub(1) else {
             // Nothing drawn: a noise-free path.
             return tree::Refiner::quiet(h);
         };
-        match &self.tree {
-            Some(t) => tree::Refiner::below_leaf(
-                self.seed,
-                self.path,
-                self.segment,
-                h,
-                t.depth(),
-                step,
-                self.last,
-            ),
-            None if self.substeps == 2 => tree::Refiner::below_pair(
-                self.seed,
-                self.path,
-                self.segment,
-                2 * step,
-                h,
-                self.halves,
-            ),
+        match &w.tree {
+            Some(t) => {
+                tree::Refiner::below_leaf(w.seed, w.path, w.segment, h, t.depth(), step, w.last)
+            }
+            None if w.substeps == 2 => {
+                tree::Refiner::below_pair(w.seed, w.path, w.segment, 2 * step, h, w.halves)
+            }
             None => tree::Refiner::below_step(
-                self.seed,
-                self.path,
-                self.segment,
+                w.seed,
+                w.path,
+                w.segment,
                 step,
                 h,
-                self.last.dw,
-                (!self.last.area.is_nan()).then_some(self.last.area),
+                w.last.dw,
+                (!w.last.area.is_nan()).then_some(w.last.area),
             ),
         }
     }
@@ -126,7 +149,7 @@ impl PathBrownian {
     /// How many times the refiner of a step may halve it: the stream's
     /// per-step block, or what the segment tree's depth leaves.
     pub fn refine_levels(&self) -> u32 {
-        match &self.tree {
+        match &self.walk.tree {
             Some(t) => tree::MAX_REFINE.min(tree::MAX_DEPTH.saturating_sub(t.depth())),
             None => tree::MAX_REFINE,
         }
@@ -135,13 +158,14 @@ impl PathBrownian {
     /// Start grid segment `index` of `length` (s) in `steps` equal steps (a
     /// power of 2 for the tree).
     pub fn start_segment(&mut self, index: usize, length: f64, steps: u64) {
-        self.segment = index as u64;
-        self.step = 0;
-        if self.kind == BrownianKind::Tree {
+        let w = &mut self.walk;
+        w.segment = index as u64;
+        w.step = 0;
+        if w.kind == BrownianKind::Tree {
             debug_assert!(steps.is_power_of_two());
-            self.tree = Some(tree::SegmentTree::new(
-                self.seed,
-                self.path,
+            w.tree = Some(tree::SegmentTree::new(
+                w.seed,
+                w.path,
                 index as u64,
                 length,
                 steps.trailing_zeros(),
@@ -155,12 +179,43 @@ impl PathBrownian {
     /// Delta Z = h^1.5 (xi1 + xi2 / sqrt 3) / 2, the exact joint law.
     #[inline(always)]
     pub fn increment_area(&mut self, h: f64, sqrt_h: f64) -> (f64, f64) {
+        self.walk.increment_area(&mut self.stream, h, sqrt_h)
+    }
+
+    /// `increment_area` with the stream's normals drawn by the lane group.
+    #[inline(always)]
+    pub fn increment_area_from<N: Normals>(
+        &mut self,
+        drawn: &mut N,
+        h: f64,
+        sqrt_h: f64,
+    ) -> (f64, f64) {
+        self.walk.increment_area(drawn, h, sqrt_h)
+    }
+
+    /// The next step's increment W(t + h) - W(t) (s^0.5) over h (s), given
+    /// sqrt(h).
+    #[inline(always)]
+    pub fn increment(&mut self, h: f64, sqrt_h: f64) -> f64 {
+        self.walk.increment(&mut self.stream, h, sqrt_h)
+    }
+
+    /// `increment` with the stream's normals drawn by the lane group.
+    #[inline(always)]
+    pub fn increment_from<N: Normals>(&mut self, drawn: &mut N, h: f64, sqrt_h: f64) -> f64 {
+        self.walk.increment(drawn, h, sqrt_h)
+    }
+}
+
+impl Walk {
+    #[inline(always)]
+    fn increment_area<N: Normals>(&mut self, src: &mut N, h: f64, sqrt_h: f64) -> (f64, f64) {
         self.step += 1;
         self.last = match &mut self.tree {
             None if self.substeps == 2 => {
                 let half = (0.5 * h).sqrt();
-                let a = self.stream_pair(half);
-                let b = self.stream_pair(half);
+                let a = stream_pair(src, half);
+                let b = stream_pair(src, half);
                 self.halves = [a, b];
                 // The parent of two halves (brownian::tree).
                 tree::Increment {
@@ -168,7 +223,7 @@ impl PathBrownian {
                     area: 0.5 * (a.area + b.area) + 0.25 * (a.dw - b.dw),
                 }
             }
-            None => self.stream_pair(sqrt_h),
+            None => stream_pair(src, sqrt_h),
             Some(t) => t
                 .next_leaf()
                 .unwrap_or(tree::Increment { dw: 0.0, area: 0.0 }),
@@ -176,27 +231,14 @@ impl PathBrownian {
         (self.last.dw, h * (self.last.area + 0.5 * self.last.dw))
     }
 
-    /// A step's (W, H) from two stream normals, given sqrt(h):
-    /// H = sqrt(h / 12) x2, so Delta Z = h (H + dW / 2).
     #[inline(always)]
-    fn stream_pair(&mut self, sqrt_h: f64) -> tree::Increment {
-        let (x1, x2) = (self.stream.normal(), self.stream.normal());
-        tree::Increment {
-            dw: sqrt_h * x1,
-            area: 0.5 * sqrt_h * x2 * (1.0 / 3f64.sqrt()),
-        }
-    }
-
-    /// The next step's increment W(t + h) - W(t) (s^0.5) over h (s), given
-    /// sqrt(h).
-    #[inline(always)]
-    pub fn increment(&mut self, h: f64, sqrt_h: f64) -> f64 {
+    fn increment<N: Normals>(&mut self, src: &mut N, h: f64, sqrt_h: f64) -> f64 {
         self.step += 1;
         self.last = match &mut self.tree {
             None if self.substeps == 2 => {
                 let half = (0.5 * h).sqrt();
-                let a = self.stream.increment(half);
-                let b = self.stream.increment(half);
+                let a = half * src.normal();
+                let b = half * src.normal();
                 self.halves = [
                     tree::Increment {
                         dw: a,
@@ -213,7 +255,7 @@ impl PathBrownian {
                 }
             }
             None => tree::Increment {
-                dw: self.stream.increment(sqrt_h),
+                dw: sqrt_h * src.normal(),
                 area: f64::NAN,
             },
             Some(t) => t
@@ -224,14 +266,28 @@ impl PathBrownian {
     }
 }
 
+/// A step's (W, H) from two stream normals, given sqrt(h):
+/// H = sqrt(h / 12) x2, so Delta Z = h (H + dW / 2).
+#[inline(always)]
+fn stream_pair<N: Normals>(src: &mut N, sqrt_h: f64) -> tree::Increment {
+    let x1 = src.normal();
+    let x2 = src.normal();
+    tree::Increment {
+        dw: sqrt_h * x1,
+        area: 0.5 * sqrt_h * x2 * (1.0 / 3f64.sqrt()),
+    }
+}
+
 impl PathNoise {
     pub fn new(seed: u64, path: u64) -> Self {
         let mut key = ChaCha8Rng::seed_from_u64(seed);
         key.set_stream(path);
-        let mut word = || u128::from(key.next_u64()) | u128::from(key.next_u64()) << 64;
-        let (state, stream) = (word(), word());
+        let mut state = [0u8; 32];
+        for w in state.chunks_exact_mut(8) {
+            w.copy_from_slice(&key.next_u64().to_le_bytes());
+        }
         PathNoise {
-            rng: rand_pcg::Pcg64Dxsm::new(state, stream),
+            rng: Xoshiro256PlusPlus::from_seed(state),
         }
     }
 
@@ -245,6 +301,19 @@ impl PathNoise {
     #[inline(always)]
     pub fn increment(&mut self, sqrt_h: f64) -> f64 {
         sqrt_h * self.normal()
+    }
+
+    /// The generator's state words s0..s3, as its `from_seed` reads them.
+    pub(crate) fn words(&self) -> [u64; 4] {
+        let b = self.rng.state();
+        std::array::from_fn(|i| u64::from_le_bytes(b[8 * i..8 * i + 8].try_into().unwrap()))
+    }
+}
+
+impl Normals for PathNoise {
+    #[inline(always)]
+    fn normal(&mut self) -> f64 {
+        PathNoise::normal(self)
     }
 }
 

@@ -10,7 +10,7 @@
 use super::grid::Segment;
 use super::pore_run::PoreRun;
 use super::sampler::{Layout, Recorder, Sampler};
-use crate::brownian::PathBrownian;
+use crate::brownian::{Drawn, PathBrownian, StreamLanes};
 use crate::error::{Error, Result};
 use crate::lanes::{Pack, groups};
 use crate::models::SecondOrder;
@@ -41,6 +41,11 @@ struct Group {
     /// Base steps taken, and per lane the count at its collapse.
     base_steps: u64,
     stopped_at: [u64; LANES],
+    /// The open paths' streams by slot, stepped together (a stream source;
+    /// `None` for a segment tree or a noise-free run), and the normals each
+    /// step reads from them.
+    streams: Option<StreamLanes<LANES>>,
+    rows: usize,
 }
 
 impl Group {
@@ -70,6 +75,9 @@ impl Group {
             let l = self.path[s];
             if self.alive[l] {
                 (na[n], nv[n], self.path[n]) = (a[s], v[s], l);
+                if let Some(st) = &mut self.streams {
+                    st.move_lane(s, n);
+                }
                 n += 1;
             }
         }
@@ -202,6 +210,11 @@ fn simulate_group<S: Widths, const W: usize>(
         .collect();
     // The step's buffers, reused: every step overwrites what it reads.
     let mut ws = Stages::<PoreIso, Pack<W>>::new(model);
+    let rows = if stochastic {
+        noise[0].stream_normals(S::NEEDS_AREA)
+    } else {
+        0
+    };
     let mut g = Group {
         first,
         lanes,
@@ -213,6 +226,8 @@ fn simulate_group<S: Widths, const W: usize>(
         counts: [Counts::default(); LANES],
         base_steps: 0,
         stopped_at: [u64::MAX; LANES],
+        streams: (rows > 0).then(|| StreamLanes::new(noise.iter().map(|n| n.stream()))),
+        rows,
     };
     let tol = plan.adaptive.filter(|t| t.max_level > 0);
     let amin = Pack::<W>::splat(a_min);
@@ -220,6 +235,9 @@ fn simulate_group<S: Widths, const W: usize>(
     if plan.grid.record_initial {
         record(plan, model, &g, 0, rec)?;
     }
+    // The step's increments (and areas) by slot; slots past the open ones
+    // keep finite values from earlier steps, masked off.
+    let (mut z, mut area) = ([0.0; LANES], [0.0; LANES]);
     for (si, seg) in plan.grid.segments.iter().enumerate() {
         rec.check_cancel()?;
         if stochastic {
@@ -241,11 +259,9 @@ fn simulate_group<S: Widths, const W: usize>(
             // generator runs apart from the vector steps, and a vector of
             // increments is loaded long after its lanes were stored (loaded
             // at once, fresh scalar stores stall store forwarding).
-            let (z, area) = if stochastic {
-                draw(&g, &mut noise, seg, S::NEEDS_AREA)
-            } else {
-                ([0.0; LANES], [0.0; LANES])
-            };
+            if stochastic {
+                draw(&mut g, &mut noise, seg, S::NEEDS_AREA, (&mut z, &mut area));
+            }
             for q in 0..g.open.div_ceil(W) {
                 let s0 = q * W;
                 let open_q = g.mask::<W>(s0);
@@ -319,25 +335,40 @@ fn simulate_group<S: Widths, const W: usize>(
 }
 
 /// The Brownian increments (and with `with_area` the areas) of the group's
-/// open slots over a step of `seg`; closed slots get 0. Inlined: out of line
-/// it cost iso-bench 2-4% per path-step.
+/// open slots over a step of `seg`, into `out`. A stream's normals are drawn
+/// for all open slots at once (`StreamLanes`), then each path turns its own
+/// into its increment. Inlined: out of line it cost iso-bench 2-4% per
+/// path-step.
 #[inline(always)]
 fn draw(
-    g: &Group,
+    g: &mut Group,
     noise: &mut [PathBrownian],
     seg: &Segment,
     with_area: bool,
-) -> ([f64; LANES], [f64; LANES]) {
-    let (mut z, mut area) = ([0.0; LANES], [0.0; LANES]);
-    for slot in 0..g.open {
-        let l = g.path[slot];
-        if with_area {
-            (z[slot], area[slot]) = noise[l].increment_area(seg.h, seg.sqrt_h);
-        } else {
-            z[slot] = noise[l].increment(seg.h, seg.sqrt_h);
+    out: (&mut [f64; LANES], &mut [f64; LANES]),
+) {
+    let (z, area) = out;
+    let (h, sqrt_h) = (seg.h, seg.sqrt_h);
+    let mut rows = [[0.0; LANES]; 4];
+    if let Some(streams) = &mut g.streams {
+        for row in &mut rows[..g.rows] {
+            *row = streams.normals(g.open);
         }
     }
-    (z, area)
+    for slot in 0..g.open {
+        let n = &mut noise[g.path[slot]];
+        let mut d = Drawn {
+            rows: &rows[..g.rows],
+            lane: slot,
+            next: 0,
+        };
+        match (&g.streams, with_area) {
+            (Some(_), true) => (z[slot], area[slot]) = n.increment_area_from(&mut d, h, sqrt_h),
+            (Some(_), false) => z[slot] = n.increment_from(&mut d, h, sqrt_h),
+            (None, true) => (z[slot], area[slot]) = n.increment_area(h, sqrt_h),
+            (None, false) => z[slot] = n.increment(h, sqrt_h),
+        }
+    }
 }
 
 /// One vector's lanes after a step: the new state (a, v), which lanes the

@@ -19,7 +19,7 @@ use super::plan::FlowPlan;
 use super::sampler::{EVENT_YIELD, Track, finite_state, value};
 use super::solver::{FlowMethod, FlowModel, State};
 use super::tensor::{Sym, from_voigt};
-use crate::brownian::{BrownianKind, PathBrownian, PathNoise, component_seed};
+use crate::brownian::{BrownianKind, PathBrownian, PathNoise, StreamLanes, component_seed};
 use crate::ensemble::Recorder;
 use crate::error::{Error, Result};
 use crate::lanes::{Pack, groups};
@@ -366,31 +366,32 @@ impl Kernel<'_> {
 
 /// The Wiener increments of a lane group: per lane, six components, each
 /// keyed by (`component_seed(seed, c)`, path) as in the scalar sampler.
-enum Source {
+enum Source<const W: usize> {
     None,
-    /// One stream normal per step: `PathNoise` read directly, the draws
-    /// `PathBrownian` makes on the stream without substeps.
-    Stream(Vec<[PathNoise; 6]>),
+    /// One stream normal per step: each component's streams of the group
+    /// stepped together (the draws `PathBrownian` makes on the stream
+    /// without substeps), and the group's paths.
+    Stream(Box<[StreamLanes<W>; 6]>, usize),
     Brownian(Vec<[PathBrownian; 6]>),
 }
 
-impl Source {
-    fn new(plan: &FlowPlan, first: u64, n: usize) -> Source {
+impl<const W: usize> Source<W> {
+    fn new(plan: &FlowPlan, first: u64, n: usize) -> Self {
         if plan.model.noise.is_none() {
             return Source::None;
         }
         let key = |l: usize, c: usize| (component_seed(plan.seed, c), first + l as u64);
         if plan.brownian == BrownianKind::Stream && plan.substeps == 1 {
-            Source::Stream(
-                (0..n)
+            let lanes = std::array::from_fn(|c| {
+                let paths: Vec<PathNoise> = (0..n)
                     .map(|l| {
-                        std::array::from_fn(|c| {
-                            let (seed, path) = key(l, c);
-                            PathNoise::new(seed, path)
-                        })
+                        let (seed, path) = key(l, c);
+                        PathNoise::new(seed, path)
                     })
-                    .collect(),
-            )
+                    .collect();
+                StreamLanes::new(paths.iter())
+            });
+            Source::Stream(Box::new(lanes), n)
         } else {
             Source::Brownian(
                 (0..n)
@@ -417,14 +418,15 @@ impl Source {
     /// The next step's increments (s^0.5) into dw; lanes without a path
     /// keep 0.
     #[inline(always)]
-    fn increments<const W: usize>(&mut self, h: f64, sqrt_h: f64, dw: &mut T6<W>) {
+    fn increments(&mut self, h: f64, sqrt_h: f64, dw: &mut T6<W>) {
         let mut z = [[0.0; W]; 6];
         match self {
             Source::None => return,
-            Source::Stream(s) => {
-                for (l, lane) in s.iter_mut().enumerate() {
-                    for (zc, c) in z.iter_mut().zip(lane.iter_mut()) {
-                        zc[l] = c.increment(sqrt_h);
+            Source::Stream(s, n) => {
+                for (zc, c) in z.iter_mut().zip(s.iter_mut()) {
+                    let drawn = c.normals(*n);
+                    for (z, d) in zc.iter_mut().zip(drawn).take(*n) {
+                        *z = sqrt_h * d;
                     }
                 }
             }
