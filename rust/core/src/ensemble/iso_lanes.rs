@@ -362,11 +362,12 @@ fn draw(
             lane: slot,
             next: 0,
         };
-        match (&g.streams, with_area) {
-            (Some(_), true) => (z[slot], area[slot]) = n.increment_area_from(&mut d, h, sqrt_h),
-            (Some(_), false) => z[slot] = n.increment_from(&mut d, h, sqrt_h),
-            (None, true) => (z[slot], area[slot]) = n.increment_area(h, sqrt_h),
-            (None, false) => z[slot] = n.increment(h, sqrt_h),
+        // Without streams (a segment tree) there are no rows, and the tree's
+        // leaves read none.
+        if with_area {
+            (z[slot], area[slot]) = n.increment_area_from(&mut d, h, sqrt_h);
+        } else {
+            z[slot] = n.increment_from(&mut d, h, sqrt_h);
         }
     }
 }
