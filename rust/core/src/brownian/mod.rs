@@ -228,7 +228,7 @@ impl Walk {
                 .next_leaf()
                 .unwrap_or(tree::Increment { dw: 0.0, area: 0.0 }),
         };
-        (self.last.dw, h * (self.last.area + 0.5 * self.last.dw))
+        (self.last.dw, self.last.delta_z(h))
     }
 
     #[inline(always)]
@@ -264,6 +264,16 @@ impl Walk {
         };
         self.last.dw
     }
+}
+
+/// One stream step's (Delta W, Delta Z) over h (s) from the normals drawn
+/// for it, booked on no path's walk: what `PathBrownian::increment_area`
+/// returns without substeps. For fixed steps, which never refine a step (so
+/// never ask a walk for its last one).
+#[inline(always)]
+pub fn stream_step_area<N: Normals>(src: &mut N, h: f64, sqrt_h: f64) -> (f64, f64) {
+    let inc = stream_pair(src, sqrt_h);
+    (inc.dw, inc.delta_z(h))
 }
 
 /// A step's (W, H) from two stream normals, given sqrt(h):

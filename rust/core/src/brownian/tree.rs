@@ -35,6 +35,14 @@ pub struct Increment {
     pub area: f64,
 }
 
+impl Increment {
+    /// Delta Z = h (H + dW / 2) (s^1.5) over a step of h (s).
+    #[inline(always)]
+    pub fn delta_z(&self, h: f64) -> f64 {
+        h * (self.area + 0.5 * self.dw)
+    }
+}
+
 /// The leaves of one segment's tree at a fixed depth, in time order.
 pub struct SegmentTree {
     seed: u64,

@@ -10,7 +10,7 @@
 use super::grid::Segment;
 use super::pore_run::PoreRun;
 use super::sampler::{Layout, Recorder, Sampler};
-use crate::brownian::{Drawn, PathBrownian, StreamLanes};
+use crate::brownian::{Drawn, PathBrownian, StreamLanes, stream_step_area};
 use crate::error::{Error, Result};
 use crate::lanes::{Pack, groups};
 use crate::models::SecondOrder;
@@ -230,6 +230,8 @@ fn simulate_group<S: Widths, const W: usize>(
         rows,
     };
     let tol = plan.adaptive.filter(|t| t.max_level > 0);
+    // Whether the paths' walks must know their last step (see `draw`).
+    let book = tol.is_some() || plan.substeps != 1;
     let amin = Pack::<W>::splat(a_min);
     let thin = Pack::<W>::splat(model.thin_cube());
     if plan.grid.record_initial {
@@ -260,7 +262,13 @@ fn simulate_group<S: Widths, const W: usize>(
             // increments is loaded long after its lanes were stored (loaded
             // at once, fresh scalar stores stall store forwarding).
             if stochastic {
-                draw(&mut g, &mut noise, seg, S::NEEDS_AREA, (&mut z, &mut area));
+                draw(
+                    &mut g,
+                    &mut noise,
+                    seg,
+                    (S::NEEDS_AREA, book),
+                    (&mut z, &mut area),
+                );
             }
             for q in 0..g.open.div_ceil(W) {
                 let s0 = q * W;
@@ -336,15 +344,18 @@ fn simulate_group<S: Widths, const W: usize>(
 
 /// The Brownian increments (and with `with_area` the areas) of the group's
 /// open slots over a step of `seg`, into `out`. A stream's normals are drawn
-/// for all open slots at once (`StreamLanes`), then each path turns its own
-/// into its increment. Inlined: out of line it cost iso-bench 2-4% per
-/// path-step.
+/// for all open slots at once (`StreamLanes`). With `book`, each path turns
+/// its own into its increment on its walk, which an adaptive step's refiner
+/// (or a run in halves) reads back; fixed steps read nothing back, so there
+/// the rows become increments with no per-path bookkeeping, a vector product
+/// (that bookkeeping was a fifth of iso-bench's kernel). Inlined: out of
+/// line it cost iso-bench 2-4% per path-step.
 #[inline(always)]
 fn draw(
     g: &mut Group,
     noise: &mut [PathBrownian],
     seg: &Segment,
-    with_area: bool,
+    (with_area, book): (bool, bool),
     out: (&mut [f64; LANES], &mut [f64; LANES]),
 ) {
     let (z, area) = out;
@@ -353,6 +364,24 @@ fn draw(
     if let Some(streams) = &mut g.streams {
         for row in &mut rows[..g.rows] {
             *row = streams.normals(g.open);
+        }
+        if !book {
+            if with_area {
+                for slot in 0..g.open {
+                    let mut d = Drawn {
+                        rows: &rows[..2],
+                        lane: slot,
+                        next: 0,
+                    };
+                    (z[slot], area[slot]) = stream_step_area(&mut d, h, sqrt_h);
+                }
+            } else {
+                // `PathNoise::increment` of each slot's normal.
+                for (z, x) in z.iter_mut().zip(&rows[0]) {
+                    *z = sqrt_h * x;
+                }
+            }
+            return;
         }
     }
     for slot in 0..g.open {

@@ -6,7 +6,7 @@ use super::accum::{CellSetup, ChunkAcc, RunAcc};
 use super::job::Job;
 use super::monitor::Control;
 use super::richardson::{extrapolate, single_run};
-use super::sampler::{Layout, Recorder, Sampler};
+use super::sampler::{Layout, Pending, Recorder, Sampler};
 use super::summary::tables;
 use super::table::Tables;
 use super::target::{Stop, Target, stop_report, target_met};
@@ -167,21 +167,24 @@ pub fn simulate_chunk<S: Sampler + ?Sized>(
 ) -> Result<ChunkAcc> {
     let layout = s.layout();
     let mut acc = ChunkAcc::new(layout, setup, first);
+    let mut pending = Pending::new(layout, count);
     let mut leaf_start = first;
     while leaf_start < first + count {
         if control.cancel.load(Ordering::Relaxed) {
             return Err(Error::Cancelled);
         }
         let leaf_len = LEAF.min(first + count - leaf_start);
-        let mut rec = Recorder::new(layout, setup, control, &mut acc);
+        let mut rec = Recorder::new(layout, control, &mut acc, &mut pending);
         s.simulate(leaf_start, leaf_len, &mut rec)?;
         rec.finish();
         let moments = std::mem::take(&mut rec.moments);
         acc.leaves.push(moments);
+        pending.leaf_done(leaf_len, setup, &mut acc);
         acc.count += leaf_len;
         control.done.fetch_add(leaf_len, Ordering::Relaxed);
         leaf_start += leaf_len;
     }
+    pending.flush(setup, &mut acc);
     Ok(acc)
 }
 

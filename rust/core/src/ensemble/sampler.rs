@@ -82,9 +82,8 @@ pub struct Recorder<'a> {
 /// (MLMC pairs each path's values across two step sizes).
 enum Sink<'a> {
     Acc {
-        setup: &'a CellSetup,
         acc: &'a mut ChunkAcc,
-        pending: Pending,
+        pending: &'a mut Pending,
     },
     Capture(&'a mut Capture),
 }
@@ -111,94 +110,140 @@ impl Capture {
     }
 }
 
-/// A leaf's values per cell, in path order, for the cell's quantile sketch
-/// and histogram. Fed cell by cell at the leaf's end ([`Recorder::finish`])
-/// rather than value by value as they come (cell after cell for each lane
-/// group), each cell's sketch stays in cache while it takes its values:
-/// the scattered sketch updates were a fifth of an isothermal run. Sketch
-/// and histogram counts do not depend on the order of their values, so the
-/// tables keep their bits.
-struct Pending {
-    /// Cell c's n-th value at `c * LEAF + n`.
+/// A chunk's values per cell, in path order: each leaf's go into the leaf's
+/// moments at its end ([`Recorder::finish`]), and a batch of leaves' into
+/// the cells' quantile sketches and histograms at once ([`Pending::flush`]).
+/// A cell's sketch is about ten kilobytes of buckets, and the run's cells
+/// together overflow the L2 cache: fed a leaf (64 values) at a time, nearly
+/// every value missed it; fed a thousand, the cell's buckets are loaded
+/// once. Sketch and histogram counts do not depend on the order or grouping
+/// of their values, so the tables keep their bits.
+pub(super) struct Pending {
+    /// Cell c's n-th value at `c * stride + n`.
     values: Vec<f64>,
+    /// Values a cell holds: `batch` paths, padded by a cache line so that
+    /// one path's cells do not all fall in one L1 set.
+    stride: usize,
+    /// Paths between flushes, a whole number of leaves.
+    batch: u64,
+    /// Per cell: values held, and those of them in finished leaves.
     filled: Vec<u32>,
+    finished: Vec<u32>,
+    /// Paths of finished leaves since the last flush.
+    paths: u64,
 }
 
-/// Each value cell's leaf values into its moments at the leaf's end, in path
-/// order as before, so the same bits: four cells whose counts agree at a time,
-/// interleaved, so that their four chains of dependent divisions overlap
-/// (value by value as they came, one cell's chain stalled the next).
-fn push_moments(moments: &mut [Moments], pending: &Pending) {
-    let leaf = LEAF as usize;
-    let cells = pending.filled.len();
-    let mut c = 0;
-    while c < cells {
-        let n = pending.filled[c] as usize;
-        let agree = c + 4 <= cells && pending.filled[c..c + 4].iter().all(|&m| m as usize == n);
-        if let (true, [m0, m1, m2, m3]) = (agree, &mut moments[c..(c + 4).min(cells)]) {
-            let v = &pending.values[c * leaf..(c + 4) * leaf];
-            for i in 0..n {
-                m0.push(v[i]);
-                m1.push(v[leaf + i]);
-                m2.push(v[2 * leaf + i]);
-                m3.push(v[3 * leaf + i]);
-            }
-            c += 4;
-        } else {
-            for &x in &pending.values[c * leaf..][..n] {
-                moments[c].push(x);
-            }
-            c += 1;
+/// Most values a `Pending` holds (16 MiB over the threads of a 2-core
+/// machine at most): the batch shrinks for a run with many cells.
+const PENDING_VALUES: u64 = 1 << 18;
+
+impl Pending {
+    /// Room for a chunk of `count` paths, or fewer when the layout has many
+    /// cells (never under a leaf).
+    pub(super) fn new(layout: &Layout, count: u64) -> Self {
+        let cells = layout.value_cells();
+        let fit = (PENDING_VALUES / cells.max(1) as u64) / LEAF * LEAF;
+        let batch = fit.clamp(LEAF, count.div_ceil(LEAF).max(1) * LEAF);
+        let stride = batch as usize + 8;
+        Pending {
+            values: vec![0.0; cells * stride],
+            stride,
+            batch,
+            filled: vec![0; cells],
+            finished: vec![0; cells],
+            paths: 0,
         }
+    }
+
+    /// A leaf of `paths` paths has ended; flush when the next could overflow.
+    pub(super) fn leaf_done(&mut self, paths: u64, setup: &CellSetup, acc: &mut ChunkAcc) {
+        self.paths += paths;
+        if self.paths + LEAF > self.batch {
+            self.flush(setup, acc);
+        }
+    }
+
+    /// The finished leaves' values into the cells' sketches and histograms.
+    /// Values of a leaf that was recorded but not finished never reach them.
+    pub(super) fn flush(&mut self, setup: &CellSetup, acc: &mut ChunkAcc) {
+        for (c, n) in self.finished.iter_mut().enumerate() {
+            let held = &self.values[c * self.stride..][..*n as usize];
+            let (sketch, spec) = (&mut acc.sketches[c], &setup.specs[c]);
+            for &x in held {
+                sketch.push(x, spec);
+            }
+            if let Some(h) = acc.hists.get_mut(c) {
+                for &x in held {
+                    h.push(x);
+                }
+            }
+            *n = 0;
+        }
+        self.filled.fill(0);
+        self.paths = 0;
+    }
+
+    /// Each cell's values of the leaf that ended into its moments, in path
+    /// order as before, so the same bits: four cells whose counts agree at a
+    /// time, interleaved, so that their four chains of dependent divisions
+    /// overlap (value by value as they came, one cell's chain stalled the
+    /// next).
+    fn push_moments(&mut self, moments: &mut [Moments]) {
+        let cells = self.filled.len();
+        fn leaf(p: &Pending, c: usize) -> &[f64] {
+            let (from, to) = (p.finished[c] as usize, p.filled[c] as usize);
+            &p.values[c * p.stride + from..c * p.stride + to]
+        }
+        let mut c = 0;
+        while c < cells {
+            let n = leaf(self, c).len();
+            let agree = c + 4 <= cells && (c + 1..c + 4).all(|d| leaf(self, d).len() == n);
+            if let (true, [m0, m1, m2, m3]) = (agree, &mut moments[c..(c + 4).min(cells)]) {
+                let (v0, v1, v2, v3) = (
+                    leaf(self, c),
+                    leaf(self, c + 1),
+                    leaf(self, c + 2),
+                    leaf(self, c + 3),
+                );
+                for i in 0..n {
+                    m0.push(v0[i]);
+                    m1.push(v1[i]);
+                    m2.push(v2[i]);
+                    m3.push(v3[i]);
+                }
+                c += 4;
+            } else {
+                for &x in leaf(self, c) {
+                    moments[c].push(x);
+                }
+                c += 1;
+            }
+        }
+        self.finished.copy_from_slice(&self.filled);
     }
 }
 
 impl<'a> Recorder<'a> {
     pub(super) fn new(
         layout: &'a Layout,
-        setup: &'a CellSetup,
         control: &'a Control,
         acc: &'a mut ChunkAcc,
+        pending: &'a mut Pending,
     ) -> Self {
         Recorder {
             layout,
             control,
             moments: vec![Moments::default(); layout.cells()],
             deferred: None,
-            sink: Sink::Acc {
-                setup,
-                acc,
-                pending: Pending {
-                    values: vec![0.0; layout.value_cells() * LEAF as usize],
-                    filled: vec![0; layout.value_cells()],
-                },
-            },
+            sink: Sink::Acc { acc, pending },
         }
     }
 
-    /// The leaf's end: its values into the cells' sketches and histograms.
-    /// A leaf's values that were recorded but not finished never reach them.
+    /// The leaf's end: its values into the leaf's moments (and, batch by
+    /// batch, [`Pending::flush`] takes them into the sketches).
     pub(super) fn finish(&mut self) {
-        if let Sink::Acc {
-            setup,
-            acc,
-            pending,
-        } = &mut self.sink
-        {
-            push_moments(&mut self.moments, pending);
-            for (c, n) in pending.filled.iter_mut().enumerate() {
-                let leaf = &pending.values[c * LEAF as usize..][..*n as usize];
-                let (sketch, spec) = (&mut acc.sketches[c], &setup.specs[c]);
-                for &x in leaf {
-                    sketch.push(x, spec);
-                }
-                if let Some(h) = acc.hists.get_mut(c) {
-                    for &x in leaf {
-                        h.push(x);
-                    }
-                }
-                *n = 0;
-            }
+        if let Sink::Acc { pending, .. } = &mut self.sink {
+            pending.push_moments(&mut self.moments);
         }
     }
 
@@ -246,8 +291,11 @@ impl<'a> Recorder<'a> {
                 let n = &mut pending.filled[cell];
                 // The contract: a leaf has at most LEAF paths, and each path
                 // gives a cell one value.
-                assert!(u64::from(*n) < LEAF, "more than LEAF values in a cell");
-                pending.values[cell * LEAF as usize + *n as usize] = x;
+                assert!(
+                    u64::from(*n) < pending.batch,
+                    "more values in a cell than paths in its batch"
+                );
+                pending.values[cell * pending.stride + *n as usize] = x;
                 *n += 1;
                 acc
             }
