@@ -525,6 +525,8 @@ fn record<M: SecondOrder>(
                 _ => model.observe(a[l], v[l], p, var),
             };
         }
+        let mut items = [(0, 0.0); LANES];
+        let mut m = 0;
         for l in (0..g.lanes).filter(|&l| kept(l)) {
             let path = g.first + l as u64;
             if !x[l].is_finite() {
@@ -541,8 +543,10 @@ fn record<M: SecondOrder>(
                     limit: plan.dt_limit,
                 });
             }
-            rec.value(path, k, vi, x[l]);
+            items[m] = (path, x[l]);
+            m += 1;
         }
+        rec.values(k, vi, &items[..m]);
     }
     Ok(())
 }

@@ -306,6 +306,35 @@ impl<'a> Recorder<'a> {
         }
     }
 
+    /// Values of variable `var` at output k, (path, x) in path order: what
+    /// a `value` call per item records, with one look at the sink for all.
+    #[inline]
+    pub fn values(&mut self, k: usize, var: usize, items: &[(u64, f64)]) {
+        let cell = k * self.layout.vars.len() + var;
+        match &mut self.sink {
+            Sink::Capture(_) => {
+                for &(path, x) in items {
+                    self.value(path, k, var, x);
+                }
+            }
+            Sink::Acc { acc, pending } => {
+                let n = pending.filled[cell] as usize;
+                assert!(
+                    (n + items.len()) as u64 <= pending.batch,
+                    "more values in a cell than paths in its batch"
+                );
+                let to = &mut pending.values[cell * pending.stride + n..][..items.len()];
+                for (t, &(_, x)) in to.iter_mut().zip(items) {
+                    *t = x;
+                }
+                pending.filled[cell] += items.len() as u32;
+                let sampled = items.iter().take_while(|i| i.0 < self.layout.sample_paths);
+                acc.samples
+                    .extend(sampled.map(|&(path, x)| (path, k as u32, var as u16, x)));
+            }
+        }
+    }
+
     /// Hold events back from now on until [`Recorder::flush_events`].
     pub fn defer_events(&mut self) {
         self.deferred.get_or_insert_with(Vec::new);

@@ -513,21 +513,28 @@ fn simulate_group<const W: usize>(
     let mut unyielded = n - k.yields(&s, 0.0, &mut yield_at);
     let emit =
         |kk: usize, s: &Paths<W>, tracks: &mut [Track], rec: &mut Recorder<'_>| -> Result<()> {
-            for (l, tr) in tracks.iter_mut().enumerate() {
-                let st = s.lane(l);
-                if !finite_state(&st) {
-                    return Err(Error::NonFinite {
-                        path: first + l as u64,
-                        t: plan.times[kk],
-                        what: "plastic strain or stress".to_string(),
-                        limit: plan.stability.dt_limit,
-                    });
-                }
-                for (vi, &var) in plan.vars.iter().enumerate() {
-                    if let Some(x) = value(plan, var, &st, kk, tr) {
-                        rec.value(first + l as u64, kk, vi, x);
+            let states: Vec<State> = (0..tracks.len()).map(|l| s.lane(l)).collect();
+            if let Some(l) = states.iter().position(|st| !finite_state(st)) {
+                return Err(Error::NonFinite {
+                    path: first + l as u64,
+                    t: plan.times[kk],
+                    what: "plastic strain or stress".to_string(),
+                    limit: plan.stability.dt_limit,
+                });
+            }
+            // Variable by variable, the lanes' values of a cell go in at once.
+            let mut items = [(0, 0.0); W];
+            for (vi, &var) in plan.vars.iter().enumerate() {
+                let mut m = 0;
+                for (l, (st, tr)) in states.iter().zip(tracks.iter()).enumerate() {
+                    if let Some(x) = value(plan, var, st, kk, tr) {
+                        items[m] = (first + l as u64, x);
+                        m += 1;
                     }
                 }
+                rec.values(kk, vi, &items[..m]);
+            }
+            for (tr, st) in tracks.iter_mut().zip(&states) {
                 tr.prev = st.eps_p;
             }
             Ok(())
