@@ -57,6 +57,26 @@ fn tables_are_bitwise_identical_across_threads_and_chunks() {
     }
 }
 
+/// With many output cells the recorder feeds the quantile sketches in
+/// batches of fewer paths than a chunk holds (`ensemble::sampler::Pending`):
+/// the tables must not depend on where a batch ends.
+#[test]
+fn sketch_batches_inside_a_chunk_leave_the_tables_alone() {
+    let mut scene = bench(0);
+    scene.output.times = stochpore_core::sections::times::Times::Count(400);
+    let whole = run(&plan(&scene, Some(PATHS), None, Some(1024)), 1);
+    let leaves = run(&plan(&scene, Some(PATHS), None, Some(64)), 2);
+    assert!(
+        whole
+            .moments
+            .columns
+            .iter()
+            .any(|c| c.name.starts_with('q')),
+        "no quantile column to compare"
+    );
+    assert_all_bitwise(&whole, &leaves, "400 outputs, chunk 1024 against 64");
+}
+
 #[test]
 fn a_different_seed_gives_different_tables() {
     // Eight sampled paths: with three, the open radii left after either
