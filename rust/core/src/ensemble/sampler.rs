@@ -133,8 +133,8 @@ pub(super) struct Pending {
     paths: u64,
 }
 
-/// Most values a `Pending` holds (16 MiB over the threads of a 2-core
-/// machine at most): the batch shrinks for a run with many cells.
+/// Most values a `Pending` holds (2 MiB per chunk in flight): the batch
+/// shrinks for a run with many cells.
 const PENDING_VALUES: u64 = 1 << 18;
 
 impl Pending {
@@ -280,45 +280,25 @@ impl<'a> Recorder<'a> {
     /// Value x of variable `var` at output k on `path`.
     #[inline]
     pub fn value(&mut self, path: u64, k: usize, var: usize, x: f64) {
-        let cell = k * self.layout.vars.len() + var;
-        let acc = match &mut self.sink {
-            Sink::Capture(c) => {
-                let i = (path - c.first) as usize * self.layout.value_cells() + cell;
-                c.values[i] = x;
-                return;
-            }
-            Sink::Acc { acc, pending, .. } => {
-                let n = &mut pending.filled[cell];
-                // The contract: a leaf has at most LEAF paths, and each path
-                // gives a cell one value.
-                assert!(
-                    u64::from(*n) < pending.batch,
-                    "more values in a cell than paths in its batch"
-                );
-                pending.values[cell * pending.stride + *n as usize] = x;
-                *n += 1;
-                acc
-            }
-        };
-        if path < self.layout.sample_paths {
-            let s: Sample = (path, k as u32, var as u16, x);
-            acc.samples.push(s);
-        }
+        self.values(k, var, &[(path, x)]);
     }
 
-    /// Values of variable `var` at output k, (path, x) in path order: what
-    /// a `value` call per item records, with one look at the sink for all.
+    /// Values of variable `var` at output k, (path, x) in path order, with
+    /// one look at the sink for all (a lane group's values of a cell).
     #[inline]
     pub fn values(&mut self, k: usize, var: usize, items: &[(u64, f64)]) {
         let cell = k * self.layout.vars.len() + var;
         match &mut self.sink {
-            Sink::Capture(_) => {
+            Sink::Capture(c) => {
                 for &(path, x) in items {
-                    self.value(path, k, var, x);
+                    let i = (path - c.first) as usize * self.layout.value_cells() + cell;
+                    c.values[i] = x;
                 }
             }
             Sink::Acc { acc, pending } => {
                 let n = pending.filled[cell] as usize;
+                // The contract: each path gives a cell one value, so a batch
+                // of paths never overflows its cells.
                 assert!(
                     (n + items.len()) as u64 <= pending.batch,
                     "more values in a cell than paths in its batch"
@@ -329,8 +309,9 @@ impl<'a> Recorder<'a> {
                 }
                 pending.filled[cell] += items.len() as u32;
                 let sampled = items.iter().take_while(|i| i.0 < self.layout.sample_paths);
-                acc.samples
-                    .extend(sampled.map(|&(path, x)| (path, k as u32, var as u16, x)));
+                acc.samples.extend(
+                    sampled.map(|&(path, x)| -> Sample { (path, k as u32, var as u16, x) }),
+                );
             }
         }
     }
