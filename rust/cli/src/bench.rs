@@ -72,12 +72,16 @@ pub fn bench(a: BenchArgs) -> Result<()> {
         None => vec![1],
     };
     let path_steps = job.paths() as f64 * job.steps();
+    // The isothermal kernel's copy (`simd::dispatch_wide`; STOCHPORE_SIMD
+    // changes it), so that a figure says what ran.
     outln!(
-        "{}: {} paths x {} steps, best of {}",
+        "{}: {} paths x {} steps, best of {}, SIMD {} ({} paths per vector)",
         a.ens.scene,
         job.paths(),
         job.steps(),
-        a.repeat
+        a.repeat,
+        simd::level().name(),
+        simd::width()
     );
     outln!(
         "{:>8} {:>12} {:>18} {:>16}",
@@ -135,7 +139,7 @@ fn draw(seed: u64, paths: u64, steps: u64) -> f64 {
         .into_par_iter()
         .map(|g| {
             let first = g * GROUP as u64;
-            simd::dispatch(Draw {
+            simd::dispatch_wide(Draw {
                 seed,
                 first,
                 n: (paths - first).min(GROUP as u64) as usize,

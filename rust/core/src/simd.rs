@@ -4,25 +4,31 @@
 //! anywhere). A hot kernel is a [`Kernel`]; [`dispatch`] runs it through
 //! `multiversion`, which compiles it again for AVX2, detects the CPU once
 //! and calls the best copy, with 8 lanes per [`crate::lanes::Pack`] on AVX2
-//! (4 in the baseline copy). An AVX-512 CPU runs the AVX2 copy: an AVX-512F
-//! copy of every kernel cost 220 s of the release build's 630 s on the
-//! 2-core machine (one codegen unit holds all the copies), and no CPU here
-//! has AVX-512 to show it faster. A native build (`target-cpu=native`, see
-//! `.cargo/config.toml`) compiles every copy for the CPU it runs on.
-//! `Kernel::run` and everything hot it calls must be `#[inline(always)]`
-//! (or small `#[inline]`) so that it is compiled inside each copy: a
-//! function left out of line runs the baseline code. `wide`'s types keep
-//! the width the build was configured with whatever the copy (two SSE2
-//! halves per f64x4 in a baseline build), which is why the dispatched
-//! kernels use `Pack`. FMA is never enabled, so every copy rounds the same
-//! way: the level changes speed, never bits.
+//! (4 in the baseline copy). [`dispatch_wide`] adds an AVX-512 copy (one
+//! 512-bit vector per `Pack<8>`) and is kept for the isothermal pore's
+//! kernel: an AVX-512 copy of every kernel cost 220 s of the release
+//! build's 630 s on the 2-core machine, and on an AVX-512 EPYC the
+//! isothermal kernel's ran iso-bench 10-13 % faster while the flow rule's
+//! was no faster. Other kernels run their AVX2 copy there. A native build
+//! (`target-cpu=native`, see `.cargo/config.toml`) compiles every copy for
+//! the CPU it runs on. `Kernel::run` and everything hot it calls must be
+//! `#[inline(always)]` (or small `#[inline]`) so that it is compiled inside
+//! each copy: a function left out of line runs the baseline code. `wide`'s
+//! types keep the width the build was configured with whatever the copy
+//! (two SSE2 halves per f64x4 in a baseline build), which is why the
+//! dispatched kernels use `Pack`. No kernel asks for a fused multiply-add
+//! (`Pack::mul_add` rounds twice) and Rust never fuses on its own, so the
+//! AVX-512 copy, whose instruction set has FMA, rounds as every other copy
+//! does: the level changes speed, never bits.
 //!
 //! To put another kernel on it: a struct holding the call's arguments,
 //! `impl Kernel` with `#[inline(always)] fn run<const W: usize>(self)`
 //! (the body written over `Pack<W>`), and `simd::dispatch(that)`.
 //!
 //! `STOCHPORE_SIMD=baseline` (read once) or [`force_baseline`] makes
-//! [`dispatch`] run the baseline copy, to compare the copies on one machine.
+//! [`dispatch`] run the baseline copy, to compare the copies on one machine;
+//! `STOCHPORE_SIMD=avx2` or [`force_avx2`] keeps an AVX-512 CPU on the AVX2
+//! copies.
 
 #[cfg(not(test))]
 use multiversion::{multiversion, target::selected_target};
@@ -49,6 +55,9 @@ pub enum Level {
     /// side: measured about 6 % faster than 4 lanes on iso-bench and
     /// hmx-hotspot, the same bits.
     Avx2,
+    /// x86-64 with AVX-512 F, DQ, VL and BW: 8 lanes of f64 in one 512-bit
+    /// vector, for the kernels of [`dispatch_wide`].
+    Avx512,
 }
 
 impl Level {
@@ -56,14 +65,16 @@ impl Level {
         match self {
             Level::Baseline => "baseline",
             Level::Avx2 => "avx2",
+            Level::Avx512 => "avx512",
         }
     }
 }
 
-/// The override: unset (read `STOCHPORE_SIMD` on first use), auto, or the
-/// baseline copy with 4 or 8 lanes.
+/// The override: unset (read `STOCHPORE_SIMD` on first use), auto, auto up
+/// to AVX2, or the baseline copy with 4 or 8 lanes.
 const UNSET: u8 = 0;
 const AUTO: u8 = 1;
+const AVX2_CAP: u8 = 2;
 const BASELINE_4: u8 = 4;
 const BASELINE_8: u8 = 8;
 static CHOICE: AtomicU8 = AtomicU8::new(UNSET);
@@ -82,6 +93,7 @@ fn choice() -> u8 {
             static ENV: OnceLock<u8> = OnceLock::new();
             *ENV.get_or_init(|| match std::env::var("STOCHPORE_SIMD").as_deref() {
                 Ok("baseline") => BASELINE_4,
+                Ok("avx2") => AVX2_CAP,
                 _ => AUTO,
             })
         }
@@ -103,10 +115,21 @@ pub fn force_baseline(width: Option<usize>) {
     );
 }
 
-/// The level [`dispatch`] runs kernels with on this machine now.
+/// Run the AVX2 copies even where the CPU has AVX-512 (the narrower
+/// vectors, to compare them or test both); [`force_baseline`]`(None)` lifts
+/// it.
+pub fn force_avx2() {
+    CHOICE.store(AVX2_CAP, Ordering::Relaxed);
+}
+
+/// The level [`dispatch_wide`] runs kernels with on this machine now
+/// ([`dispatch`] runs AVX2 where this is AVX-512).
 pub fn level() -> Level {
-    if choice() >= BASELINE_4 {
+    let c = choice();
+    if c >= BASELINE_4 {
         Level::Baseline
+    } else if c == AUTO && avx512() {
+        Level::Avx512
     } else if avx2() {
         Level::Avx2
     } else {
@@ -117,7 +140,7 @@ pub fn level() -> Level {
 /// Paths per vector at [`level`].
 pub fn width() -> usize {
     match (choice(), level()) {
-        (BASELINE_8, _) | (_, Level::Avx2) => 8,
+        (BASELINE_8, _) | (_, Level::Avx2 | Level::Avx512) => 8,
         _ => 4,
     }
 }
@@ -132,6 +155,22 @@ fn avx2() -> bool {
     false
 }
 
+/// The AVX-512 subsets of x86-64-v4, which the wide copy is compiled for.
+#[cfg(target_arch = "x86_64")]
+fn avx512() -> bool {
+    std::is_x86_feature_detected!("avx512f")
+        && std::is_x86_feature_detected!("avx512dq")
+        && std::is_x86_feature_detected!("avx512vl")
+        && std::is_x86_feature_detected!("avx512bw")
+        && std::is_x86_feature_detected!("fma")
+        && avx2()
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn avx512() -> bool {
+    false
+}
+
 /// Run `k` compiled for the best instruction set of this CPU (or the
 /// baseline when forced).
 #[inline]
@@ -141,6 +180,22 @@ pub fn dispatch<K: Kernel>(k: K) -> K::Output {
         BASELINE_8 => baseline::<K, 8>(k),
         #[cfg(not(test))]
         _ => best(k),
+        #[cfg(test)]
+        _ => baseline::<K, 4>(k),
+    }
+}
+
+/// [`dispatch`] with an AVX-512 copy besides: for the few kernels whose
+/// speed is worth its compile time (see the module's note).
+#[inline]
+pub fn dispatch_wide<K: Kernel>(k: K) -> K::Output {
+    match choice() {
+        BASELINE_4 => baseline::<K, 4>(k),
+        BASELINE_8 => baseline::<K, 8>(k),
+        #[cfg(not(test))]
+        AVX2_CAP => best(k),
+        #[cfg(not(test))]
+        _ => wide(k),
         #[cfg(test)]
         _ => baseline::<K, 4>(k),
     }
@@ -165,4 +220,12 @@ fn best<K: Kernel>(k: K) -> K::Output {
     } else {
         baseline::<K, 4>(k)
     }
+}
+
+/// The AVX-512 copy, or on a CPU without it [`best`]'s.
+#[cfg(not(test))]
+#[multiversion(targets("x86_64+avx512f+avx512dq+avx512vl+avx512bw+avx2+avx+fma"))]
+fn wide<K: Kernel>(k: K) -> K::Output {
+    const AVX512: bool = selected_target!().supports_feature_str("avx512f");
+    if AVX512 { k.run::<8>() } else { best(k) }
 }

@@ -1,8 +1,9 @@
-//! The dispatched lane kernels (the isothermal pore's and the flow rule's)
-//! give the same tables, bit for bit, whatever instruction set and lane
-//! width run them: the best copy this CPU offers (AVX2 in a portable
-//! build, 8 paths per vector), and the baseline copy with 4 and
-//! with 8. One test: the setting is process-wide.
+//! The dispatched lane kernels (the isothermal pore's, the thermal field's
+//! and the flow rule's) give the same tables, bit for bit, whatever
+//! instruction set and lane width run them: the best copy this CPU offers
+//! (AVX-512 or AVX2 in a portable build, 8 paths per vector), the AVX2 copy
+//! on an AVX-512 CPU, and the baseline copy with 4 and with 8. One test:
+//! the setting is process-wide.
 
 mod common;
 #[path = "flow_util/mod.rs"]
@@ -13,6 +14,23 @@ use stochpore_core::flow::lanes::eligible;
 use stochpore_core::flow::sampler::{finish, run as run_flow};
 use stochpore_core::scene::Method;
 use stochpore_core::simd;
+
+/// The settings narrower than the best copy: the baseline with 4 and 8
+/// lanes, and on an AVX-512 CPU the AVX2 copy.
+fn narrower() -> Vec<(&'static str, fn())> {
+    simd::force_baseline(None);
+    let mut out: Vec<(&'static str, fn())> = vec![
+        ("baseline x4", || simd::force_baseline(Some(4))),
+        ("baseline x8", || simd::force_baseline(Some(8))),
+    ];
+    if simd::level() == simd::Level::Avx512 {
+        out.push(("avx2", simd::force_avx2));
+        simd::force_avx2();
+        assert_eq!(simd::level(), simd::Level::Avx2);
+        simd::force_baseline(None);
+    }
+    out
+}
 
 /// Deviatoric noise on von Mises creep with hardening, 13 paths (a partial
 /// lane group at either width), every path kept.
@@ -39,11 +57,10 @@ fn every_level_and_width_gives_the_same_tables() {
         let level = simd::level();
         let best = run(&p, 1);
         assert!(*u64s(&best.events, "count").last().unwrap() > 0);
-        for width in [4, 8] {
-            simd::force_baseline(Some(width));
-            assert_eq!(simd::width(), width);
+        for (name, force) in narrower() {
+            force();
             let t = run(&p, 1);
-            let what = format!("{method:?}: baseline x{width} against {level:?}");
+            let what = format!("{method:?}: {name} against {level:?}");
             assert_tables_bitwise(&best.moments, &t.moments, &what);
             assert_tables_bitwise(&best.events, &t.events, &what);
             assert_tables_bitwise(&best.paths, &t.paths, &what);
@@ -60,14 +77,19 @@ fn every_level_and_width_gives_the_same_tables() {
     simd::force_baseline(None);
     let level = simd::level();
     let best = run(&hot, 1);
-    for width in [4, 8] {
-        simd::force_baseline(Some(width));
+    for (name, force) in narrower() {
+        force();
         let t = run(&hot, 1);
-        let what = format!("hmx-hotspot: baseline x{width} against {level:?}");
+        let what = format!("hmx-hotspot: {name} against {level:?}");
         assert_tables_bitwise(&best.moments, &t.moments, &what);
         assert_tables_bitwise(&best.events, &t.events, &what);
         assert_tables_bitwise(&best.paths, &t.paths, &what);
         assert_tables_bitwise(&best.profiles, &t.profiles, &what);
+    }
+    simd::force_baseline(None);
+    for width in [4, 8] {
+        simd::force_baseline(Some(width));
+        assert_eq!(simd::width(), width);
     }
     simd::force_baseline(None);
     let flow = flow_util::plan(&flow_scene());
@@ -75,10 +97,10 @@ fn every_level_and_width_gives_the_same_tables() {
     let tables = || finish(&flow, run_flow(&flow, 1, &Control::default()).expect("run")).0;
     let level = simd::level();
     let best = tables();
-    for width in [4, 8] {
-        simd::force_baseline(Some(width));
+    for (name, force) in narrower() {
+        force();
         let t = tables();
-        let what = format!("flow: baseline x{width} against {level:?}");
+        let what = format!("flow: {name} against {level:?}");
         assert_tables_bitwise(&best.moments, &t.moments, &what);
         assert_tables_bitwise(&best.events, &t.events, &what);
         assert_tables_bitwise(&best.paths, &t.paths, &what);

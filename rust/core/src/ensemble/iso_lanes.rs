@@ -1,6 +1,7 @@
 //! The isothermal pore's hot loop: a leaf of paths simulated in groups of
 //! `LANES` paths in lock step, `W` at a time in SIMD lanes (a `Pack<W>`;
-//! `crate::simd` picks the instruction set and W, 4 or 8). Collapsed
+//! `crate::simd::dispatch_wide` picks the instruction set, AVX-512 included,
+//! and W, 4 or 8). Collapsed
 //! paths leave the lanes: after a step where one collapses, the open paths
 //! are packed into the first slots (in path order), so a vector of closed
 //! paths is never stepped. Every lane's arithmetic is its own, so a path's
@@ -131,7 +132,7 @@ impl<S: Widths> Sampler for IsoLanes<'_, S> {
     }
 
     fn simulate(&self, first: u64, count: u64, rec: &mut Recorder<'_>) -> Result<()> {
-        simd::dispatch(Leaf::<S> {
+        simd::dispatch_wide(Leaf::<S> {
             plan: &self.plan,
             first,
             count,

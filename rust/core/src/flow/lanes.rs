@@ -445,7 +445,8 @@ impl<const W: usize> Source<W> {
 }
 
 /// Simulate paths [first, first + count) in groups of W (the SIMD width
-/// `simd::dispatch` picks), as one dispatched kernel.
+/// `simd::dispatch` picks; an AVX-512 copy measured no faster on j2-creep,
+/// so the flow rule has none), as one dispatched kernel.
 pub fn simulate(plan: &FlowPlan, first: u64, count: u64, rec: &mut Recorder<'_>) -> Result<()> {
     simd::dispatch(Leaf {
         plan,
