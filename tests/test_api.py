@@ -8,6 +8,7 @@ from __future__ import annotations
 import importlib.resources
 import importlib.util
 import math
+import os
 import subprocess
 import sys
 import textwrap
@@ -493,3 +494,24 @@ def test_stubtest(tmp_path) -> None:
     proc = subprocess.run([sys.executable, "-m", "mypy.stubtest", "stochpore._native"],
                           capture_output=True, text=True, cwd=tmp_path, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_simd_level_follows_the_cpu_and_the_override() -> None:
+    # The copy the isothermal kernel runs: the CPU's best unless STOCHPORE_SIMD
+    # (read once per process, hence the subprocesses) narrows it. The tables do
+    # not depend on it (rust/core/tests/simd_dispatch.rs).
+    def level(setting: str | None) -> tuple[str, int]:
+        env = {k: v for k, v in os.environ.items() if k != "STOCHPORE_SIMD"}
+        if setting is not None:
+            env["STOCHPORE_SIMD"] = setting
+        out = subprocess.run(
+            [sys.executable, "-c", "import stochpore; print(*stochpore.simd_level())"],
+            capture_output=True, text=True, env=env, timeout=60, check=True,
+        ).stdout.split()
+        return out[0], int(out[1])
+
+    best = level(None)
+    assert best in {("avx512", 8), ("avx2", 8), ("baseline", 4)}, best
+    assert level("baseline") == ("baseline", 4)
+    narrowed = level("avx2")
+    assert narrowed == (best if best[0] != "avx512" else ("avx2", 8)), narrowed

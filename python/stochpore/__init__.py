@@ -44,7 +44,17 @@ __all__ = [
     "checkpoint",
     "distributed",
     "run",
+    "simd_level",
     "sweep",
     "work_precision",
     "__version__",
 ]
+
+
+def simd_level() -> tuple[str, int]:
+    """(instruction set, paths per vector) the isothermal lane kernel runs on this CPU:
+    "avx512", "avx2" or "baseline". ``STOCHPORE_SIMD=avx2`` or ``=baseline`` in the
+    environment (read once per process) narrows it; the tables are the same bits
+    either way, only the speed differs."""
+    level, width = _native.simd_level()
+    return str(level), int(width)

@@ -75,6 +75,8 @@ def machine_info() -> dict[str, Any]:
         "platform": platform.platform(),
         "numpy": np.__version__,
         "stochpore": stochpore.__version__,
+        # The copy the isothermal kernel runs (AVX-512, AVX2 or the baseline).
+        "simd": "{} x{}".format(*stochpore.simd_level()),
     }
     if hasattr(os, "sched_getaffinity"):
         info["cpus_available"] = len(os.sched_getaffinity(0))

@@ -470,6 +470,16 @@ fn materials_table() -> String {
     report::materials_table()
 }
 
+/// (instruction set, paths per vector) of the isothermal lane kernel on this
+/// CPU now: "avx512", "avx2" or "baseline" (`STOCHPORE_SIMD` changes it).
+#[pyfunction]
+fn simd_level() -> (&'static str, usize) {
+    (
+        stochpore_core::simd::level().name(),
+        stochpore_core::simd::width(),
+    )
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NativeScene>()?;
@@ -489,6 +499,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(builtin_scene_toml, m)?)?;
     m.add_function(wrap_pyfunction!(materials, m)?)?;
     m.add_function(wrap_pyfunction!(materials_table, m)?)?;
+    m.add_function(wrap_pyfunction!(simd_level, m)?)?;
     // The leaf of the in-order merge: distributed ranges start on its multiples.
     m.add("LEAF", stochpore_core::ensemble::LEAF)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
