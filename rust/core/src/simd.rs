@@ -187,18 +187,15 @@ pub fn dispatch<K: Kernel>(k: K) -> K::Output {
 
 /// [`dispatch`] with an AVX-512 copy besides: for the few kernels whose
 /// speed is worth its compile time (see the module's note).
+/// Only the unforced choice takes the wide copy; every override is
+/// [`dispatch`]'s.
 #[inline]
 pub fn dispatch_wide<K: Kernel>(k: K) -> K::Output {
-    match choice() {
-        BASELINE_4 => baseline::<K, 4>(k),
-        BASELINE_8 => baseline::<K, 8>(k),
-        #[cfg(not(test))]
-        AVX2_CAP => best(k),
-        #[cfg(not(test))]
-        _ => wide(k),
-        #[cfg(test)]
-        _ => baseline::<K, 4>(k),
+    #[cfg(not(test))]
+    if choice() == AUTO {
+        return wide(k);
     }
+    dispatch(k)
 }
 
 /// The baseline copy with W lanes: out of line, so that a forced baseline
