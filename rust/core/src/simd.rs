@@ -23,15 +23,14 @@
 //!
 //! To put another kernel on it: a struct holding the call's arguments,
 //! `impl Kernel` with `#[inline(always)] fn run<const W: usize>(self)`
-//! (the body written over `Pack<W>`), and `simd::dispatch(that)`.
+//! (the body written over `Pack<W>`), `simd::copies!(fn dispatch)` in its
+//! module (see there why) and `dispatch(that)`.
 //!
 //! `STOCHPORE_SIMD=baseline` (read once) or [`force_baseline`] makes
 //! [`dispatch`] run the baseline copy, to compare the copies on one machine;
 //! `STOCHPORE_SIMD=avx2` or [`force_avx2`] keeps an AVX-512 CPU on the AVX2
 //! copies.
 
-#[cfg(not(test))]
-use multiversion::{multiversion, target::selected_target};
 use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU8, Ordering};
 
@@ -73,13 +72,13 @@ impl Level {
 /// The override: unset (read `STOCHPORE_SIMD` on first use), auto, auto up
 /// to AVX2, or the baseline copy with 4 or 8 lanes.
 const UNSET: u8 = 0;
-const AUTO: u8 = 1;
+pub(crate) const AUTO: u8 = 1;
 const AVX2_CAP: u8 = 2;
-const BASELINE_4: u8 = 4;
-const BASELINE_8: u8 = 8;
+pub(crate) const BASELINE_4: u8 = 4;
+pub(crate) const BASELINE_8: u8 = 8;
 static CHOICE: AtomicU8 = AtomicU8::new(UNSET);
 
-fn choice() -> u8 {
+pub(crate) fn choice() -> u8 {
     // The core's unit-test harness has only the baseline copies (see `best`):
     // its tests check models and schemes; the integration tests the dispatch.
     if cfg!(test) {
@@ -171,58 +170,78 @@ fn avx512() -> bool {
     false
 }
 
-/// Run `k` compiled for the best instruction set of this CPU (or the
-/// baseline when forced).
-#[inline]
-pub fn dispatch<K: Kernel>(k: K) -> K::Output {
-    match choice() {
-        BASELINE_4 => baseline::<K, 4>(k),
-        BASELINE_8 => baseline::<K, 8>(k),
+/// `copies!(VIS fn dispatch)` defines, in the module that invokes it,
+/// `dispatch` and the copies it runs; `copies!(VIS fn dispatch_wide)` both
+/// `dispatch` and `dispatch_wide`. rustc places every instance of
+/// a generic function in the codegen unit of the module defining it, so
+/// copies defined once here put every kernel of the crate into one unit,
+/// whose optimisation then ran alone on one core for minutes of the release
+/// build; defined beside each kernel, they spread over the units (and the
+/// cores).
+macro_rules! copies {
+    ($vis:vis fn dispatch) => {
+        /// Run `k` compiled for the best instruction set of this CPU (or the
+        /// baseline when forced).
+        #[inline]
+        $vis fn dispatch<K: $crate::simd::Kernel>(k: K) -> K::Output {
+            match $crate::simd::choice() {
+                $crate::simd::BASELINE_4 => baseline::<K, 4>(k),
+                $crate::simd::BASELINE_8 => baseline::<K, 8>(k),
+                #[cfg(not(test))]
+                _ => best(k),
+                #[cfg(test)]
+                _ => baseline::<K, 4>(k),
+            }
+        }
+
+        /// The baseline copy with W lanes: out of line, so that a forced
+        /// baseline and `best` on a CPU without AVX2 share one copy.
+        #[inline(never)]
+        fn baseline<K: $crate::simd::Kernel, const W: usize>(k: K) -> K::Output {
+            k.run::<W>()
+        }
+
+        // The core's own unit-test harness compiles no copy (see `choice`).
         #[cfg(not(test))]
-        _ => best(k),
-        #[cfg(test)]
-        _ => baseline::<K, 4>(k),
-    }
-}
+        #[multiversion::multiversion(targets("x86_64+avx2+avx"))]
+        fn best<K: $crate::simd::Kernel>(k: K) -> K::Output {
+            const AVX2: bool =
+                multiversion::target::selected_target!().supports_feature_str("avx2");
+            if AVX2 {
+                k.run::<8>()
+            } else {
+                baseline::<K, 4>(k)
+            }
+        }
+    };
+    ($vis:vis fn dispatch_wide) => {
+        $crate::simd::copies!($vis fn dispatch);
 
-/// [`dispatch`] with an AVX-512 copy besides: for the few kernels whose
-/// speed is worth its compile time (see the module's note).
-/// Only the unforced choice takes the wide copy; every override is
-/// [`dispatch`]'s.
-#[inline]
-pub fn dispatch_wide<K: Kernel>(k: K) -> K::Output {
-    #[cfg(not(test))]
-    if choice() == AUTO {
-        return wide(k);
-    }
-    dispatch(k)
-}
+        /// `dispatch` with an AVX-512 copy besides. Only the unforced choice
+        /// takes it; every override is `dispatch`'s.
+        #[inline]
+        $vis fn dispatch_wide<K: $crate::simd::Kernel>(k: K) -> K::Output {
+            #[cfg(not(test))]
+            if $crate::simd::choice() == $crate::simd::AUTO {
+                return wide(k);
+            }
+            dispatch(k)
+        }
 
-/// The baseline copy with W lanes: out of line, so that a forced baseline
-/// and `best` on a CPU without AVX2 share one copy instead of compiling it
-/// twice.
-#[inline(never)]
-fn baseline<K: Kernel, const W: usize>(k: K) -> K::Output {
-    k.run::<W>()
+        /// The AVX-512 copy, or on a CPU without it `best`'s.
+        #[cfg(not(test))]
+        #[multiversion::multiversion(targets(
+            "x86_64+avx512f+avx512dq+avx512vl+avx512bw+avx2+avx+fma"
+        ))]
+        fn wide<K: $crate::simd::Kernel>(k: K) -> K::Output {
+            const AVX512: bool =
+                multiversion::target::selected_target!().supports_feature_str("avx512f");
+            if AVX512 { k.run::<8>() } else { best(k) }
+        }
+    };
 }
+pub(crate) use copies;
 
-// The core's own unit-test harness compiles no copy (see `choice`). All
-// copies give the same bits: the copy changes speed, not tables.
-#[cfg(not(test))]
-#[multiversion(targets("x86_64+avx2+avx"))]
-fn best<K: Kernel>(k: K) -> K::Output {
-    const AVX2: bool = selected_target!().supports_feature_str("avx2");
-    if AVX2 {
-        k.run::<8>()
-    } else {
-        baseline::<K, 4>(k)
-    }
-}
-
-/// The AVX-512 copy, or on a CPU without it [`best`]'s.
-#[cfg(not(test))]
-#[multiversion(targets("x86_64+avx512f+avx512dq+avx512vl+avx512bw+avx2+avx+fma"))]
-fn wide<K: Kernel>(k: K) -> K::Output {
-    const AVX512: bool = selected_target!().supports_feature_str("avx512f");
-    if AVX512 { k.run::<8>() } else { best(k) }
-}
+// The crate-wide entry points, for kernels outside the core (the CLI's
+// generator-only bench row): their instances are compiled in that crate.
+copies!(pub fn dispatch_wide);

@@ -2,7 +2,7 @@
 //! converge as the tolerance tightens, land on output times, count their
 //! steps, and give tables independent of threads and chunks.
 
-mod common;
+use crate::common;
 
 use common::*;
 use stochpore_core::scene::{BrownianKind, Method, Scene, Times, Var};

@@ -3,7 +3,7 @@
 //! reference on the same path is measurable, and its slope in dt is the
 //! strong order. Isothermal (SIMD) and thermal (per-path) pores.
 
-mod common;
+use crate::common;
 
 use common::*;
 use stochpore_core::scene::{BrownianKind, Method, NoiseKind, Scene, Times, Var};

@@ -39,9 +39,9 @@
 //! the slope's SE scaled by the Birge ratio when the points scatter more.
 //!
 //! Print the table:
-//! `cargo test -p stochpore-core --test flow_convergence -- --nocapture --test-threads 1`.
+//! `cargo test -p stochpore-core --test integration flow_convergence:: -- --nocapture --test-threads 1`.
 
-mod flow_util;
+use crate::flow_util;
 
 use flow_util::{fit, mean_se};
 use stochpore_core::brownian::PathNoise;

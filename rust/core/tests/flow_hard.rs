@@ -2,7 +2,7 @@
 //! Drucker-Prager apex and zero stress, tiny eta_v, and yield onset under
 //! noise with each gating and strength.
 
-mod flow_util;
+use crate::flow_util;
 
 use flow_util::{mean_var, plan, samples, var};
 use stochpore_core::Error;

@@ -8,9 +8,8 @@
 //! Richardson halves, and a group cut short (paths not a multiple of the
 //! lane width).
 
-mod common;
-#[path = "flow_util/mod.rs"]
-mod flow_util;
+use crate::common;
+use crate::flow_util;
 use common::assert_tables_bitwise;
 use stochpore_core::brownian::BrownianKind;
 use stochpore_core::ensemble::{ColumnData, Control, Tables};

@@ -2,7 +2,7 @@
 //! simulated by the engine's own path function with fixed seeds; statistical
 //! tolerances are 5 Monte Carlo standard errors derived here.
 
-mod flow_util;
+use crate::flow_util;
 
 use flow_util::{cov, mean_var, phi, plan, samples, var};
 use stochpore_core::flow::noise::FlowNoise;

@@ -1,7 +1,7 @@
 //! The flow model on the generic ensemble runner: bitwise reproducibility
 //! across threads and chunks, and the work table against its oracles.
 
-mod flow_util;
+use crate::flow_util;
 
 use flow_util::phi;
 use stochpore_core::Overrides;

@@ -9,10 +9,10 @@
 //! creep (below). Tolerances come from the fits' standard errors and the
 //! Monte Carlo standard errors; seeds are fixed.
 //!
-//! Print the figures: `cargo test -p stochpore-core --test flow_steps --
+//! Print the figures: `cargo test -p stochpore-core --test integration flow_steps:: --
 //! --nocapture --test-threads 1`.
 
-mod flow_util;
+use crate::flow_util;
 
 use flow_util::{fit, mean_se, samples, var};
 use stochpore_core::Overrides;

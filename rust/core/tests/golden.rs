@@ -3,7 +3,7 @@
 //! before the one-model-interface redesign (commit 8b4751c). A refactor must
 //! leave every bit of moments, events, work and profiles where it was; a
 //! documented bug fix that changes bits rewrites the files in the same commit
-//! (`STOCHPORE_WRITE_GOLDEN=1 cargo test -p stochpore-core --test golden`).
+//! (`STOCHPORE_WRITE_GOLDEN=1 cargo test -p stochpore-core --test integration golden::`).
 //!
 //! Rewritten since: j2-creep and dp-triaxial, when the flow rule moved onto
 //! the engine's one Brownian source (its six Wiener components from

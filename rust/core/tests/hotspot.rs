@@ -2,7 +2,7 @@
 //! state located at a = a_min on the same Brownian path, the noise's work in
 //! the energy balance, and the rate-independent (eta_m = 0) thermal model.
 
-mod common;
+use crate::common;
 
 use common::*;
 use stochpore_core::Scene;

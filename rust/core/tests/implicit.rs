@@ -6,7 +6,7 @@
 //! References are independent integrations: the explicit Heun (deterministic
 //! order 2) at a step well inside its stability limit, checked by halving.
 
-mod common;
+use crate::common;
 use common::*;
 use stochpore_core::ensemble::{ColumnData, Tables};
 use stochpore_core::error::Error;

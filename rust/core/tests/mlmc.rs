@@ -6,7 +6,7 @@
 //! stopped after k rounds and resumed from a checkpoint, equal one run bit
 //! for bit, and progress counts every path-step.
 
-mod common;
+use crate::common;
 
 use common::{assert_tables_bitwise, f64s, strs, u64s};
 use std::sync::atomic::Ordering;

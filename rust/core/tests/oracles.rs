@@ -7,7 +7,7 @@
 //! engine: b(s) = (s^3 + V)^(1/3), P_c = 2 Y ln(b0/a0), the energy integral
 //! by Simpson quadrature in s.
 
-mod common;
+use crate::common;
 use common::*;
 use stochpore_core::ensemble::{self, ColumnData, Control, Tables};
 use stochpore_core::error::Error;

@@ -34,9 +34,9 @@
 //!   and at coarser levels (dt = 6 ns / 2^3..2^7) they fall faster than h^2
 //!   (pre-asymptotic, 2.4-2.7): no fit with SE <= 0.1 within ~10 s.
 //!
-//! Print the table: `cargo test -p stochpore-core --test orders -- --nocapture --test-threads 1`.
+//! Print the table: `cargo test -p stochpore-core --test integration orders:: -- --nocapture --test-threads 1`.
 
-mod common;
+use crate::common;
 
 use common::*;
 use stochpore_core::Scene;

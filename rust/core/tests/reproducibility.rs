@@ -2,7 +2,7 @@
 //! paths, seed), bitwise, whatever the thread count or chunk size; a path's
 //! noise depends only on (seed, path index).
 
-mod common;
+use crate::common;
 use common::*;
 use stochpore_core::brownian::PathNoise;
 use stochpore_core::ensemble::Tables;

@@ -2,7 +2,7 @@
 //! Brownian paths (stream pairs), and the extrapolated moments are closer to
 //! a fine reference than either run.
 
-mod common;
+use crate::common;
 
 use common::*;
 use stochpore_core::scene::{BrownianKind, Method, Scene, Times, Var};

@@ -5,9 +5,8 @@
 //! on an AVX-512 CPU, and the baseline copy with 4 and with 8. One test:
 //! the setting is process-wide.
 
-mod common;
-#[path = "flow_util/mod.rs"]
-mod flow_util;
+use crate::common;
+use crate::flow_util;
 use common::*;
 use stochpore_core::ensemble::Control;
 use stochpore_core::flow::lanes::eligible;
@@ -46,7 +45,7 @@ fn flow_scene() -> String {
 
 #[test]
 fn every_level_and_width_gives_the_same_tables() {
-    for method in [Method::Euler, Method::Platen15] {
+    for method in [Method::Euler, Method::Heun, Method::Platen15] {
         let mut scene = builtin("iso-bench");
         scene.output.sample_paths = 3;
         scene.solver.method = method;

@@ -7,7 +7,7 @@
 //! per-cell reference: the median of the first 64 paths at that (t, variable);
 //! a value the first 64 paths repeat exactly is an atom and comes out exact.
 
-mod common;
+use crate::common;
 use common::*;
 use std::collections::HashMap;
 use stochpore_core::Scene;

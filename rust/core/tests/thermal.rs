@@ -2,7 +2,7 @@
 //! shells, the energy balance, the eta = 0 closed-form temperature, and a
 //! pore below the yield threshold that never moves.
 
-mod common;
+use crate::common;
 
 use common::*;
 use stochpore_core::scene::plan::Variant;

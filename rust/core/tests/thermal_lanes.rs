@@ -5,7 +5,7 @@
 //! noise models the lanes cover, and ensembles whose paths melt, ignite
 //! and collapse at different steps inside one lane group.
 
-mod common;
+use crate::common;
 
 use common::*;
 use stochpore_core::Scene;

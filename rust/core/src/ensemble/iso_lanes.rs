@@ -1,8 +1,8 @@
 //! The isothermal pore's hot loop: a leaf of paths simulated in groups of
 //! `LANES` paths in lock step, `W` at a time in SIMD lanes (a `Pack<W>`;
-//! `crate::simd::dispatch_wide` picks the instruction set, AVX-512 included,
-//! and W, 4 or 8). Collapsed
-//! paths leave the lanes: after a step where one collapses, the open paths
+//! the scheme's `dispatch_wide`, see `crate::simd::copies`, picks the
+//! instruction set, AVX-512 included, and W, 4 or 8). Collapsed paths leave
+//! the lanes: after a step where one collapses, the open paths
 //! are packed into the first slots (in path order), so a vector of closed
 //! paths is never stepped. Every lane's arithmetic is its own, so a path's
 //! bits do not depend on the slot it sits in, and events and values are
@@ -17,7 +17,7 @@ use crate::lanes::{Pack, groups};
 use crate::models::SecondOrder;
 use crate::models::pore_iso::PoreIso;
 use crate::models::var::{Collapsed, Var};
-use crate::simd::{self, Kernel};
+use crate::simd::Kernel;
 use crate::solvers::adaptive::{self, Counts, Tolerance};
 use crate::solvers::{Euler, Heun, Implicit, Platen15, Scheme, Stages, State, Step};
 use std::marker::PhantomData;
@@ -132,7 +132,7 @@ impl<S: Widths> Sampler for IsoLanes<'_, S> {
     }
 
     fn simulate(&self, first: u64, count: u64, rec: &mut Recorder<'_>) -> Result<()> {
-        simd::dispatch_wide(Leaf::<S> {
+        S::dispatch(Leaf::<S> {
             plan: &self.plan,
             first,
             count,
@@ -164,7 +164,8 @@ impl<S: Widths> Kernel for Leaf<'_, '_, '_, S> {
 }
 
 /// A scheme stepping `Pack<W>` lanes for every W (each scheme is written
-/// over any `Real`; a bound cannot say "for every W", this trait does).
+/// over any `Real`; a bound cannot say "for every W", this trait does), and
+/// the dispatcher its kernel runs through.
 pub trait Widths: Scheme<PoreIso> {
     fn step_lanes<const W: usize>(
         model: &PoreIso,
@@ -172,10 +173,17 @@ pub trait Widths: Scheme<PoreIso> {
         ws: &mut Stages<PoreIso, Pack<W>>,
         k: Step<Pack<W>, Pack<W>>,
     );
+    fn dispatch<K: Kernel>(k: K) -> K::Output;
 }
 
+// Each scheme's copies in a module of its own (`$m`), so that each is
+// optimised in a codegen unit of its own (see `simd::copies`): one unit held
+// all sixteen and was the release build's critical path.
 macro_rules! widths {
-    ($($s:ty),*) => {$(
+    ($($s:ty => $m:ident),*) => {$(
+        mod $m {
+            crate::simd::copies!(pub(super) fn dispatch_wide);
+        }
         impl Widths for $s {
             #[inline(always)]
             fn step_lanes<const W: usize>(
@@ -186,10 +194,14 @@ macro_rules! widths {
             ) {
                 <$s as Scheme<PoreIso, Pack<W>>>::step_into(model, s, ws, k)
             }
+            #[inline]
+            fn dispatch<K: Kernel>(k: K) -> K::Output {
+                $m::dispatch_wide(k)
+            }
         }
     )*};
 }
-widths!(Euler, Heun, Implicit, Platen15);
+widths!(Euler => euler, Heun => heun, Implicit => implicit, Platen15 => platen);
 
 /// Inlined into the dispatched kernel, so compiled for its instruction set.
 #[inline(always)]

@@ -24,10 +24,13 @@ use crate::models::SecondOrder;
 use crate::models::pore_energy::{PathModel, PoreState};
 use crate::models::pore_thermal::{FieldNoise, PoreThermal, node_terms};
 use crate::models::shell_grid::{Discretization, ENDS, PANEL};
-use crate::simd::{self, Kernel};
+use crate::simd::Kernel;
 use crate::solvers::adaptive::Tolerance;
 use crate::solvers::{Euler, Heun, Method, State};
 use std::f64::consts::PI;
+
+// This module's kernel copies, in its own codegen unit (`simd::copies`).
+crate::simd::copies!(fn dispatch);
 
 /// Paths per group: two vectors of 8 on AVX2, so that once half of them
 /// have collapsed the other vector is no longer stepped.
@@ -84,7 +87,7 @@ impl Sampler for ThermalLanes<'_> {
 
     fn simulate(&self, first: u64, count: u64, rec: &mut Recorder<'_>) -> Result<()> {
         rec.defer_events();
-        let out = simd::dispatch(Leaf {
+        let out = dispatch(Leaf {
             lanes: self,
             first,
             count,

@@ -29,6 +29,9 @@ use crate::models::flow::potential::Potential;
 use crate::models::flow::yield_surface::{APEX_TOL, YieldSurface};
 use crate::simd;
 
+// This module's kernel copies, in its own codegen unit (`simd::copies`).
+crate::simd::copies!(fn dispatch);
+
 /// A symmetric tensor of a lane group in Voigt order [xx, yy, zz, yz, xz, xy].
 type T6<const W: usize> = [Pack<W>; 6];
 
@@ -445,10 +448,10 @@ impl<const W: usize> Source<W> {
 }
 
 /// Simulate paths [first, first + count) in groups of W (the SIMD width
-/// `simd::dispatch` picks; an AVX-512 copy measured no faster on j2-creep,
+/// this module's `dispatch` picks; an AVX-512 copy measured no faster on j2-creep,
 /// so the flow rule has none), as one dispatched kernel.
 pub fn simulate(plan: &FlowPlan, first: u64, count: u64, rec: &mut Recorder<'_>) -> Result<()> {
-    simd::dispatch(Leaf {
+    dispatch(Leaf {
         plan,
         first,
         count,

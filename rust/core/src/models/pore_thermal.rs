@@ -36,6 +36,9 @@ use crate::noise::Spatial;
 use crate::noise::structure;
 use crate::simd::Kernel;
 
+// This module's kernel copies, in its own codegen unit (`simd::copies`).
+crate::simd::copies!(fn dispatch);
+
 /// Temperature-dependent constants: Y(T) = Y1 (1 - T/Tm) clipped at 0,
 /// eta(T) = eta_m exp[B (1/T - 1/Tm)].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -282,7 +285,7 @@ impl PoreThermal {
     /// int 2 T eta dr (K Pa s m)), heating rates into `heating`.
     fn node_sums(&self, a: f64, v: f64, temps: &[f64], heating: &mut Vec<f64>) -> (f64, f64, f64) {
         let Stage { a3, rc, a2v, draft } = self.stage(a, v);
-        let (mut fric, visc, fd) = crate::simd::dispatch(NodeTerms {
+        let (mut fric, visc, fd) = dispatch(NodeTerms {
             th: self,
             stage: Stage { a3, rc, a2v, draft },
             temps,
