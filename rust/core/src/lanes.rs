@@ -46,6 +46,8 @@ pub trait Real:
     fn coulomb(self, cap: Self) -> Self;
     /// Lane-wise `if self <= limit { a } else { b }`.
     fn select_le(self, limit: Self, a: Self, b: Self) -> Self;
+    /// Whether every lane is < limit (a NaN lane is not).
+    fn all_lt(self, limit: Self) -> bool;
     /// A guess of x^(-1/3) within 3.5 % for positive normal x: a bias minus
     /// the bits divided by 3 (Moroz et al.'s constant for the inverse cube root).
     fn inv_cbrt_guess(self) -> Self;
@@ -69,7 +71,38 @@ pub trait Real:
         let d = one - self * z * z * z;
         z + z * d * c1
     }
+
+    /// x^(-1/3) from z0, a guess of it (any value; NaN for none), as
+    /// `inv_cbrt` finds it from its own guess. Where |d| < 1e-2 for
+    /// d = 1 - x z0^3 (z0 within about 0.33 %), one fourth-order step leaves
+    /// a relative error below 0.144 d^4 <= 1.5e-9, and the Newton step
+    /// 2 (1.5e-9)^2 < 1e-17, under its own rounding as in `inv_cbrt`. Other
+    /// lanes take `inv_cbrt`, so a lane's value is a function of its own x
+    /// and z0 alone.
+    #[inline(always)]
+    fn inv_cbrt_near(self, z0: Self) -> Self {
+        let one = Self::splat(1.0);
+        let (c1, c2, c3) = (
+            Self::splat(1.0 / 3.0),
+            Self::splat(2.0 / 9.0),
+            Self::splat(14.0 / 81.0),
+        );
+        let d = one - self * z0 * z0 * z0;
+        let z = z0 * (one + d * (c1 + d * (c2 + d * c3)));
+        let e = one - self * z * z * z;
+        let near = z + z * e * c1;
+        let (gap, limit) = (d.abs(), Self::splat(INV_CBRT_NEAR));
+        if gap.all_lt(limit) {
+            near
+        } else {
+            // near where gap < limit; NaN (no guess) takes inv_cbrt.
+            (-gap).select_le(-limit, self.inv_cbrt(), near)
+        }
+    }
 }
+
+/// |1 - x z0^3| below which `Real::inv_cbrt_near` refines z0 in one step.
+pub const INV_CBRT_NEAR: f64 = 1e-2;
 
 const INV_CBRT_BIAS: u64 = 0x553E_F0FF_289D_D796;
 
@@ -131,6 +164,10 @@ impl Real for f64x4 {
     #[inline(always)]
     fn select_le(self, limit: Self, a: Self, b: Self) -> Self {
         self.simd_gt(limit).select(b, a)
+    }
+    #[inline(always)]
+    fn all_lt(self, limit: Self) -> bool {
+        self.simd_lt(limit).all()
     }
     #[inline(always)]
     fn inv_cbrt_guess(self) -> Self {
@@ -197,6 +234,11 @@ impl<const N: usize> Real for Pack<N> {
         self.simd_gt(limit).select(b, a)
     }
     #[inline(always)]
+    fn all_lt(self, limit: Self) -> bool {
+        // No lane above the limit or NaN: `any` is one OR chain and a test.
+        (!self.simd_lt(limit)).none()
+    }
+    #[inline(always)]
     fn inv_cbrt_guess(self) -> Self {
         Pack(self.0.map(|y| y.inv_cbrt_guess()))
     }
@@ -260,6 +302,10 @@ impl Real for f64 {
         if self > limit { b } else { a }
     }
     #[inline(always)]
+    fn all_lt(self, limit: Self) -> bool {
+        self < limit
+    }
+    #[inline(always)]
     fn inv_cbrt_guess(self) -> Self {
         f64::from_bits(INV_CBRT_BIAS - self.to_bits() / 3)
     }
@@ -300,6 +346,53 @@ mod tests {
             worst = worst.max(ulps(y.inv_cbrt(), 1.0 / y.cbrt()));
         }
         assert!(worst <= 3, "inverse cbrt worst {worst} ulps");
+    }
+
+    #[test]
+    fn inverse_cube_root_from_a_guess_is_as_accurate() {
+        // Guesses off by |delta| from 1e-17 to 0.3 (the one-step branch below
+        // |d| = 3 |delta| < 1e-2, inv_cbrt beyond), and none at all.
+        let mut worst = 0u64;
+        let mut near = 0;
+        let deltas = (0..36).flat_map(|k| {
+            let m = 10f64.powf(-17.0 + 16.5 * k as f64 / 35.0);
+            [m, -m]
+        });
+        let deltas: Vec<f64> = deltas.chain([f64::NAN]).collect();
+        for i in 0..20_000 {
+            let y = 10f64.powf(-15.0 + 30.0 * i as f64 / 2e4) * (1.0 + 0.37 * (i as f64).sin());
+            let exact = 1.0 / y.cbrt();
+            for &delta in &deltas {
+                let guess = if delta.is_nan() {
+                    f64::NAN
+                } else {
+                    exact * (1.0 + delta)
+                };
+                let z = y.inv_cbrt_near(guess);
+                worst = worst.max(ulps(z, exact));
+                assert!((z / exact - 1.0).abs() < 1e-15, "{y} from {guess}: {z}");
+                near += ((1.0 - y * guess * guess * guess).abs() < INV_CBRT_NEAR) as usize;
+            }
+        }
+        assert!(worst <= 3, "inverse cbrt from a guess: worst {worst} ulps");
+        assert!(near > 20_000 * 40, "one-step branch taken {near} times");
+    }
+
+    #[test]
+    fn inverse_cube_root_from_a_guess_is_lane_by_lane() {
+        // A lane's value is its own input's, whether its vector takes the
+        // one-step branch or some other lane sends it to inv_cbrt.
+        let ys: [f64; 8] = std::array::from_fn(|i| 1.0 + 3.7 * i as f64);
+        for far in 0..=8 {
+            let guess: [f64; 8] = std::array::from_fn(|i| {
+                let g = 1.0 / ys[i].cbrt() * (1.0 + 1e-4);
+                if i < far { 2.0 * g } else { g }
+            });
+            let z = Pack(ys).inv_cbrt_near(Pack(guess)).0;
+            for i in 0..8 {
+                assert_eq!(z[i].to_bits(), ys[i].inv_cbrt_near(guess[i]).to_bits());
+            }
+        }
     }
 
     /// Inputs over the ranges the models use, their edges and the specials.

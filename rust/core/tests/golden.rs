@@ -14,7 +14,11 @@
 //! cost): the same law, other draws; no model or solver code changed. Then
 //! all five again, when the words moved from PCG64-DXSM to xoshiro256++
 //! keyed by ChaCha8, so that a lane group steps its paths' streams in SIMD
-//! (`brownian::StreamLanes`): the same law, other draws.
+//! (`brownian::StreamLanes`): the same law, other draws. Then iso-bench and
+//! hmx-step (the isothermal lanes), when the pore's a/b came from a Newton
+//! refinement of a / b_prev instead of a cube root from scratch (issue 14's
+//! item 2; `lanes::Real::inv_cbrt_near`, within 3 ulps of libm as before):
+//! the same values to rounding, other last bits.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;

@@ -23,7 +23,7 @@ fn thin_shell(y: f64) -> PoreIso {
 
 fn step<S: Scheme<PoreIso>>(m: &PoreIso, a: f64, v: f64) -> State {
     let load = Linear { c0: P, c1: 0.0 };
-    S::step(m, State { a, v }, 0.0, 1.0e-12, 0.0, load)
+    S::step(m, State::at(a, v), 0.0, 1.0e-12, 0.0, load)
 }
 
 /// The outcome the runner can act on: either finite forces (and then a

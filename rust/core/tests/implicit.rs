@@ -259,7 +259,7 @@ fn static_threshold_holds_exactly() {
     }
     .into();
     let model = plan(&noisy, Some(64), None, None).model;
-    let start = State { a: A0, v: 0.0 };
+    let start = State::at(A0, 0.0);
     for p in [0.99 * pc, -0.99 * pc, 0.0] {
         let end = noise_free_end::<Implicit, _>(&model, start, 1e-12, 20_000, p);
         assert_eq!(

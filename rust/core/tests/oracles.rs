@@ -191,7 +191,7 @@ fn energy_error<S: Scheme<stochpore_core::models::pore_iso::PoreIso>>(h: f64) ->
     let mut seen = 0;
     integrate::<S, _>(
         &pl.model,
-        State { a: A0, v: 0.0 },
+        State::at(A0, 0.0),
         h,
         4 * per_output,
         constant_load(p),
@@ -286,7 +286,7 @@ fn arrest_and_hold<S: Scheme<stochpore_core::models::pore_iso::PoreIso>>(
     let h = 1.0e-12;
     let hold = 20_000;
     let load = constant_load(p);
-    let mut s = State { a: A0, v: 0.0 };
+    let mut s = State::at(A0, 0.0);
     let mut steps = 0;
     loop {
         s = S::step(model, s, steps as f64 * h, h, 0.0, load);
@@ -358,7 +358,7 @@ fn below_threshold_without_noise_nothing_moves() {
     }
     .into();
     let model = plan(&scene, Some(64), None, None).model;
-    let start = State { a: A0, v: 0.0 };
+    let start = State::at(A0, 0.0);
     for p in [0.99 * p_c(), -0.99 * p_c(), 0.0] {
         for (name, end) in [
             (

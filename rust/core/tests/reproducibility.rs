@@ -126,10 +126,7 @@ fn lone_path(p: &stochpore_core::Plan, index: u64) -> Vec<(f64, &'static str, f6
     assert_eq!(p.method, Method::Euler);
     let model = &p.model;
     let mut noise = PathNoise::new(p.seed, index);
-    let mut s = State {
-        a: model.a0,
-        v: 0.0,
-    };
+    let mut s = State::at(model.a0, 0.0);
     let mut alive = true;
     let mut out = Vec::new();
     let record = |k: usize, s: State, out: &mut Vec<_>| {
@@ -150,10 +147,7 @@ fn lone_path(p: &stochpore_core::Plan, index: u64) -> Vec<(f64, &'static str, f6
             let new = Euler::step(model, s, t, seg.h, dw, seg.load);
             if new.a <= model.a_min {
                 alive = false;
-                s = State {
-                    a: model.a_min,
-                    v: 0.0,
-                };
+                s = State::at(model.a_min, 0.0);
             } else {
                 s = new;
             }

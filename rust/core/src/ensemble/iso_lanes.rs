@@ -33,6 +33,8 @@ struct Group {
     lanes: usize,
     a: [f64; LANES],
     v: [f64; LANES],
+    /// `State::hint` by slot.
+    hint: [f64; LANES],
     path: [usize; LANES],
     open: usize,
     alive: [bool; LANES],
@@ -69,13 +71,13 @@ impl Group {
     /// slots after them copy the first open state (finite, so the masked
     /// lanes cost what a live one does).
     fn compact(&mut self) {
-        let (a, v) = (self.a, self.v);
-        let (mut na, mut nv) = ([0.0; LANES], [0.0; LANES]);
+        let (a, v, x) = (self.a, self.v, self.hint);
+        let (mut na, mut nv, mut nx) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
         let mut n = 0;
         for s in 0..self.open {
             let l = self.path[s];
             if self.alive[l] {
-                (na[n], nv[n], self.path[n]) = (a[s], v[s], l);
+                (na[n], nv[n], nx[n], self.path[n]) = (a[s], v[s], x[s], l);
                 if let Some(st) = &mut self.streams {
                     st.move_lane(s, n);
                 }
@@ -83,10 +85,10 @@ impl Group {
             }
         }
         for s in n..LANES {
-            (na[s], nv[s]) = (na[0], nv[0]);
+            (na[s], nv[s], nx[s]) = (na[0], nv[0], nx[0]);
         }
         self.open = n;
-        (self.a, self.v) = (na, nv);
+        (self.a, self.v, self.hint) = (na, nv, nx);
     }
 }
 
@@ -233,6 +235,7 @@ fn simulate_group<S: Widths, const W: usize>(
         lanes,
         a: [a0; LANES],
         v: [0.0; LANES],
+        hint: [f64::NAN; LANES],
         path: std::array::from_fn(|s| s),
         open: lanes,
         alive: std::array::from_fn(|l| l < lanes),
@@ -289,6 +292,7 @@ fn simulate_group<S: Widths, const W: usize>(
                 let state = State {
                     a: Pack::load(&g.a, s0),
                     v: Pack::load(&g.v, s0),
+                    hint: Pack::load(&g.hint, s0),
                 };
                 // Without the space-time integral (schemes that ignore it),
                 // dz at its conditional mean h dw / 2.
@@ -326,22 +330,25 @@ fn simulate_group<S: Widths, const W: usize>(
                 if (exceptional & open_q).none() {
                     open_q.select(new.a, state.a).store(&mut g.a, s0);
                     open_q.select(new.v, state.v).store(&mut g.v, s0);
+                    open_q.select(new.hint, state.hint).store(&mut g.hint, s0);
                     continue;
                 }
                 // A collapse, a blow-up or (adaptive) a step too coarse in this
                 // vector: settle it lane by lane.
-                let (mut na, mut nv) = (new.a.to_array(), new.v.to_array());
+                let mut new = [new.a, new.v, new.hint].map(|x| x.to_array());
                 let coarse = too_coarse.to_array();
-                let (mut a, mut v) = (state.a.to_array(), state.v.to_array());
+                let mut old = [state.a, state.v, state.hint].map(|x| x.to_array());
                 let lanes = Lanes {
                     s0,
-                    new: (&mut na, &mut nv),
+                    new: new.each_mut().map(|x| &mut x[..]),
                     coarse: &coarse,
-                    old: (&mut a, &mut v),
+                    old: old.each_mut().map(|x| &mut x[..]),
                 };
                 closed |= settle::<S>(plan, tol.as_ref(), &mut g, &mut noise, t, seg, lanes, rec)?;
+                let [a, v, x] = old;
                 Pack(a).store(&mut g.a, s0);
                 Pack(v).store(&mut g.v, s0);
+                Pack(x).store(&mut g.hint, s0);
             }
             if closed {
                 g.compact();
@@ -414,14 +421,14 @@ fn draw(
     }
 }
 
-/// One vector's lanes after a step: the new state (a, v), which lanes the
-/// controller found too coarse (all-ones bits), and the state before it,
+/// One vector's lanes after a step: the new state (a, v, hint), which lanes
+/// the controller found too coarse (all-ones bits), and the state before it,
 /// which `settle` overwrites with each lane's settled state.
 struct Lanes<'a> {
     s0: usize,
-    new: (&'a mut [f64], &'a mut [f64]),
+    new: [&'a mut [f64]; 3],
     coarse: &'a [f64],
-    old: (&'a mut [f64], &'a mut [f64]),
+    old: [&'a mut [f64]; 3],
 }
 
 /// Settle a vector lane by lane: retry the lanes too coarse on the halves of
@@ -443,8 +450,8 @@ fn settle<S: Widths>(
 ) -> Result<bool> {
     let model = plan.model;
     let (a_min, first, s0) = (model.collapse_radius(), g.first, lanes.s0);
-    let (na, nv) = lanes.new;
-    let (a, v) = lanes.old;
+    let [na, nv, nx] = lanes.new;
+    let [a, v, x] = lanes.old;
     let coarse = lanes.coarse;
     let mut closed = false;
     for i in 0..na.len() {
@@ -461,7 +468,11 @@ fn settle<S: Widths>(
                 let before = c.accepted;
                 let out = adaptive::advance::<S, PoreIso>(
                     model,
-                    State { a: a[i], v: v[i] },
+                    State {
+                        a: a[i],
+                        v: v[i],
+                        hint: x[i],
+                    },
                     t,
                     seg.h,
                     seg.load,
@@ -481,7 +492,7 @@ fn settle<S: Widths>(
                     (a[i], v[i]) = (a_min, 0.0);
                     continue;
                 }
-                (na[i], nv[i]) = (out.state.a, out.state.v);
+                (na[i], nv[i], nx[i]) = (out.state.a, out.state.v, out.state.hint);
             }
         }
         if na[i] <= a_min {
@@ -496,7 +507,7 @@ fn settle<S: Widths>(
             && nv[i].is_finite()
             && na[i] * na[i] * na[i] < model.thin_cube()
         {
-            (a[i], v[i]) = (na[i], nv[i]);
+            (a[i], v[i], x[i]) = (na[i], nv[i], nx[i]);
         } else {
             return Err(Error::NonFinite {
                 path: first + l as u64,

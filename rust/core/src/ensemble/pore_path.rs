@@ -99,9 +99,9 @@ impl<'p, S: Scheme<PoreEnergy<'p>>> Stepper for PathStepper<'_, 'p, '_, S> {
         }
         let (c, hi, lo) = (&self.committed, &st.s, &st.ws.lo);
         let e = self.tol.error(
-            State { a: c.a, v: c.v },
-            State { a: hi.a, v: hi.v },
-            State { a: lo.a, v: lo.v },
+            State::at(c.a, c.v),
+            State::at(hi.a, hi.v),
+            State::at(lo.a, lo.v),
             self.pp.plan.model.a_min,
         );
         // The field's embedded error: the largest relative gap between the

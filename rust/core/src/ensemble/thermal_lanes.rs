@@ -475,9 +475,9 @@ impl<'p> ThermalLanes<'p> {
         if let Some(tol) = tol {
             let e = tol
                 .weighted(
-                    State { a: x.a, v: x.v },
-                    State { a: hi.a, v: hi.v },
-                    State { a: lo.a, v: lo.v },
+                    State::at(x.a, x.v),
+                    State::at(hi.a, hi.v),
+                    State::at(lo.a, lo.v),
                 )
                 .to_array();
             // The field's embedded error, folded as f64::max does.

@@ -22,11 +22,34 @@ pub mod var;
 use crate::lanes::Real;
 
 /// State of one path (`f64`) or of a lane group of the second-order pore:
-/// radius a (m) and velocity v (m/s).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// radius a (m) and velocity v (m/s), with `hint`, a geometric factor at
+/// the radius the model last evaluated (the pore's 1/b, 1/m), its starting
+/// guess at the next: carried with the state, so a path's bits are a
+/// function of its own history, alone or in lanes. NaN: no guess. Not part
+/// of the physical state, so not compared.
+#[derive(Debug, Clone, Copy)]
 pub struct State<R = f64> {
     pub a: R,
     pub v: R,
+    pub hint: R,
+}
+
+impl<R: Real> State<R> {
+    /// The state (a, v) with no hint.
+    #[inline(always)]
+    pub fn at(a: R, v: R) -> Self {
+        State {
+            a,
+            v,
+            hint: R::splat(f64::NAN),
+        }
+    }
+}
+
+impl<R: PartialEq> PartialEq for State<R> {
+    fn eq(&self, o: &Self) -> bool {
+        self.a == o.a && self.v == o.v
+    }
 }
 
 /// What a model's noise looks like to a plan choosing schemes.
@@ -133,6 +156,12 @@ pub trait SecondOrder: Sync {
     /// Forces at radius a (m), velocity v (m/s) and applied pressure p (Pa),
     /// for one path (`f64`) or a group of paths in SIMD lanes.
     fn forces<R: Real>(&self, a: R, v: R, p: R) -> Forces<R>;
+    /// `forces` from `hint` (see `State::hint`), and the hint at a: the
+    /// model's to use or pass on.
+    #[inline(always)]
+    fn forces_near<R: Real>(&self, a: R, v: R, p: R, hint: R) -> (Forces<R>, R) {
+        (self.forces(a, v, p), hint)
+    }
     /// The absorbing radius (m): a path that reaches it has collapsed.
     fn collapse_radius(&self) -> f64;
     /// a^3 (m^3) beyond which the shell is thinner than double precision
@@ -151,6 +180,8 @@ pub struct StageForces<R> {
     pub f: Forces<R>,
     pub v: R,
     pub drift: R,
+    /// The stage's `State::hint` for the state it leads to.
+    pub hint: R,
 }
 
 /// Every second-order model is a `Model` on the state (a, v).
@@ -170,10 +201,7 @@ impl<M: SecondOrder, R: Real> Model<R> for M {
 
     #[inline(always)]
     fn blank_state(&self) -> State<R> {
-        State {
-            a: R::splat(0.0),
-            v: R::splat(0.0),
-        }
+        State::at(R::splat(0.0), R::splat(0.0))
     }
 
     #[inline(always)]
@@ -188,16 +216,18 @@ impl<M: SecondOrder, R: Real> Model<R> for M {
             },
             v: z,
             drift: z,
+            hint: R::splat(f64::NAN),
         }
     }
 
     #[inline(always)]
     fn rates(&self, s: &State<R>, _t: f64, p: R, out: &mut StageForces<R>) {
-        let f = self.forces(s.a, s.v, p);
+        let (f, hint) = self.forces_near(s.a, s.v, p, s.hint);
         *out = StageForces {
             f,
             v: s.v,
             drift: f.drift(s.v),
+            hint,
         };
     }
 
@@ -218,9 +248,12 @@ impl<M: SecondOrder, R: Real> Model<R> for M {
     ) {
         let hr = R::splat(h);
         let (va, dv, g, c) = weighted(stages, |r| (r.v, r.drift, r.f.noise, r.f.friction));
+        // The last stage's factor: at the stage nearest the new state.
+        let hint = stages.last().map_or(s.hint, |(_, r)| r.hint);
         *out = State {
             a: s.a + va * hr,
             v: (s.v + dv * hr + g * dw).coulomb(c * hr),
+            hint,
         };
     }
 
@@ -244,7 +277,11 @@ impl<M: SecondOrder, R: Real> Model<R> for M {
         let (hr, f) = (R::splat(h), r.f);
         let w = s.v + f.accel * hr + f.noise * dw;
         let v = w.coulomb(f.friction * hr) / (R::splat(1.0) + f.damping * hr);
-        *out = State { a: s.a + v * hr, v };
+        *out = State {
+            a: s.a + v * hr,
+            v,
+            hint: r.hint,
+        };
     }
 
     #[inline(always)]
@@ -259,6 +296,7 @@ impl<M: SecondOrder, R: Real> Model<R> for M {
         *out = State {
             a: keep.a.select_le(amin, keep.a, out.a),
             v: keep.a.select_le(amin, keep.v, out.v),
+            hint: keep.a.select_le(amin, keep.hint, out.hint),
         };
     }
 }

@@ -224,10 +224,12 @@ impl Model<f64> for PoreEnergy<'_> {
             }
             _ => (self.iso.forces(s.a, s.v, p), self.wall_mass(s.a)),
         };
+        // The energy path keeps no hint: its factors come from scratch.
         out.stage = StageForces {
             f,
             v: s.v,
             drift: f.drift(s.v),
+            hint: f64::NAN,
         };
         out.a2vp = s.a * s.a * s.v * p;
         out.power = -4.0 * PI * s.a * s.a * s.v * p;

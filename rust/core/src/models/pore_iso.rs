@@ -71,13 +71,33 @@ impl PoreIso {
 
     #[inline(always)]
     pub fn shell<R: Real>(&self, a: R) -> Shell<R> {
+        self.shell_by::<R, false>(a, a)
+    }
+
+    /// `shell` with x = a/b refined in one step (`Real::inv_cbrt_near`) from
+    /// a inv_b, where inv_b is 1/b at a nearby radius (1/m; NaN: none). A
+    /// step moves b far less than a: d(ln b) = x^3 d(ln a), so the guess is
+    /// off by v h a^2 / b^3 (1e-4 in iso-bench), least near collapse.
+    #[inline(always)]
+    pub fn shell_near<R: Real>(&self, a: R, inv_b: R) -> Shell<R> {
+        self.shell_by::<R, true>(a, inv_b)
+    }
+
+    /// The factors, x from a inv_b if `NEAR` (a closure here was left out
+    /// of line, outside the SIMD copies).
+    #[inline(always)]
+    fn shell_by<R: Real, const NEAR: bool>(&self, a: R, inv_b: R) -> Shell<R> {
         let one = R::splat(1.0);
         let r = one / a;
         let a3 = a * a * a;
         let u = R::splat(self.vol) * r * r * r;
         // ln(1 + u) = 3 ln(b/a), and x^3 = a^3/b^3 = 1/(1 + u).
         let ln_ba = u.ln_one_plus() * R::splat(1.0 / 3.0);
-        let x = (one + u).inv_cbrt();
+        let x = if NEAR {
+            (one + u).inv_cbrt_near(a * inv_b)
+        } else {
+            (one + u).inv_cbrt()
+        };
         Shell {
             r,
             ln_ba,
@@ -135,6 +155,14 @@ impl SecondOrder for PoreIso {
     #[inline(always)]
     fn forces<R: Real>(&self, a: R, v: R, p: R) -> Forces<R> {
         self.forces_at(&self.shell(a), a, v, p)
+    }
+
+    /// The hint is 1/b (1/m): x = a/b refined from the last radius's b, not
+    /// a cube root from scratch (a third of iso-bench's kernel on AVX2).
+    #[inline(always)]
+    fn forces_near<R: Real>(&self, a: R, v: R, p: R, hint: R) -> (Forces<R>, R) {
+        let s = self.shell_near(a, hint);
+        (self.forces_at(&s, a, v, p), s.x * s.r)
     }
 
     fn collapse_radius(&self) -> f64 {

@@ -31,7 +31,7 @@ impl<M: SecondOrder, R: Real> Scheme<M, R> for Platen15 {
         let (s, Step { t, h, dw, dz, load }) = (*s, k);
         let (hr, zero, one) = (R::splat(h), R::splat(0.0), R::splat(1.0));
         let sqh = R::splat(h.sqrt());
-        let f0 = model.forces(s.a, s.v, R::splat(load.at(t)));
+        let (f0, x0) = model.forces_near(s.a, s.v, R::splat(load.at(t)), s.hint);
         // sgn(v): the friction's direction while the pore moves.
         let sgn = s.v.select_le(zero, zero, one) - (-s.v).select_le(zero, zero, one);
         let drift = |f: &crate::models::Forces<R>, v: R| f.drift(v) - f.friction * sgn;
@@ -43,8 +43,9 @@ impl<M: SecondOrder, R: Real> Scheme<M, R> for Platen15 {
             s.v + d0 * hr - f0.noise * sqh,
         );
         let p1 = R::splat(load.at(t + h));
-        let fp = model.forces(a_s, v_up, p1);
-        let fm = model.forces(a_s, v_dn, p1);
+        // Both supports share a_s, so one hint (and one shell) serves both.
+        let (fp, xp) = model.forces_near(a_s, v_up, p1, x0);
+        let (fm, _) = model.forces_near(a_s, v_dn, p1, x0);
         let (dp, dm) = (drift(&fp, v_up), drift(&fm, v_dn));
         let quarter = R::splat(0.25);
         let a_new = s.a + s.v * hr + R::splat(0.5 * h * h) * d0 + f0.noise * dz;
@@ -60,6 +61,7 @@ impl<M: SecondOrder, R: Real> Scheme<M, R> for Platen15 {
             f: f0,
             v: s.v,
             drift: f0.drift(s.v),
+            hint: x0,
         };
         let mut euler = s;
         model.combine(&s, &[(1.0, &r0)], t, h, dw, p1, &mut euler);
@@ -70,6 +72,7 @@ impl<M: SecondOrder, R: Real> Scheme<M, R> for Platen15 {
         ws.hi = State {
             a: moreau.select_le(zero, a_new, euler.a),
             v: moreau.select_le(zero, v_new, euler.v),
+            hint: moreau.select_le(zero, xp, euler.hint),
         };
         ws.lo = euler;
     }
