@@ -57,19 +57,9 @@ pub trait Real:
     /// guess's 3.5 % error to ~1e-15, a Newton step polishes to rounding.
     #[inline(always)]
     fn inv_cbrt(self) -> Self {
-        let one = Self::splat(1.0);
-        let (c1, c2, c3) = (
-            Self::splat(1.0 / 3.0),
-            Self::splat(2.0 / 9.0),
-            Self::splat(14.0 / 81.0),
-        );
-        let mut z = self.inv_cbrt_guess();
-        for _ in 0..2 {
-            let d = one - self * z * z * z;
-            z = z * (one + d * (c1 + d * (c2 + d * c3)));
-        }
-        let d = one - self * z * z * z;
-        z + z * d * c1
+        let z = self.inv_cbrt_guess();
+        let z = inv_cbrt_fourth(self, inv_cbrt_fourth(self, z));
+        inv_cbrt_newton(self, z)
     }
 
     /// x^(-1/3) from z0, a guess of it (any value; NaN for none), as
@@ -81,16 +71,8 @@ pub trait Real:
     /// and z0 alone.
     #[inline(always)]
     fn inv_cbrt_near(self, z0: Self) -> Self {
-        let one = Self::splat(1.0);
-        let (c1, c2, c3) = (
-            Self::splat(1.0 / 3.0),
-            Self::splat(2.0 / 9.0),
-            Self::splat(14.0 / 81.0),
-        );
-        let d = one - self * z0 * z0 * z0;
-        let z = z0 * (one + d * (c1 + d * (c2 + d * c3)));
-        let e = one - self * z * z * z;
-        let near = z + z * e * c1;
+        let near = inv_cbrt_newton(self, inv_cbrt_fourth(self, z0));
+        let d = Self::splat(1.0) - self * z0 * z0 * z0;
         let (gap, limit) = (d.abs(), Self::splat(INV_CBRT_NEAR));
         if gap.all_lt(limit) {
             near
@@ -103,6 +85,27 @@ pub trait Real:
 
 /// |1 - x z0^3| below which `Real::inv_cbrt_near` refines z0 in one step.
 pub const INV_CBRT_NEAR: f64 = 1e-2;
+
+/// One fourth-order step of z towards x^(-1/3): the series of (1 - d)^(-1/3)
+/// to d^3, d = 1 - x z^3; relative error 0.144 d^4.
+#[inline(always)]
+fn inv_cbrt_fourth<R: Real>(x: R, z: R) -> R {
+    let (one, c1, c2, c3) = (
+        R::splat(1.0),
+        R::splat(1.0 / 3.0),
+        R::splat(2.0 / 9.0),
+        R::splat(14.0 / 81.0),
+    );
+    let d = one - x * z * z * z;
+    z * (one + d * (c1 + d * (c2 + d * c3)))
+}
+
+/// One Newton step of z towards x^(-1/3): relative error e becomes 2 e^2.
+#[inline(always)]
+fn inv_cbrt_newton<R: Real>(x: R, z: R) -> R {
+    let d = R::splat(1.0) - x * z * z * z;
+    z + z * d * R::splat(1.0 / 3.0)
+}
 
 const INV_CBRT_BIAS: u64 = 0x553E_F0FF_289D_D796;
 
@@ -235,7 +238,7 @@ impl<const N: usize> Real for Pack<N> {
     }
     #[inline(always)]
     fn all_lt(self, limit: Self) -> bool {
-        // No lane above the limit or NaN: `any` is one OR chain and a test.
+        // No lane at or above the limit or NaN: `any` is one OR chain and a test.
         (!self.simd_lt(limit)).none()
     }
     #[inline(always)]

@@ -71,7 +71,7 @@ impl PoreIso {
 
     #[inline(always)]
     pub fn shell<R: Real>(&self, a: R) -> Shell<R> {
-        self.shell_by::<R, false>(a, a)
+        self.shell_by(a, None)
     }
 
     /// `shell` with x = a/b refined in one step (`Real::inv_cbrt_near`) from
@@ -80,23 +80,22 @@ impl PoreIso {
     /// off by v h a^2 / b^3 (1e-4 in iso-bench), least near collapse.
     #[inline(always)]
     pub fn shell_near<R: Real>(&self, a: R, inv_b: R) -> Shell<R> {
-        self.shell_by::<R, true>(a, inv_b)
+        self.shell_by(a, Some(inv_b))
     }
 
-    /// The factors, x from a inv_b if `NEAR` (a closure here was left out
-    /// of line, outside the SIMD copies).
+    /// The factors, x refined from a inv_b if given (a closure choosing the
+    /// root was left out of line, outside the SIMD copies).
     #[inline(always)]
-    fn shell_by<R: Real, const NEAR: bool>(&self, a: R, inv_b: R) -> Shell<R> {
+    fn shell_by<R: Real>(&self, a: R, inv_b: Option<R>) -> Shell<R> {
         let one = R::splat(1.0);
         let r = one / a;
         let a3 = a * a * a;
         let u = R::splat(self.vol) * r * r * r;
         // ln(1 + u) = 3 ln(b/a), and x^3 = a^3/b^3 = 1/(1 + u).
         let ln_ba = u.ln_one_plus() * R::splat(1.0 / 3.0);
-        let x = if NEAR {
-            (one + u).inv_cbrt_near(a * inv_b)
-        } else {
-            (one + u).inv_cbrt()
+        let x = match inv_b {
+            Some(inv_b) => (one + u).inv_cbrt_near(a * inv_b),
+            None => (one + u).inv_cbrt(),
         };
         Shell {
             r,
