@@ -27,7 +27,8 @@
 //! module (see there why) and `dispatch(that)`.
 //!
 //! `STOCHPORE_SIMD=baseline` (read once) or [`force_baseline`] makes
-//! [`dispatch`] run the baseline copy, to compare the copies on one machine;
+//! [`dispatch`] run the baseline copy (4 lanes), to compare the copies and
+//! the widths on one machine;
 //! `STOCHPORE_SIMD=avx2` or [`force_avx2`] keeps an AVX-512 CPU on the AVX2
 //! copies.
 
@@ -70,28 +71,28 @@ impl Level {
 }
 
 /// The override: unset (read `STOCHPORE_SIMD` on first use), auto, auto up
-/// to AVX2, or the baseline copy with 4 or 8 lanes.
+/// to AVX2, or the baseline copy. The baseline runs 4 lanes only: an 8-lane
+/// baseline copy of every kernel (SSE2 code twice the size) took 218 s of
+/// the core's 494 s release build (256 codegen units, 2 cores), and the
+/// 8-lane AVX2 copy against the 4-lane baseline already tests that neither
+/// the width nor the instruction set changes a bit.
 const UNSET: u8 = 0;
 pub(crate) const AUTO: u8 = 1;
 const AVX2_CAP: u8 = 2;
-pub(crate) const BASELINE_4: u8 = 4;
-pub(crate) const BASELINE_8: u8 = 8;
+pub(crate) const BASELINE: u8 = 4;
 static CHOICE: AtomicU8 = AtomicU8::new(UNSET);
 
 pub(crate) fn choice() -> u8 {
-    // The core's unit-test harness has only the baseline copies (see `best`):
+    // The core's unit-test harness has only the baseline copy (see `best`):
     // its tests check models and schemes; the integration tests the dispatch.
     if cfg!(test) {
-        return match CHOICE.load(Ordering::Relaxed) {
-            BASELINE_8 => BASELINE_8,
-            _ => BASELINE_4,
-        };
+        return BASELINE;
     }
     match CHOICE.load(Ordering::Relaxed) {
         UNSET => {
             static ENV: OnceLock<u8> = OnceLock::new();
             *ENV.get_or_init(|| match std::env::var("STOCHPORE_SIMD").as_deref() {
-                Ok("baseline") => BASELINE_4,
+                Ok("baseline") => BASELINE,
                 Ok("avx2") => AVX2_CAP,
                 _ => AUTO,
             })
@@ -100,22 +101,15 @@ pub(crate) fn choice() -> u8 {
     }
 }
 
-/// Run the baseline copy with `width` lanes (4 or 8) from now on, or (None)
-/// the best copy the CPU offers. Process-wide; tables are the same either
-/// way, only the speed differs.
-pub fn force_baseline(width: Option<usize>) {
-    CHOICE.store(
-        match width {
-            None => AUTO,
-            Some(8) => BASELINE_8,
-            Some(_) => BASELINE_4,
-        },
-        Ordering::Relaxed,
-    );
+/// Run the baseline copy (4 lanes) from now on (true), or the best copy the
+/// CPU offers (false). Process-wide; tables are the same either way, only
+/// the speed differs.
+pub fn force_baseline(on: bool) {
+    CHOICE.store(if on { BASELINE } else { AUTO }, Ordering::Relaxed);
 }
 
 /// Run the AVX2 copies even where the CPU has AVX-512 (the narrower
-/// vectors, to compare them or test both); [`force_baseline`]`(None)` lifts
+/// vectors, to compare them or test both); [`force_baseline`]`(false)` lifts
 /// it.
 pub fn force_avx2() {
     CHOICE.store(AVX2_CAP, Ordering::Relaxed);
@@ -125,7 +119,7 @@ pub fn force_avx2() {
 /// ([`dispatch`] runs AVX2 where this is AVX-512).
 pub fn level() -> Level {
     let c = choice();
-    if c >= BASELINE_4 {
+    if c == BASELINE {
         Level::Baseline
     } else if c == AUTO && avx512() {
         Level::Avx512
@@ -138,9 +132,9 @@ pub fn level() -> Level {
 
 /// Paths per vector at [`level`].
 pub fn width() -> usize {
-    match (choice(), level()) {
-        (BASELINE_8, _) | (_, Level::Avx2 | Level::Avx512) => 8,
-        _ => 4,
+    match level() {
+        Level::Avx2 | Level::Avx512 => 8,
+        Level::Baseline => 4,
     }
 }
 
@@ -184,21 +178,18 @@ macro_rules! copies {
         /// baseline when forced).
         #[inline]
         $vis fn dispatch<K: $crate::simd::Kernel>(k: K) -> K::Output {
-            match $crate::simd::choice() {
-                $crate::simd::BASELINE_4 => baseline::<K, 4>(k),
-                $crate::simd::BASELINE_8 => baseline::<K, 8>(k),
-                #[cfg(not(test))]
-                _ => best(k),
-                #[cfg(test)]
-                _ => baseline::<K, 4>(k),
+            #[cfg(not(test))]
+            if $crate::simd::choice() != $crate::simd::BASELINE {
+                return best(k);
             }
+            baseline(k)
         }
 
-        /// The baseline copy with W lanes: out of line, so that a forced
+        /// The baseline copy, 4 lanes: out of line, so that a forced
         /// baseline and `best` on a CPU without AVX2 share one copy.
         #[inline(never)]
-        fn baseline<K: $crate::simd::Kernel, const W: usize>(k: K) -> K::Output {
-            k.run::<W>()
+        fn baseline<K: $crate::simd::Kernel>(k: K) -> K::Output {
+            k.run::<4>()
         }
 
         // The core's own unit-test harness compiles no copy (see `choice`).
@@ -210,7 +201,7 @@ macro_rules! copies {
             if AVX2 {
                 k.run::<8>()
             } else {
-                baseline::<K, 4>(k)
+                baseline(k)
             }
         }
     };

@@ -2,8 +2,8 @@
 //! and the flow rule's) give the same tables, bit for bit, whatever
 //! instruction set and lane width run them: the best copy this CPU offers
 //! (AVX-512 or AVX2 in a portable build, 8 paths per vector), the AVX2 copy
-//! on an AVX-512 CPU, and the baseline copy with 4 and with 8. One test:
-//! the setting is process-wide.
+//! on an AVX-512 CPU, and the baseline copy (4 paths per vector). One
+//! test: the setting is process-wide.
 
 use crate::common;
 use crate::flow_util;
@@ -14,19 +14,16 @@ use stochpore_core::flow::sampler::{finish, run as run_flow};
 use stochpore_core::scene::Method;
 use stochpore_core::simd;
 
-/// The settings narrower than the best copy: the baseline with 4 and 8
-/// lanes, and on an AVX-512 CPU the AVX2 copy.
+/// The settings narrower than the best copy: the baseline (4 lanes), and
+/// on an AVX-512 CPU the AVX2 copy.
 fn narrower() -> Vec<(&'static str, fn())> {
-    simd::force_baseline(None);
-    let mut out: Vec<(&'static str, fn())> = vec![
-        ("baseline x4", || simd::force_baseline(Some(4))),
-        ("baseline x8", || simd::force_baseline(Some(8))),
-    ];
+    simd::force_baseline(false);
+    let mut out: Vec<(&'static str, fn())> = vec![("baseline x4", || simd::force_baseline(true))];
     if simd::level() == simd::Level::Avx512 {
         out.push(("avx2", simd::force_avx2));
         simd::force_avx2();
         assert_eq!(simd::level(), simd::Level::Avx2);
-        simd::force_baseline(None);
+        simd::force_baseline(false);
     }
     out
 }
@@ -52,7 +49,7 @@ fn every_level_and_width_gives_the_same_tables() {
         // 200 paths: lane groups of 16 with a partial last one, collapses
         // that pack open paths, and a partial last vector at width 8.
         let p = plan(&scene, Some(200), None, None);
-        simd::force_baseline(None);
+        simd::force_baseline(false);
         let level = simd::level();
         let best = run(&p, 1);
         assert!(*u64s(&best.events, "count").last().unwrap() > 0);
@@ -64,7 +61,7 @@ fn every_level_and_width_gives_the_same_tables() {
             assert_tables_bitwise(&best.events, &t.events, &what);
             assert_tables_bitwise(&best.paths, &t.paths, &what);
         }
-        simd::force_baseline(None);
+        simd::force_baseline(false);
     }
     // The thermal field in lanes: 20 paths (a group of 16 and one of 4)
     // that melt, ignite and collapse, on adaptive steps.
@@ -73,7 +70,7 @@ fn every_level_and_width_gives_the_same_tables() {
     hot.output.times = stochpore_core::scene::Times::Count(4);
     let hot = plan(&hot, Some(20), None, None);
     assert!(hot.thermal_lanes());
-    simd::force_baseline(None);
+    simd::force_baseline(false);
     let level = simd::level();
     let best = run(&hot, 1);
     for (name, force) in narrower() {
@@ -85,12 +82,10 @@ fn every_level_and_width_gives_the_same_tables() {
         assert_tables_bitwise(&best.paths, &t.paths, &what);
         assert_tables_bitwise(&best.profiles, &t.profiles, &what);
     }
-    simd::force_baseline(None);
-    for width in [4, 8] {
-        simd::force_baseline(Some(width));
-        assert_eq!(simd::width(), width);
-    }
-    simd::force_baseline(None);
+    simd::force_baseline(false);
+    simd::force_baseline(true);
+    assert_eq!(simd::width(), 4);
+    simd::force_baseline(false);
     let flow = flow_util::plan(&flow_scene());
     assert!(eligible(&flow));
     let tables = || finish(&flow, run_flow(&flow, 1, &Control::default()).expect("run")).0;
@@ -105,5 +100,5 @@ fn every_level_and_width_gives_the_same_tables() {
         assert_tables_bitwise(&best.paths, &t.paths, &what);
         assert!(best.paths.rows() > 0, "{what}: paths kept");
     }
-    simd::force_baseline(None);
+    simd::force_baseline(false);
 }
