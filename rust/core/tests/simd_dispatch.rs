@@ -82,7 +82,6 @@ fn every_level_and_width_gives_the_same_tables() {
         assert_tables_bitwise(&best.paths, &t.paths, &what);
         assert_tables_bitwise(&best.profiles, &t.profiles, &what);
     }
-    simd::force_baseline(false);
     simd::force_baseline(true);
     assert_eq!(simd::width(), 4);
     simd::force_baseline(false);
