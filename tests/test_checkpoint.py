@@ -26,7 +26,7 @@ def test_extending_a_finished_run_equals_one_run(tmp_path) -> None:
     first = run(sc, paths=300, seed=6, checkpoint=ck, checkpoint_every=0.0, threads=1)
     assert_same_result(first, run(sc, paths=300, seed=6))
     info = stochpore.checkpoint.info(ck)
-    assert info["paths"] == 300 and info["format_version"] == 1
+    assert info["paths"] == 300 and info["format_version"] == 2
     assert stochpore.checkpoint.matches(ck, sc, seed=6)
     assert not stochpore.checkpoint.matches(ck, sc, seed=7)
     # Twice more, with other chunk and thread counts than the reference.

@@ -127,6 +127,18 @@ fn check_parts(
     }
     check_shape(slots, hits.len())?;
     check_shape(slots, hit_sketches.len())?;
+    let accuracy = layout.quantile_accuracy;
+    if !sketches
+        .iter()
+        .chain(hit_sketches)
+        .all(|s| s.consistent(accuracy))
+    {
+        return Err(Error::invalid(
+            "accumulator",
+            "<quantile sketch>",
+            format!("a quantile sketch is malformed or not of this scene's accuracy {accuracy}"),
+        ));
+    }
     if samples
         .iter()
         .any(|&(_, k, v, _)| k as usize >= layout.times.len() || v as usize >= layout.vars.len())
@@ -321,9 +333,10 @@ pub enum Kind {
 
 /// Binary form: MAGIC, FORMAT_VERSION (u16 LE), the kind (u8), the scene
 /// fingerprint (u64 LE), then the value in postcard (varint integers, IEEE
-/// f64 little-endian, so every bit survives).
+/// f64 little-endian, so every bit survives). Version 2: the quantile
+/// sketches are the crate's own (`stats::sketch`), no longer `sketches-ddsketch`'s.
 pub const MAGIC: &[u8; 8] = b"STOCHACC";
-pub const FORMAT_VERSION: u16 = 1;
+pub const FORMAT_VERSION: u16 = 2;
 const HEADER: usize = 8 + 2 + 1 + 8;
 
 pub fn encode<T: Serialize>(kind: Kind, fingerprint: u64, value: &T) -> Vec<u8> {

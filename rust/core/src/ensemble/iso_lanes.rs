@@ -522,52 +522,63 @@ fn settle<S: Widths>(
 
 /// Add the group's values at output k. A value that overflowed (a pore under
 /// tension expands without bound in finite time) is an error, not a statistic.
-/// Variable by variable, so that each variable's formula runs alone over the
-/// lanes (inside one loop over all of them the compiler evaluated every
-/// variable's formula for every value and selected one); each cell still gets
-/// its values in path order.
-fn record<M: SecondOrder>(
+/// Variable by variable, each formula in a loop of its own over the lanes
+/// (inside one loop the compiler evaluated every formula for every value and
+/// selected one, or switched on the variable per value); each cell still
+/// gets its values in path order.
+fn record(
     plan: &PoreRun,
-    model: &M,
+    model: &PoreIso,
     g: &Group,
     k: usize,
     rec: &mut Recorder<'_>,
 ) -> Result<()> {
     let p = plan.grid.pressure[k];
+    let n = g.lanes;
     // A collapsed pore is frozen at (a_min, 0).
     let (mut a, mut v) = ([model.collapse_radius(); LANES], [0.0; LANES]);
     for s in 0..g.open {
         (a[g.path[s]], v[g.path[s]]) = (g.a[s], g.v[s]);
     }
-    let kept = |l: usize| g.alive[l] || plan.collapsed != Collapsed::Drop;
+    let drop = plan.collapsed == Collapsed::Drop;
     for (vi, &var) in plan.vars.iter().enumerate() {
         let mut x = [0.0; LANES];
-        for (l, x) in x.iter_mut().enumerate().take(g.lanes) {
-            *x = match var {
-                Var::Steps => g.steps(l) as f64,
-                Var::Rejected => g.counts[l].rejected as f64,
-                _ => model.observe(a[l], v[l], p, var),
-            };
+        fn each(x: &mut [f64; LANES], n: usize, f: impl Fn(usize) -> f64) {
+            for (l, x) in x.iter_mut().enumerate().take(n) {
+                *x = f(l);
+            }
+        }
+        match var {
+            Var::Steps => each(&mut x, n, |l| g.steps(l) as f64),
+            Var::Rejected => each(&mut x, n, |l| g.counts[l].rejected as f64),
+            Var::A => x = a,
+            Var::V => x = v,
+            Var::Alpha => each(&mut x, n, |l| model.distension(a[l])),
+            _ => each(&mut x, n, |l| model.observe(a[l], v[l], p, var)),
+        }
+        let kept = |l: usize| !drop || g.alive[l];
+        if let Some(l) = (0..n).find(|&l| kept(l) && !x[l].is_finite()) {
+            return Err(Error::NonFinite {
+                path: g.first + l as u64,
+                t: plan.grid.times[k],
+                what: format!(
+                    "{} = {} at a = {:e} m, v = {:e} m/s: the pore grew without bound",
+                    var.name(),
+                    x[l],
+                    a[l],
+                    v[l]
+                ),
+                limit: plan.dt_limit,
+            });
+        }
+        if !drop {
+            rec.values_from(k, vi, g.first, &x[..n]);
+            continue;
         }
         let mut items = [(0, 0.0); LANES];
         let mut m = 0;
-        for l in (0..g.lanes).filter(|&l| kept(l)) {
-            let path = g.first + l as u64;
-            if !x[l].is_finite() {
-                return Err(Error::NonFinite {
-                    path,
-                    t: plan.grid.times[k],
-                    what: format!(
-                        "{} = {} at a = {:e} m, v = {:e} m/s: the pore grew without bound",
-                        var.name(),
-                        x[l],
-                        a[l],
-                        v[l]
-                    ),
-                    limit: plan.dt_limit,
-                });
-            }
-            items[m] = (path, x[l]);
+        for l in (0..n).filter(|&l| kept(l)) {
+            items[m] = (g.first + l as u64, x[l]);
             m += 1;
         }
         rec.values(k, vi, &items[..m]);

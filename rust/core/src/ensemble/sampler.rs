@@ -8,6 +8,7 @@ use super::accum::{CellSetup, ChunkAcc, Sample};
 use super::monitor::Control;
 use crate::error::{Error, Result};
 use crate::stats::Moments;
+use crate::stats::moments::GANG;
 use std::sync::atomic::Ordering;
 
 /// The shape of a run's output.
@@ -168,10 +169,7 @@ impl Pending {
     pub(super) fn flush(&mut self, setup: &CellSetup, acc: &mut ChunkAcc) {
         for (c, n) in self.finished.iter_mut().enumerate() {
             let held = &self.values[c * self.stride..][..*n as usize];
-            let (sketch, spec) = (&mut acc.sketches[c], &setup.specs[c]);
-            for &x in held {
-                sketch.push(x, spec);
-            }
+            acc.sketches[c].push_all(held, &setup.specs[c]);
             if let Some(h) = acc.hists.get_mut(c) {
                 for &x in held {
                     h.push(x);
@@ -184,10 +182,9 @@ impl Pending {
     }
 
     /// Each cell's values of the leaf that ended into its moments, in path
-    /// order as before, so the same bits: four cells whose counts agree at a
-    /// time, interleaved, so that their four chains of dependent divisions
-    /// overlap (value by value as they came, one cell's chain stalled the
-    /// next).
+    /// order as before, so the same bits: `GANG` cells whose counts agree at
+    /// a time, in lanes (`Moments::push_gang`), so that their chains of
+    /// dependent divisions overlap.
     fn push_moments(&mut self, moments: &mut [Moments]) {
         let cells = self.filled.len();
         fn leaf(p: &Pending, c: usize) -> &[f64] {
@@ -197,21 +194,11 @@ impl Pending {
         let mut c = 0;
         while c < cells {
             let n = leaf(self, c).len();
-            let agree = c + 4 <= cells && (c + 1..c + 4).all(|d| leaf(self, d).len() == n);
-            if let (true, [m0, m1, m2, m3]) = (agree, &mut moments[c..(c + 4).min(cells)]) {
-                let (v0, v1, v2, v3) = (
-                    leaf(self, c),
-                    leaf(self, c + 1),
-                    leaf(self, c + 2),
-                    leaf(self, c + 3),
-                );
-                for i in 0..n {
-                    m0.push(v0[i]);
-                    m1.push(v1[i]);
-                    m2.push(v2[i]);
-                    m3.push(v3[i]);
-                }
-                c += 4;
+            let agree = c + GANG <= cells && (c + 1..c + GANG).all(|d| leaf(self, d).len() == n);
+            if agree {
+                let ms: &mut [Moments; GANG] = (&mut moments[c..c + GANG]).try_into().unwrap();
+                Moments::push_gang(ms, std::array::from_fn(|j| leaf(self, c + j)));
+                c += GANG;
             } else {
                 for &x in leaf(self, c) {
                     moments[c].push(x);
@@ -311,6 +298,38 @@ impl<'a> Recorder<'a> {
                 let sampled = items.iter().take_while(|i| i.0 < self.layout.sample_paths);
                 acc.samples.extend(
                     sampled.map(|&(path, x)| -> Sample { (path, k as u32, var as u16, x) }),
+                );
+            }
+        }
+    }
+
+    /// Values of variable `var` at output k of the paths first, first + 1,
+    /// ... in order: `values` without the path beside each value (the lane
+    /// groups' common case, a plain copy).
+    #[inline]
+    pub fn values_from(&mut self, k: usize, var: usize, first: u64, xs: &[f64]) {
+        let cell = k * self.layout.vars.len() + var;
+        match &mut self.sink {
+            Sink::Capture(c) => {
+                let cells = self.layout.value_cells();
+                let from = (first - c.first) as usize;
+                for (i, &x) in xs.iter().enumerate() {
+                    c.values[(from + i) * cells + cell] = x;
+                }
+            }
+            Sink::Acc { acc, pending } => {
+                let n = pending.filled[cell] as usize;
+                assert!(
+                    (n + xs.len()) as u64 <= pending.batch,
+                    "more values in a cell than paths in its batch"
+                );
+                pending.values[cell * pending.stride + n..][..xs.len()].copy_from_slice(xs);
+                pending.filled[cell] += xs.len() as u32;
+                let sampled = (first..)
+                    .zip(xs)
+                    .take_while(|i| i.0 < self.layout.sample_paths);
+                acc.samples.extend(
+                    sampled.map(|(path, &x)| -> Sample { (path, k as u32, var as u16, x) }),
                 );
             }
         }

@@ -3,6 +3,7 @@
 pub mod histogram;
 pub mod moments;
 pub mod quantiles;
+pub mod sketch;
 
 pub use histogram::Histogram;
 pub use moments::Moments;

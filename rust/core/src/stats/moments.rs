@@ -3,6 +3,14 @@
 //! SAND2008-6212). Merging is exact in arithmetic but not in floating point,
 //! so the ensemble merges in a fixed order (see `ensemble`).
 
+use crate::lanes::Pack;
+use crate::simd::Kernel;
+
+crate::simd::copies!(fn dispatch);
+
+/// Cells [`Moments::push_gang`] updates side by side.
+pub const GANG: usize = 8;
+
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Moments {
     pub n: u64,
@@ -59,6 +67,14 @@ impl Moments {
         self.m2 += term1;
         self.min = self.min.min(x);
         self.max = self.max.max(x);
+    }
+
+    /// `ms[j].push(x)` for every x of `xs[j]` in order, all the same length,
+    /// the cells in lanes: each lane does `push`'s operations in `push`'s
+    /// order, so the same bits, while the GANG chains of dependent divisions
+    /// overlap (one cell's stalled the next when pushed one by one).
+    pub fn push_gang(ms: &mut [Moments; GANG], xs: [&[f64]; GANG]) {
+        dispatch(Gang { ms, xs });
     }
 
     pub fn merge(&mut self, o: &Moments) {
@@ -126,6 +142,60 @@ impl Moments {
     }
 }
 
+struct Gang<'a> {
+    ms: &'a mut [Moments; GANG],
+    xs: [&'a [f64]; GANG],
+}
+
+impl Kernel for Gang<'_> {
+    type Output = ();
+
+    /// Eight lanes whatever the copy's width: the gang is the cells.
+    #[inline(always)]
+    fn run<const W: usize>(self) {
+        let Gang { ms, xs } = self;
+        let len = xs[0].len();
+        assert!(
+            xs.iter().all(|x| x.len() == len),
+            "a gang's cells hold as many values"
+        );
+        // Each slice cut to `len`, so that the loop's loads need no checks.
+        let xs = xs.map(|x| &x[..len]);
+        let field = |f: fn(&Moments) -> f64| Pack::<GANG>(std::array::from_fn(|j| f(&ms[j])));
+        // Counts as f64 from here: exact below 2^53, as `n as f64` is.
+        let mut count = field(|m| m.n as f64);
+        let (mut mean, mut m2) = (field(|m| m.mean), field(|m| m.m2));
+        let (mut m3, mut m4) = (field(|m| m.m3), field(|m| m.m4));
+        let (mut lo, mut hi) = (field(|m| m.min).0, field(|m| m.max).0);
+        let c = Pack::<GANG>::splat;
+        // The values in lanes: value i of every cell.
+        let rows = (0..len).map(|i| Pack::<GANG>(std::array::from_fn(|j| xs[j][i])));
+        for x in rows {
+            let n1 = count;
+            count += c(1.0);
+            let n = count;
+            let delta = x - mean;
+            let dn = delta / n;
+            let dn2 = dn * dn;
+            let term1 = delta * dn * n1;
+            mean += dn;
+            m4 +=
+                term1 * dn2 * (n * n - c(3.0) * n + c(3.0)) + c(6.0) * dn2 * m2 - c(4.0) * dn * m3;
+            m3 += term1 * dn * (n - c(2.0)) - c(3.0) * dn * m2;
+            m2 += term1;
+            for j in 0..GANG {
+                lo[j] = lo[j].min(x.0[j]);
+                hi[j] = hi[j].max(x.0[j]);
+            }
+        }
+        for (j, m) in ms.iter_mut().enumerate() {
+            m.n += len as u64;
+            (m.mean, m.m2, m.m3, m.m4) = (mean.0[j], m2.0[j], m3.0[j], m4.0[j]);
+            (m.min, m.max) = (lo[j], hi[j]);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -181,6 +251,42 @@ mod tests {
             assert!((s.skew - w.skew).abs() < 1e-7);
             assert!((s.kurt - w.kurt).abs() < 1e-7);
             assert_eq!((s.min, s.max), (w.min, w.max));
+        }
+    }
+
+    #[test]
+    fn a_gang_pushes_each_cell_as_push_does() {
+        // Cells with different histories (counts, offsets, a NaN-free spread
+        // of signs and zeros) get the bits of one push at a time.
+        let xs = data();
+        let mut single: [Moments; GANG] = std::array::from_fn(|_| Moments::default());
+        for (j, m) in single.iter_mut().enumerate() {
+            xs[..j * 3]
+                .iter()
+                .for_each(|&x| m.push(x * (j as f64 - 3.0)));
+        }
+        let mut gang = single;
+        let vals: Vec<Vec<f64>> = (0..GANG)
+            .map(|j| {
+                xs[500..]
+                    .iter()
+                    .map(|&x| (x - 1e6) * (j as f64 - 4.0) + 0.0 * x)
+                    .collect()
+            })
+            .collect();
+        for (m, v) in single.iter_mut().zip(&vals) {
+            v.iter().for_each(|&x| m.push(x));
+        }
+        Moments::push_gang(&mut gang, std::array::from_fn(|j| &vals[j][..]));
+        for (g, s) in gang.iter().zip(&single) {
+            assert_eq!(g.n, s.n);
+            for (a, b) in [(g.mean, s.mean), (g.m2, s.m2), (g.m3, s.m3), (g.m4, s.m4)] {
+                assert_eq!(a.to_bits(), b.to_bits());
+            }
+            assert_eq!(
+                (g.min.to_bits(), g.max.to_bits()),
+                (s.min.to_bits(), s.max.to_bits())
+            );
         }
     }
 

@@ -1,5 +1,5 @@
-//! Quantiles from DDSketch (Masson, Rim, Lee, VLDB 2019; crate
-//! `sketches-ddsketch`). The q-quantile is the order statistic x_(k),
+//! Quantiles from DDSketch (Masson, Rim, Lee, VLDB 2019; see
+//! `super::sketch`). The q-quantile is the order statistic x_(k),
 //! k = floor(q (n - 1)) counted from 0, returned to relative accuracy
 //! `accuracy`: |estimate - x_(k)| <= accuracy |x_(k)|. Values with
 //! |x| < MIN_MAGNITUDE count as 0. The sketch keeps only bucket counts, so a
@@ -12,49 +12,7 @@
 //! stuck wall at v = 0) are counted apart, so quantiles that fall on them are
 //! exact.
 
-use sketches_ddsketch::{Config, DDSketch};
-
-/// Below this magnitude a value is stored as exactly 0.
-pub const MIN_MAGNITUDE: f64 = 1e-300;
-/// Enough buckets that the store never collapses (which would break the
-/// bound and order independence): 2^20 buckets span e^(2e4) at accuracy 0.01.
-const MAX_BINS: u32 = 1 << 20;
-
-// Serializable (crate feature `use_serde`) so that accumulators can travel
-// between processes and into checkpoints with every bucket intact.
-#[derive(Clone, serde::Serialize, serde::Deserialize)]
-pub struct QuantileSketch {
-    sketch: DDSketch,
-}
-
-impl QuantileSketch {
-    pub fn new(accuracy: f64) -> Self {
-        QuantileSketch {
-            sketch: DDSketch::new(Config::new(accuracy, MAX_BINS, MIN_MAGNITUDE)),
-        }
-    }
-
-    #[inline]
-    pub fn push(&mut self, x: f64) {
-        self.sketch.add(x);
-    }
-
-    pub fn merge(&mut self, o: &QuantileSketch) {
-        // Same config by construction; a mismatch is a programming error.
-        self.sketch
-            .merge(&o.sketch)
-            .expect("quantile sketches share one configuration");
-    }
-
-    pub fn count(&self) -> u64 {
-        self.sketch.count() as u64
-    }
-
-    /// The q-quantile, or NaN for an empty sketch.
-    pub fn quantile(&self, q: f64) -> f64 {
-        self.sketch.quantile(q).ok().flatten().unwrap_or(f64::NAN)
-    }
-}
+pub use super::sketch::{MIN_MAGNITUDE, QuantileSketch};
 
 /// Most atoms a cell tracks exactly.
 pub const MAX_ATOMS: usize = 3;
@@ -137,6 +95,25 @@ impl CellQuantiles {
             Some(i) => self.counts[i] += 1,
             None => self.rest.push(x - spec.reference),
         }
+    }
+
+    /// `push` of every x in xs, in order, the sketch's logs taken in lanes.
+    pub fn push_all(&mut self, xs: &[f64], spec: &CellSpec) {
+        let (atoms, counts) = (&spec.atoms[..spec.n_atoms], &mut self.counts);
+        self.rest.push_shifted(xs, spec.reference, |x| {
+            match atoms.iter().position(|&a| a == x) {
+                Some(i) => {
+                    counts[i] += 1;
+                    false
+                }
+                None => true,
+            }
+        });
+    }
+
+    /// Whether decoded bytes made a cell of accuracy `accuracy`.
+    pub fn consistent(&self, accuracy: f64) -> bool {
+        self.rest.consistent(accuracy)
     }
 
     pub fn merge(&mut self, o: &CellQuantiles) {
