@@ -156,6 +156,20 @@ impl Pending {
         }
     }
 
+    /// Room for `len` more values of `cell`, after those it holds.
+    #[inline]
+    fn append(&mut self, cell: usize, len: usize) -> &mut [f64] {
+        let n = self.filled[cell] as usize;
+        // The contract: each path gives a cell one value, so a batch of
+        // paths never overflows its cells.
+        assert!(
+            (n + len) as u64 <= self.batch,
+            "more values in a cell than paths in its batch"
+        );
+        self.filled[cell] += len as u32;
+        &mut self.values[cell * self.stride + n..][..len]
+    }
+
     /// A leaf of `paths` paths has ended; flush when the next could overflow.
     pub(super) fn leaf_done(&mut self, paths: u64, setup: &CellSetup, acc: &mut ChunkAcc) {
         self.paths += paths;
@@ -283,18 +297,9 @@ impl<'a> Recorder<'a> {
                 }
             }
             Sink::Acc { acc, pending } => {
-                let n = pending.filled[cell] as usize;
-                // The contract: each path gives a cell one value, so a batch
-                // of paths never overflows its cells.
-                assert!(
-                    (n + items.len()) as u64 <= pending.batch,
-                    "more values in a cell than paths in its batch"
-                );
-                let to = &mut pending.values[cell * pending.stride + n..][..items.len()];
-                for (t, &(_, x)) in to.iter_mut().zip(items) {
+                for (t, &(_, x)) in pending.append(cell, items.len()).iter_mut().zip(items) {
                     *t = x;
                 }
-                pending.filled[cell] += items.len() as u32;
                 let sampled = items.iter().take_while(|i| i.0 < self.layout.sample_paths);
                 acc.samples.extend(
                     sampled.map(|&(path, x)| -> Sample { (path, k as u32, var as u16, x) }),
@@ -318,13 +323,7 @@ impl<'a> Recorder<'a> {
                 }
             }
             Sink::Acc { acc, pending } => {
-                let n = pending.filled[cell] as usize;
-                assert!(
-                    (n + xs.len()) as u64 <= pending.batch,
-                    "more values in a cell than paths in its batch"
-                );
-                pending.values[cell * pending.stride + n..][..xs.len()].copy_from_slice(xs);
-                pending.filled[cell] += xs.len() as u32;
+                pending.append(cell, xs.len()).copy_from_slice(xs);
                 let sampled = (first..)
                     .zip(xs)
                     .take_while(|i| i.0 < self.layout.sample_paths);

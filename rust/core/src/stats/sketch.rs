@@ -1,5 +1,5 @@
 //! DDSketch (Masson, Rim, Lee, VLDB 2019) with the logarithmic mapping and
-//! dense unbounded stores, key for key as the `sketches-ddsketch` crate 0.4
+//! unbounded stores, key for key as the `sketches-ddsketch` crate 0.4
 //! (which this replaces) counts them: a value v > `MIN_MAGNITUDE` goes to
 //! bucket floor(ln v / ln gamma), gamma = (1 + accuracy) / (1 - accuracy), a
 //! value below -`MIN_MAGNITUDE` likewise by -v, the rest to a zero count;
