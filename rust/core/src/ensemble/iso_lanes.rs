@@ -557,7 +557,14 @@ fn record(
             _ => each(&mut x, n, |l| model.observe(a[l], v[l], p, var)),
         }
         let kept = |l: usize| !drop || g.alive[l];
-        if let Some(l) = (0..n).find(|&l| kept(l) && !x[l].is_finite()) {
+        // All finite, the common case, in one pass without branches.
+        let finite = x[..n].iter().fold(true, |ok, x| ok & x.is_finite());
+        let bad = if finite {
+            None
+        } else {
+            (0..n).find(|&l| kept(l) && !x[l].is_finite())
+        };
+        if let Some(l) = bad {
             return Err(Error::NonFinite {
                 path: g.first + l as u64,
                 t: plan.grid.times[k],

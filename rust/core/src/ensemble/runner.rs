@@ -237,23 +237,56 @@ fn drive_sampler<S: Sampler + ?Sized>(
             break;
         }
         let end = target.map_or(cap, |t| ((acc.paths / t.batch + 1) * t.batch).min(cap));
-        while acc.paths < end {
-            let start = acc.paths;
-            let chunk = work_chunk(layout.chunk, end - start, threads, path_seconds);
-            let ranges = wave_ranges(start, end, chunk, wave);
-            let results: Vec<Result<ChunkAcc>> = ranges
-                .into_par_iter()
-                .map(|(f, n)| simulate_chunk(s, f, n, control, &acc.setup))
-                .collect();
-            for r in results {
-                acc.absorb(r?)?;
+        // Each wave's merge (in path order, on this thread) runs while the
+        // pool simulates the next: merged between waves, it left the other
+        // cores idle. A wave is planned as it was without the overlap (from
+        // the first path not yet handed out), so the chunks are the same.
+        let setup = acc.setup.clone();
+        let mut next = acc.paths;
+        let mut merging: Vec<Result<ChunkAcc>> = Vec::new();
+        loop {
+            let ranges = if next < end {
+                let chunk = work_chunk(layout.chunk, end - next, threads, path_seconds);
+                wave_ranges(next, end, chunk, wave)
+            } else {
+                Vec::new()
+            };
+            next = ranges.last().map_or(next, |&(f, n)| f + n);
+            let mut wave_out = Vec::new();
+            let merged = rayon::scope(|sc| {
+                if !ranges.is_empty() {
+                    let (out, setup) = (&mut wave_out, &setup);
+                    sc.spawn(move |_| {
+                        *out = ranges
+                            .into_par_iter()
+                            .map(|(f, n)| simulate_chunk(s, f, n, control, setup))
+                            .collect();
+                    });
+                }
+                absorb_wave(&mut acc, std::mem::take(&mut merging), &mut drive)
+            });
+            merged?;
+            if wave_out.is_empty() {
+                break;
             }
-            if let Some(hook) = drive.on_wave.as_mut() {
-                hook(&acc)?;
-            }
+            merging = wave_out;
         }
     }
     Ok(acc)
+}
+
+/// A wave's chunks into the run, in path order, then the hook; none: nothing.
+fn absorb_wave(acc: &mut RunAcc, wave: Vec<Result<ChunkAcc>>, drive: &mut Drive) -> Result<()> {
+    if wave.is_empty() {
+        return Ok(());
+    }
+    for r in wave {
+        acc.absorb(r?)?;
+    }
+    match drive.on_wave.as_mut() {
+        Some(hook) => hook(acc),
+        None => Ok(()),
+    }
 }
 
 /// Work items per thread when the paths left allow it: several, so that a

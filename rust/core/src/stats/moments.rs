@@ -166,7 +166,7 @@ impl Kernel for Gang<'_> {
         let mut count = field(|m| m.n as f64);
         let (mut mean, mut m2) = (field(|m| m.mean), field(|m| m.m2));
         let (mut m3, mut m4) = (field(|m| m.m3), field(|m| m.m4));
-        let (mut lo, mut hi) = (field(|m| m.min).0, field(|m| m.max).0);
+        let (mut lo, mut hi) = (field(|m| m.min), field(|m| m.max));
         let c = Pack::<GANG>::splat;
         // The values in lanes: value i of every cell.
         let rows = (0..len).map(|i| Pack::<GANG>(std::array::from_fn(|j| xs[j][i])));
@@ -183,15 +183,20 @@ impl Kernel for Gang<'_> {
                 term1 * dn2 * (n * n - c(3.0) * n + c(3.0)) + c(6.0) * dn2 * m2 - c(4.0) * dn * m3;
             m3 += term1 * dn * (n - c(2.0)) - c(3.0) * dn * m2;
             m2 += term1;
-            for j in 0..GANG {
-                lo[j] = lo[j].min(x.0[j]);
-                hi[j] = hi[j].max(x.0[j]);
-            }
+            // f64::min and max as selects: x where it is beyond the bound or
+            // the bound is NaN (what `push` keeps), in lanes, not branches.
+            lo = (x.simd_lt(lo) | lo.is_nan()).select(x, lo);
+            hi = (x.simd_gt(hi) | hi.is_nan()).select(x, hi);
         }
+        // Stored side by side before they go to the cells: without a store
+        // of whole vectors to start from, LLVM's SLP vectoriser left the
+        // loop scalar (every value stays in registers), at five times the
+        // instructions.
+        let out = std::hint::black_box([mean, m2, m3, m4, lo, hi].map(|p| p.0));
         for (j, m) in ms.iter_mut().enumerate() {
             m.n += len as u64;
-            (m.mean, m.m2, m.m3, m.m4) = (mean.0[j], m2.0[j], m3.0[j], m4.0[j]);
-            (m.min, m.max) = (lo[j], hi[j]);
+            (m.mean, m.m2, m.m3, m.m4) = (out[0][j], out[1][j], out[2][j], out[3][j]);
+            (m.min, m.max) = (out[4][j], out[5][j]);
         }
     }
 }
@@ -274,6 +279,11 @@ mod tests {
                     .collect()
             })
             .collect();
+        // One cell of zeros of both signs: min and max keep the first of a tie.
+        let mut vals = vals;
+        for (i, x) in vals[4].iter_mut().enumerate() {
+            *x = if i % 3 == 0 { -0.0 } else { 0.0 };
+        }
         for (m, v) in single.iter_mut().zip(&vals) {
             v.iter().for_each(|&x| m.push(x));
         }

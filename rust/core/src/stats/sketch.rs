@@ -43,27 +43,160 @@ const PAGE: i32 = 1 << PAGE_BITS;
 /// in them first comes. A cell's keys span thousands of buckets (|x - c|
 /// from an ulp of x to the spread), most of the span sparse: a dense store
 /// was mostly zeros, which every chunk allocated, cleared, grew and merged
-/// (a tenth of an iso-bench run).
-#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+/// (a tenth of an iso-bench run). The pages live in one buffer, in the order
+/// they came: a heap block per page cost 4 % of a run in malloc and free.
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
+#[serde(from = "StoreForm", into = "StoreForm")]
 struct Store {
-    /// Page number (key >> PAGE_BITS) of pages[0].
+    /// Page number (key >> PAGE_BITS) of at[0].
+    first: i32,
+    /// Per page from `first`: its counts' start in `counts` / PAGE, or `NONE`.
+    at: Vec<u32>,
+    counts: Vec<u64>,
+    count: u64,
+    /// Decoded from pages of another length than `PAGE` (see `consistent`).
+    malformed: bool,
+    /// Keys counted but not yet in the pages, in the order they came. A
+    /// chunk's store is filled once and merged once: its keys merged one by
+    /// one cost less than pages allocated, cleared and merged whole (most of
+    /// their buckets empty), 3 % of an iso-bench run.
+    pending: Vec<i32>,
+}
+
+/// Pending keys a store holds at most before it counts them into its pages.
+const FOLD: usize = 1 << 12;
+
+const NONE: u32 = u32::MAX;
+
+/// A store as it is written (format version 2): each page apart, absent
+/// where no key came.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct StoreForm {
     first: i32,
     pages: Vec<Option<Box<[u64]>>>,
     count: u64,
 }
 
+impl From<Store> for StoreForm {
+    fn from(mut s: Store) -> Self {
+        s.fold();
+        let pages = s.at.iter().map(|&i| s.page(i).map(Box::from)).collect();
+        StoreForm {
+            first: s.first,
+            pages,
+            count: s.count,
+        }
+    }
+}
+
+impl From<StoreForm> for Store {
+    /// A page of another length than `PAGE` is cut or padded to it and
+    /// the store marked, so that `consistent` refuses it.
+    fn from(f: StoreForm) -> Self {
+        let mut s = Store {
+            first: f.first,
+            at: Vec::with_capacity(f.pages.len()),
+            counts: Vec::new(),
+            count: f.count,
+            malformed: false,
+            pending: Vec::new(),
+        };
+        for page in &f.pages {
+            match page {
+                Some(p) => {
+                    s.malformed |= p.len() != PAGE as usize;
+                    s.at.push((s.counts.len() / PAGE as usize) as u32);
+                    s.counts.extend(
+                        p.iter()
+                            .copied()
+                            .chain(std::iter::repeat(0))
+                            .take(PAGE as usize),
+                    );
+                }
+                None => s.at.push(NONE),
+            }
+        }
+        s
+    }
+}
+
+impl PartialEq for Store {
+    /// The same counts per key, however the keys came: wherever the pages
+    /// sit in the buffer, whatever room is held around them.
+    fn eq(&self, o: &Store) -> bool {
+        fn held(s: &Store) -> Vec<(i32, &[u64])> {
+            let pages = s.at.iter().enumerate();
+            pages
+                .filter_map(|(p, &i)| s.page(i).map(|c| (s.first + p as i32, c)))
+                .collect()
+        }
+        let (a, b) = (self.folded(), o.folded());
+        a.count == b.count && a.malformed == b.malformed && held(&a) == held(&b)
+    }
+}
+
 impl Store {
+    /// The counts of the page at buffer index i (`NONE`: none).
+    fn page(&self, i: u32) -> Option<&[u64]> {
+        (i != NONE).then(|| &self.counts[i as usize * PAGE as usize..][..PAGE as usize])
+    }
+
+    /// A new page of zero counts; its buffer index.
+    fn new_page(&mut self) -> u32 {
+        let i = self.counts.len() / PAGE as usize;
+        self.counts.resize(self.counts.len() + PAGE as usize, 0);
+        i as u32
+    }
+
     #[inline]
     fn add(&mut self, key: i32) {
+        self.add_keys(&[key]);
+    }
+
+    /// Count each of `keys`.
+    fn add_keys(&mut self, keys: &[i32]) {
+        self.pending.extend_from_slice(keys);
+        self.count += keys.len() as u64;
+        if self.pending.len() >= FOLD {
+            self.fold();
+        }
+    }
+
+    /// The pending keys into the pages.
+    fn fold(&mut self) {
+        let mut keys = std::mem::take(&mut self.pending);
+        for &k in &keys {
+            self.bump(k);
+        }
+        keys.clear();
+        self.pending = keys;
+    }
+
+    /// This store with no keys pending.
+    fn folded(&self) -> std::borrow::Cow<'_, Store> {
+        if self.pending.is_empty() {
+            std::borrow::Cow::Borrowed(self)
+        } else {
+            let mut s = self.clone();
+            s.fold();
+            std::borrow::Cow::Owned(s)
+        }
+    }
+
+    /// One more in the bucket of `key`, in its page.
+    #[inline]
+    fn bump(&mut self, key: i32) {
         let p = key >> PAGE_BITS;
         let i = i64::from(p) - i64::from(self.first);
-        if i < 0 || i >= self.pages.len() as i64 {
+        if i < 0 || i >= self.at.len() as i64 {
             self.cover(p, p);
         }
-        let page = self.pages[(p - self.first) as usize]
-            .get_or_insert_with(|| vec![0; PAGE as usize].into_boxed_slice());
-        page[(key & (PAGE - 1)) as usize] += 1;
-        self.count += 1;
+        let slot = (p - self.first) as usize;
+        if self.at[slot] == NONE {
+            self.at[slot] = self.new_page();
+        }
+        let at = self.at[slot] as usize * PAGE as usize;
+        self.counts[at + (key & (PAGE - 1)) as usize] += 1;
     }
 
     /// Room for pages lo..=hi, keeping those held. A side that grows gets
@@ -71,10 +204,10 @@ impl Store {
     /// step costs amortised O(1) per page.
     #[cold]
     fn cover(&mut self, lo: i32, hi: i32) {
-        let len = self.pages.len() as i32;
+        let len = self.at.len() as i32;
         if len == 0 {
             self.first = lo;
-            self.pages = vec![None; (hi - lo + 1) as usize];
+            self.at = vec![NONE; (hi - lo + 1) as usize];
             return;
         }
         let end = self.first + len;
@@ -85,21 +218,21 @@ impl Store {
             self.first
         };
         let to = if hi >= end { hi + 1 + slack } else { end };
-        let mut pages = vec![None; (to - from) as usize];
-        let at = (self.first - from) as usize;
-        for (d, s) in pages[at..].iter_mut().zip(self.pages.drain(..)) {
-            *d = s;
-        }
-        (self.pages, self.first) = (pages, from);
+        let mut at = vec![NONE; (to - from) as usize];
+        let off = (self.first - from) as usize;
+        at[off..off + self.at.len()].copy_from_slice(&self.at);
+        (self.at, self.first) = (at, from);
     }
 
     /// The key of the value of rank `rank` (from 0), rank < count.
     fn key_at_rank(&self, rank: u64) -> i32 {
+        let folded = self.folded();
+        let s = folded.as_ref();
         let mut n = 0;
-        let mut last = self.first << PAGE_BITS;
-        for (p, page) in self.pages.iter().enumerate() {
-            let Some(page) = page else { continue };
-            let first = (self.first + p as i32) << PAGE_BITS;
+        let mut last = s.first << PAGE_BITS;
+        for (p, &i) in s.at.iter().enumerate() {
+            let Some(page) = s.page(i) else { continue };
+            let first = (s.first + p as i32) << PAGE_BITS;
             let total: u64 = page.iter().sum();
             if n + total <= rank {
                 n += total;
@@ -117,42 +250,45 @@ impl Store {
     }
 
     fn merge(&mut self, o: &Store) {
+        for &k in &o.pending {
+            self.bump(k);
+        }
+        self.count += o.count;
         let (Some(lo), Some(hi)) = (
-            o.pages.iter().position(Option::is_some),
-            o.pages.iter().rposition(Option::is_some),
+            o.at.iter().position(|&i| i != NONE),
+            o.at.iter().rposition(|&i| i != NONE),
         ) else {
             return;
         };
         let (lo, hi) = (o.first + lo as i32, o.first + hi as i32);
-        let end = self.first + self.pages.len() as i32;
-        if self.pages.is_empty() || lo < self.first || hi >= end {
+        let end = self.first + self.at.len() as i32;
+        if self.at.is_empty() || lo < self.first || hi >= end {
             self.cover(lo, hi);
         }
-        for (p, page) in o.pages.iter().enumerate() {
-            let Some(page) = page else { continue };
-            match &mut self.pages[(o.first + p as i32 - self.first) as usize] {
-                Some(mine) => {
-                    for (m, &b) in mine.iter_mut().zip(page.iter()) {
-                        *m += b;
-                    }
-                }
-                slot => *slot = Some(page.clone()),
+        for (p, &j) in o.at.iter().enumerate() {
+            let Some(page) = o.page(j) else { continue };
+            let slot = (o.first + p as i32 - self.first) as usize;
+            if self.at[slot] == NONE {
+                self.at[slot] = self.new_page();
+            }
+            let at = self.at[slot] as usize * PAGE as usize;
+            for (m, &b) in self.counts[at..at + PAGE as usize].iter_mut().zip(page) {
+                *m += b;
             }
         }
-        self.count += o.count;
     }
 
     /// Whether decoded bytes made a store this code could have made.
     fn consistent(&self) -> bool {
+        let folded = self.folded();
+        let s = folded.as_ref();
         let limit = (KEY_LIMIT >> PAGE_BITS) + 1;
-        let pages = self.pages.iter().flatten();
-        self.first >= -limit
-            && i64::from(self.first) + self.pages.len() as i64 <= i64::from(limit) + 1
-            && pages.clone().all(|p| p.len() == PAGE as usize)
-            && pages
-                .flat_map(|p| p.iter())
-                .try_fold(0u64, |n, &b| n.checked_add(b))
-                == Some(self.count)
+        let pages = s.at.iter().filter(|&&i| i != NONE);
+        !s.malformed
+            && s.first >= -limit
+            && i64::from(s.first) + s.at.len() as i64 <= i64::from(limit) + 1
+            && pages.count() * PAGE as usize == s.counts.len()
+            && s.counts.iter().try_fold(0u64, |n, &b| n.checked_add(b)) == Some(s.count)
     }
 }
 
@@ -189,32 +325,21 @@ impl QuantileSketch {
         ((v.ln() / self.gamma_ln).floor() as i32).clamp(-KEY_LIMIT, KEY_LIMIT)
     }
 
-    /// The key of v > 0 from q, close to ln v / ln gamma (NaN: none).
-    #[inline]
-    fn key_near(&self, v: f64, q: f64) -> i32 {
-        // floor(q) for |q| < 2^31, without libm's floor (a call in the
-        // baseline build); NaN and the infinities take the exact path.
-        let k = q as i32;
-        let k = k - i32::from(f64::from(k) > q);
-        let d = q - f64::from(k);
-        if d > EDGE && d < 1.0 - EDGE {
-            k
-        } else {
-            self.exact_key(v)
-        }
-    }
-
-    /// Count v, given q close to ln|v| / ln gamma (or NaN).
-    #[inline(always)]
-    fn add(&mut self, v: f64, q: f64) {
+    /// Count v as the crate does: the key from libm's log.
+    fn add(&mut self, v: f64) {
         let m = v.abs();
         if m > MIN_MAGNITUDE {
-            let k = self.key_near(m, q);
+            let k = self.exact_key(m);
             self.stores[usize::from(v.is_sign_negative())].add(k);
         } else {
             // Zeros, tiny values and NaN, as the crate counts them.
             self.zeros += 1;
         }
+        self.bound(v);
+    }
+
+    #[inline(always)]
+    fn bound(&mut self, v: f64) {
         if v < self.min {
             self.min = v;
         }
@@ -224,25 +349,52 @@ impl QuantileSketch {
     }
 
     pub fn push(&mut self, x: f64) {
-        self.add(x, f64::NAN);
+        self.add(x);
     }
 
     /// `push(x - shift)` for every x of xs that `keep` accepts, in order.
     pub fn push_shifted(&mut self, xs: &[f64], shift: f64, mut keep: impl FnMut(f64) -> bool) {
-        let mut q = [0.0; BLOCK];
+        let mut keys = [0.0; BLOCK];
+        // A block's keys by sign: positive values' from the front, negative
+        // values' from the back, then onto the stores' pending keys at once.
+        let mut signed = [0i32; BLOCK];
         for block in xs.chunks(BLOCK) {
-            let out = &mut q[..block.len()];
-            dispatch(Quotients {
+            let out = &mut keys[..block.len()];
+            dispatch(Keys {
                 xs: block,
                 shift,
                 scale: 1.0 / self.gamma_ln,
                 out,
             });
-            for (&x, &q) in block.iter().zip(out.iter()) {
-                if keep(x) {
-                    self.add(x - shift, q);
+            // Counts and bounds in registers for the block: in the sketch,
+            // each value's update waited on the last one's store (the
+            // compiler cannot tell them apart from the keys' buffer).
+            let (mut front, mut back) = (0, BLOCK);
+            let (mut lo, mut hi) = (self.min, self.max);
+            for (&x, &k) in block.iter().zip(out.iter()) {
+                if !keep(x) {
+                    continue;
+                }
+                let v = x - shift;
+                if k.is_nan() {
+                    (self.min, self.max) = (lo, hi);
+                    self.add(v);
+                    (lo, hi) = (self.min, self.max);
+                    continue;
+                }
+                let negative = v.is_sign_negative();
+                signed[if negative { back - 1 } else { front }] = k as i32;
+                (front, back) = (front + usize::from(!negative), back - usize::from(negative));
+                if v < lo {
+                    lo = v;
+                }
+                if hi < v {
+                    hi = v;
                 }
             }
+            (self.min, self.max) = (lo, hi);
+            self.stores[0].add_keys(&signed[..front]);
+            self.stores[1].add_keys(&signed[back..]);
         }
     }
 
@@ -304,17 +456,18 @@ impl QuantileSketch {
     }
 }
 
-/// ln|x - shift| / ln gamma for each x (`scale` = 1 / ln gamma), in lanes.
-/// Lanes of zero, tiny or non-finite values give garbage that `add` never
-/// reads (or checks against libm's).
-struct Quotients<'a> {
+/// The key of each v = x - shift from the lanes' log
+/// (`scale` = 1 / ln gamma), as a whole f64; NaN where that needs libm's log
+/// (a quotient within `EDGE` of an edge) or v is no bucket's (zero, tiny or
+/// not finite): `add` settles those.
+struct Keys<'a> {
     xs: &'a [f64],
     shift: f64,
     scale: f64,
     out: &'a mut [f64],
 }
 
-impl Kernel for Quotients<'_> {
+impl Kernel for Keys<'_> {
     type Output = ();
 
     #[inline(always)]
@@ -323,18 +476,28 @@ impl Kernel for Quotients<'_> {
         let n = self.xs.len();
         // A fn, not a closure: a closure was left out of line, in baseline code.
         #[inline(always)]
-        fn q<const W: usize>(x: Pack<W>, shift: Pack<W>, scale: Pack<W>) -> Pack<W> {
-            (x - shift).abs().ln() * scale
+        fn key<const W: usize>(x: Pack<W>, shift: Pack<W>, scale: Pack<W>) -> Pack<W> {
+            let c = Pack::<W>::splat;
+            let m = (x - shift).abs();
+            let q = m.ln() * scale;
+            // floor(q), |q| < 2^51: q rounded to a whole number by adding and
+            // taking away 1.5 2^52, less one where that rounded up.
+            let magic = c(6755399441055744.0);
+            let r = q + magic - magic;
+            let k = r - r.simd_gt(q).select(c(1.0), c(0.0));
+            let d = q - k;
+            let fast = m.simd_gt(c(MIN_MAGNITUDE)) & d.simd_gt(c(EDGE)) & d.simd_lt(c(1.0 - EDGE));
+            fast.select(k, c(f64::NAN))
         }
         let mut i = 0;
         while i + W <= n {
-            q(Pack::load(self.xs, i), shift, scale).store(self.out, i);
+            key(Pack::load(self.xs, i), shift, scale).store(self.out, i);
             i += W;
         }
         if i < n {
             let mut x = [1.0 + self.shift; W];
             x[..n - i].copy_from_slice(&self.xs[i..]);
-            self.out[i..].copy_from_slice(&q(Pack(x), shift, scale).0[..n - i]);
+            self.out[i..].copy_from_slice(&key(Pack(x), shift, scale).0[..n - i]);
         }
     }
 }
@@ -359,11 +522,15 @@ mod tests {
                     xs.extend([lo, hi]);
                     (lo, hi) = (lo.next_down(), hi.next_up());
                 }
+                // Inside the bucket, from just past EDGE to just short of the next edge.
+                for f in [3e-6, 0.3, 0.5, 1.0 - 3e-6] {
+                    xs.push(((k + f) * s.gamma_ln).exp());
+                }
                 k += if accuracy < 1e-3 { 97.0 } else { 1.0 };
             }
-            let mut q = vec![0.0; xs.len()];
-            for (b, o) in xs.chunks(BLOCK).zip(q.chunks_mut(BLOCK)) {
-                Quotients {
+            let mut keys = vec![0.0; xs.len()];
+            for (b, o) in xs.chunks(BLOCK).zip(keys.chunks_mut(BLOCK)) {
+                Keys {
                     xs: b,
                     shift: 0.0,
                     scale: 1.0 / s.gamma_ln,
@@ -371,12 +538,17 @@ mod tests {
                 }
                 .run::<4>();
             }
-            for (&x, &q) in xs.iter().zip(&q) {
-                assert_eq!(
-                    s.key_near(x, q),
-                    s.exact_key(x),
-                    "accuracy {accuracy}, x = {x:e}"
-                );
+            for (&x, &k) in xs.iter().zip(&keys) {
+                // A key from the lanes is libm's; one libm puts clear of an
+                // edge comes from the lanes (the rest are libm's by `add`).
+                let q = x.ln() / s.gamma_ln;
+                let d = q - q.floor();
+                if k.is_nan() {
+                    let clear = x > MIN_MAGNITUDE && d > 2e-6 && d < 1.0 - 2e-6;
+                    assert!(!clear, "accuracy {accuracy}, x = {x:e}");
+                } else {
+                    assert_eq!(k as i32, s.exact_key(x), "accuracy {accuracy}, x = {x:e}");
+                }
             }
         }
     }
@@ -446,8 +618,10 @@ mod tests {
         t.stores[0].count += 1;
         assert!(!t.consistent(0.01), "a count that is not the bins' sum");
         let mut t = s.clone();
-        let page = t.stores[1].pages.iter_mut().flatten().next().unwrap();
+        let mut form = StoreForm::from(t.stores[1].clone());
+        let page = form.pages.iter_mut().flatten().next().unwrap();
         *page = vec![1; 3].into_boxed_slice();
+        t.stores[1] = Store::from(form);
         assert!(!t.consistent(0.01), "a short page");
     }
 
@@ -468,5 +642,25 @@ mod tests {
             assert_eq!(a.quantile(q).to_bits(), all.quantile(q).to_bits(), "q {q}");
         }
         assert_eq!(a.count(), 3000);
+        // Pages in another order in the buffer, the same counts per key.
+        assert_eq!(a, all);
+    }
+
+    #[test]
+    fn stores_round_trip_whatever_their_keys_pending() {
+        let mut s = QuantileSketch::new(0.01);
+        for i in 0..500 {
+            s.push((i as f64 - 250.0) * 1e-3 * (1.0 + (i % 7) as f64));
+        }
+        let bytes = postcard::to_allocvec(&s).unwrap();
+        let back: QuantileSketch = postcard::from_bytes(&bytes).unwrap();
+        assert!(back == s && back.consistent(0.01));
+        assert_eq!(postcard::to_allocvec(&back).unwrap(), bytes);
+        // Pending keys are written as counted: a store folded first writes
+        // the same bytes.
+        let mut folded = s.clone();
+        folded.stores.iter_mut().for_each(Store::fold);
+        assert!(folded.stores.iter().all(|s| s.pending.is_empty()));
+        assert_eq!(postcard::to_allocvec(&folded).unwrap(), bytes);
     }
 }
