@@ -44,7 +44,8 @@ const PAGE: i32 = 1 << PAGE_BITS;
 /// from an ulp of x to the spread), most of the span sparse: a dense store
 /// was mostly zeros, which every chunk allocated, cleared, grew and merged
 /// (a tenth of an iso-bench run). The pages live in one buffer, in the order
-/// they came: a heap block per page cost 4 % of a run in malloc and free.
+/// they came: a heap block per page cost about 3 % of an iso-bench run in
+/// malloc and free.
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 #[serde(from = "StoreForm", into = "StoreForm")]
 struct Store {
@@ -56,15 +57,7 @@ struct Store {
     count: u64,
     /// Decoded from pages of another length than `PAGE` (see `consistent`).
     malformed: bool,
-    /// Keys counted but not yet in the pages, in the order they came. A
-    /// chunk's store is filled once and merged once: its keys merged one by
-    /// one cost less than pages allocated, cleared and merged whole (most of
-    /// their buckets empty), 3 % of an iso-bench run.
-    pending: Vec<i32>,
 }
-
-/// Pending keys a store holds at most before it counts them into its pages.
-const FOLD: usize = 1 << 12;
 
 const NONE: u32 = u32::MAX;
 
@@ -78,8 +71,7 @@ struct StoreForm {
 }
 
 impl From<Store> for StoreForm {
-    fn from(mut s: Store) -> Self {
-        s.fold();
+    fn from(s: Store) -> Self {
         let pages = s.at.iter().map(|&i| s.page(i).map(Box::from)).collect();
         StoreForm {
             first: s.first,
@@ -99,7 +91,6 @@ impl From<StoreForm> for Store {
             counts: Vec::new(),
             count: f.count,
             malformed: false,
-            pending: Vec::new(),
         };
         for page in &f.pages {
             match page {
@@ -130,8 +121,7 @@ impl PartialEq for Store {
                 .filter_map(|(p, &i)| s.page(i).map(|c| (s.first + p as i32, c)))
                 .collect()
         }
-        let (a, b) = (self.folded(), o.folded());
-        a.count == b.count && a.malformed == b.malformed && held(&a) == held(&b)
+        self.count == o.count && self.malformed == o.malformed && held(self) == held(o)
     }
 }
 
@@ -155,32 +145,10 @@ impl Store {
 
     /// Count each of `keys`.
     fn add_keys(&mut self, keys: &[i32]) {
-        self.pending.extend_from_slice(keys);
-        self.count += keys.len() as u64;
-        if self.pending.len() >= FOLD {
-            self.fold();
-        }
-    }
-
-    /// The pending keys into the pages.
-    fn fold(&mut self) {
-        let mut keys = std::mem::take(&mut self.pending);
-        for &k in &keys {
+        for &k in keys {
             self.bump(k);
         }
-        keys.clear();
-        self.pending = keys;
-    }
-
-    /// This store with no keys pending.
-    fn folded(&self) -> std::borrow::Cow<'_, Store> {
-        if self.pending.is_empty() {
-            std::borrow::Cow::Borrowed(self)
-        } else {
-            let mut s = self.clone();
-            s.fold();
-            std::borrow::Cow::Owned(s)
-        }
+        self.count += keys.len() as u64;
     }
 
     /// One more in the bucket of `key`, in its page.
@@ -226,13 +194,11 @@ impl Store {
 
     /// The key of the value of rank `rank` (from 0), rank < count.
     fn key_at_rank(&self, rank: u64) -> i32 {
-        let folded = self.folded();
-        let s = folded.as_ref();
         let mut n = 0;
-        let mut last = s.first << PAGE_BITS;
-        for (p, &i) in s.at.iter().enumerate() {
-            let Some(page) = s.page(i) else { continue };
-            let first = (s.first + p as i32) << PAGE_BITS;
+        let mut last = self.first << PAGE_BITS;
+        for (p, &i) in self.at.iter().enumerate() {
+            let Some(page) = self.page(i) else { continue };
+            let first = (self.first + p as i32) << PAGE_BITS;
             let total: u64 = page.iter().sum();
             if n + total <= rank {
                 n += total;
@@ -250,9 +216,6 @@ impl Store {
     }
 
     fn merge(&mut self, o: &Store) {
-        for &k in &o.pending {
-            self.bump(k);
-        }
         self.count += o.count;
         let (Some(lo), Some(hi)) = (
             o.at.iter().position(|&i| i != NONE),
@@ -280,15 +243,13 @@ impl Store {
 
     /// Whether decoded bytes made a store this code could have made.
     fn consistent(&self) -> bool {
-        let folded = self.folded();
-        let s = folded.as_ref();
         let limit = (KEY_LIMIT >> PAGE_BITS) + 1;
-        let pages = s.at.iter().filter(|&&i| i != NONE);
-        !s.malformed
-            && s.first >= -limit
-            && i64::from(s.first) + s.at.len() as i64 <= i64::from(limit) + 1
-            && pages.count() * PAGE as usize == s.counts.len()
-            && s.counts.iter().try_fold(0u64, |n, &b| n.checked_add(b)) == Some(s.count)
+        let pages = self.at.iter().filter(|&&i| i != NONE);
+        !self.malformed
+            && self.first >= -limit
+            && i64::from(self.first) + self.at.len() as i64 <= i64::from(limit) + 1
+            && pages.count() * PAGE as usize == self.counts.len()
+            && self.counts.iter().try_fold(0u64, |n, &b| n.checked_add(b)) == Some(self.count)
     }
 }
 
@@ -356,7 +317,7 @@ impl QuantileSketch {
     pub fn push_shifted(&mut self, xs: &[f64], shift: f64, mut keep: impl FnMut(f64) -> bool) {
         let mut keys = [0.0; BLOCK];
         // A block's keys by sign: positive values' from the front, negative
-        // values' from the back, then onto the stores' pending keys at once.
+        // values' from the back, then into the stores at once.
         let mut signed = [0i32; BLOCK];
         for block in xs.chunks(BLOCK) {
             let out = &mut keys[..block.len()];
@@ -647,7 +608,7 @@ mod tests {
     }
 
     #[test]
-    fn stores_round_trip_whatever_their_keys_pending() {
+    fn stores_round_trip_page_by_page() {
         let mut s = QuantileSketch::new(0.01);
         for i in 0..500 {
             s.push((i as f64 - 250.0) * 1e-3 * (1.0 + (i % 7) as f64));
@@ -656,11 +617,5 @@ mod tests {
         let back: QuantileSketch = postcard::from_bytes(&bytes).unwrap();
         assert!(back == s && back.consistent(0.01));
         assert_eq!(postcard::to_allocvec(&back).unwrap(), bytes);
-        // Pending keys are written as counted: a store folded first writes
-        // the same bytes.
-        let mut folded = s.clone();
-        folded.stores.iter_mut().for_each(Store::fold);
-        assert!(folded.stores.iter().all(|s| s.pending.is_empty()));
-        assert_eq!(postcard::to_allocvec(&folded).unwrap(), bytes);
     }
 }
