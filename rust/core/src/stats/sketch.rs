@@ -131,11 +131,16 @@ impl Store {
         (i != NONE).then(|| &self.counts[i as usize * PAGE as usize..][..PAGE as usize])
     }
 
-    /// A new page of zero counts; its buffer index.
-    fn new_page(&mut self) -> u32 {
-        let i = self.counts.len() / PAGE as usize;
-        self.counts.resize(self.counts.len() + PAGE as usize, 0);
-        i as u32
+    /// The counts of the page in `slot` (from `first`), a new page of zeros
+    /// at the buffer's end if it has none.
+    #[inline]
+    fn page_mut(&mut self, slot: usize) -> &mut [u64] {
+        if self.at[slot] == NONE {
+            self.at[slot] = (self.counts.len() / PAGE as usize) as u32;
+            self.counts.resize(self.counts.len() + PAGE as usize, 0);
+        }
+        let at = self.at[slot] as usize * PAGE as usize;
+        &mut self.counts[at..at + PAGE as usize]
     }
 
     #[inline]
@@ -160,11 +165,7 @@ impl Store {
             self.cover(p, p);
         }
         let slot = (p - self.first) as usize;
-        if self.at[slot] == NONE {
-            self.at[slot] = self.new_page();
-        }
-        let at = self.at[slot] as usize * PAGE as usize;
-        self.counts[at + (key & (PAGE - 1)) as usize] += 1;
+        self.page_mut(slot)[(key & (PAGE - 1)) as usize] += 1;
     }
 
     /// Room for pages lo..=hi, keeping those held. A side that grows gets
@@ -231,11 +232,7 @@ impl Store {
         for (p, &j) in o.at.iter().enumerate() {
             let Some(page) = o.page(j) else { continue };
             let slot = (o.first + p as i32 - self.first) as usize;
-            if self.at[slot] == NONE {
-                self.at[slot] = self.new_page();
-            }
-            let at = self.at[slot] as usize * PAGE as usize;
-            for (m, &b) in self.counts[at..at + PAGE as usize].iter_mut().zip(page) {
+            for (m, &b) in self.page_mut(slot).iter_mut().zip(page) {
                 *m += b;
             }
         }
@@ -244,11 +241,9 @@ impl Store {
     /// Whether decoded bytes made a store this code could have made.
     fn consistent(&self) -> bool {
         let limit = (KEY_LIMIT >> PAGE_BITS) + 1;
-        let pages = self.at.iter().filter(|&&i| i != NONE);
         !self.malformed
             && self.first >= -limit
             && i64::from(self.first) + self.at.len() as i64 <= i64::from(limit) + 1
-            && pages.count() * PAGE as usize == self.counts.len()
             && self.counts.iter().try_fold(0u64, |n, &b| n.checked_add(b)) == Some(self.count)
     }
 }
@@ -296,17 +291,7 @@ impl QuantileSketch {
             // Zeros, tiny values and NaN, as the crate counts them.
             self.zeros += 1;
         }
-        self.bound(v);
-    }
-
-    #[inline(always)]
-    fn bound(&mut self, v: f64) {
-        if v < self.min {
-            self.min = v;
-        }
-        if self.max < v {
-            self.max = v;
-        }
+        widen(&mut self.min, &mut self.max, v);
     }
 
     pub fn push(&mut self, x: f64) {
@@ -346,12 +331,7 @@ impl QuantileSketch {
                 let negative = v.is_sign_negative();
                 signed[if negative { back - 1 } else { front }] = k as i32;
                 (front, back) = (front + usize::from(!negative), back - usize::from(negative));
-                if v < lo {
-                    lo = v;
-                }
-                if hi < v {
-                    hi = v;
-                }
+                widen(&mut lo, &mut hi, v);
             }
             (self.min, self.max) = (lo, hi);
             self.stores[0].add_keys(&signed[..front]);
@@ -414,6 +394,17 @@ impl QuantileSketch {
         } else {
             self.value(pos.key_at_rank(rank - neg.count - self.zeros))
         }
+    }
+}
+
+/// [lo, hi] widened to hold v (a NaN v leaves it as it is).
+#[inline(always)]
+fn widen(lo: &mut f64, hi: &mut f64, v: f64) {
+    if v < *lo {
+        *lo = v;
+    }
+    if *hi < v {
+        *hi = v;
     }
 }
 
