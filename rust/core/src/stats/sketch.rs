@@ -283,6 +283,13 @@ impl QuantileSketch {
 
     /// Count v as the crate does: the key from libm's log.
     fn add(&mut self, v: f64) {
+        self.file_exact(v);
+        widen(&mut self.min, &mut self.max, v);
+    }
+
+    /// v into its bucket by libm's log, or the zero count; min and max are
+    /// the caller's.
+    fn file_exact(&mut self, v: f64) {
         let m = v.abs();
         if m > MIN_MAGNITUDE {
             let k = self.exact_key(m);
@@ -291,7 +298,6 @@ impl QuantileSketch {
             // Zeros, tiny values and NaN, as the crate counts them.
             self.zeros += 1;
         }
-        widen(&mut self.min, &mut self.max, v);
     }
 
     pub fn push(&mut self, x: f64) {
@@ -322,16 +328,14 @@ impl QuantileSketch {
                     continue;
                 }
                 let v = x - shift;
+                widen(&mut lo, &mut hi, v);
                 if k.is_nan() {
-                    (self.min, self.max) = (lo, hi);
-                    self.add(v);
-                    (lo, hi) = (self.min, self.max);
+                    self.file_exact(v);
                     continue;
                 }
                 let negative = v.is_sign_negative();
                 signed[if negative { back - 1 } else { front }] = k as i32;
                 (front, back) = (front + usize::from(!negative), back - usize::from(negative));
-                widen(&mut lo, &mut hi, v);
             }
             (self.min, self.max) = (lo, hi);
             self.stores[0].add_keys(&signed[..front]);
